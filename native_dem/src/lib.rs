@@ -1,0 +1,21 @@
+//! gepdem's built-in discrete element solver: 2-D discs joined by soft bonds.
+//!
+//! * [`laws`]: the soft-bond law and the linear frictional contact, one file each;
+//! * [`world`]: the plain data sets (particles, bonds, contacts);
+//! * [`neighbors`]: cell-grid contact detection;
+//! * [`solver`]: the time step, a pipeline of named stages;
+//! * [`timestep`]: the critical timestep estimate;
+//! * [`packing`]: specimen packings (expansive random packing, hexagonal lattice).
+//!
+//! Units are SI throughout (m, kg, s, N, Pa).
+
+pub mod dim;
+pub mod laws;
+pub mod neighbors;
+pub mod packing;
+pub mod solver;
+pub mod timestep;
+pub mod world;
+
+pub use solver::{BondEvent, Solver, SolverSettings, StepError};
+pub use world::{Bonds, ContactModel, Contacts, Particles};

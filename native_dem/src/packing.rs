@@ -1,0 +1,137 @@
+//! Specimen packings: where particles sit before any bond exists.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::dim::{self, Vect};
+use crate::neighbors::CellGrid;
+
+#[derive(Clone, Debug, Default)]
+pub struct Packing {
+    pub position: Vec<Vect>,
+    pub radius: Vec<f64>,
+}
+
+impl Packing {
+    /// 1 − (particle volume)/(box volume), overlaps counted twice as PFC does.
+    pub fn porosity(&self, width: f64, height: f64) -> f64 {
+        let solid: f64 = self.radius.iter().map(|&r| dim::particle_volume(r)).sum();
+        1.0 - solid / (width * height * dim::THICKNESS_M)
+    }
+
+    /// Pairs whose surface gap is at most `gap_tolerance` (m), sorted.
+    pub fn touching_pairs(&self, gap_tolerance: f64) -> Vec<[u32; 2]> {
+        let rmax = self.radius.iter().cloned().fold(0.0, f64::max);
+        let grid = CellGrid::build(&self.position, 2.0 * rmax + gap_tolerance);
+        grid.pairs_within(&self.position, |i, j| Some(self.radius[i] + self.radius[j] + gap_tolerance))
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExpansiveSpec {
+    pub width_m: f64,
+    pub height_m: f64,
+    pub rmin_m: f64,
+    pub rmax_m: f64,
+    pub porosity: f64,
+    pub seed: u64,
+}
+
+/// Expansive packing (the PFC recipe): radii uniform in [rmin, rmax] until
+/// the solid fraction reaches 1 − porosity, discs dropped at random at a
+/// fraction of their size, then grown in place and relaxed against rigid
+/// walls by frictionless, heavily damped dynamics.
+pub fn expansive(spec: &ExpansiveSpec) -> Packing {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let target = (1.0 - spec.porosity) * spec.width_m * spec.height_m * dim::THICKNESS_M;
+    let mut radius = Vec::new();
+    let mut solid = 0.0;
+    while solid < target {
+        let r = if spec.rmax_m > spec.rmin_m { rng.random_range(spec.rmin_m..spec.rmax_m) } else { spec.rmin_m };
+        solid += dim::particle_volume(r);
+        radius.push(r);
+    }
+    let position: Vec<Vect> = radius
+        .iter()
+        .map(|&r| {
+            let x = rng.random_range(r..(spec.width_m - r).max(r * (1.0 + 1e-9)));
+            let y = rng.random_range(r..(spec.height_m - r).max(r * (1.0 + 1e-9)));
+            Vect::new(x, y)
+        })
+        .collect();
+    let mut packing = Packing { position, radius };
+    relax(&mut packing, spec);
+    packing
+}
+
+fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
+    const GROW_STEPS: usize = 3000;
+    const SETTLE_STEPS: usize = 2000;
+    const START_SCALE: f64 = 0.5;
+    let n = packing.radius.len();
+    let final_radius = packing.radius.clone();
+    // Dimensionless dynamics: unit stiffness, mass ∝ area; only the final positions matter.
+    let mass: Vec<f64> = final_radius.iter().map(|&r| r * r).collect();
+    let dt = 0.3 * mass.iter().cloned().fold(f64::INFINITY, f64::min).sqrt();
+    let skin = 0.5 * spec.rmin_m;
+    let rmax = final_radius.iter().cloned().fold(0.0, f64::max);
+    let mut velocity = vec![Vect::zeros(); n];
+    let mut force = vec![Vect::zeros(); n];
+    let mut pairs = Vec::new();
+    let mut at_build: Vec<Vect> = Vec::new();
+    for step in 0..GROW_STEPS + SETTLE_STEPS {
+        let scale = START_SCALE + (1.0 - START_SCALE) * (step as f64 / GROW_STEPS as f64).min(1.0);
+        for (r, &rf) in packing.radius.iter_mut().zip(&final_radius) {
+            *r = rf * scale;
+        }
+        let stale = at_build.is_empty()
+            || packing.position.iter().zip(&at_build).any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin);
+        if stale || step <= GROW_STEPS && step % 50 == 0 {
+            let grid = CellGrid::build(&packing.position, 2.0 * rmax + skin);
+            let radius = &packing.radius;
+            pairs = grid.pairs_within(&packing.position, |i, j| Some(radius[i] + radius[j] + skin));
+            at_build = packing.position.clone();
+        }
+        force.iter_mut().for_each(|f| *f = Vect::zeros());
+        for &[i, j] in &pairs {
+            let (i, j) = (i as usize, j as usize);
+            let d = packing.position[j] - packing.position[i];
+            let dist = d.norm();
+            let overlap = packing.radius[i] + packing.radius[j] - dist;
+            if overlap > 0.0 && dist > 0.0 {
+                let push = d * (overlap / dist);
+                force[j] += push;
+                force[i] -= push;
+            }
+        }
+        for i in 0..n {
+            let r = packing.radius[i];
+            let p = packing.position[i];
+            let f = &mut force[i];
+            f.x += (r - p.x).max(0.0) - (p.x + r - spec.width_m).max(0.0);
+            f.y += (r - p.y).max(0.0) - (p.y + r - spec.height_m).max(0.0);
+            // Strong local damping settles the packing without a velocity-dependent bias.
+            let drive = Vect::from_fn(|d, _| f[d] - 0.7 * f[d].abs() * velocity[i][d].signum());
+            velocity[i] += drive * (dt / mass[i]);
+            packing.position[i] += velocity[i] * dt;
+        }
+    }
+    packing.radius = final_radius;
+}
+
+/// Hexagonal (triangular-lattice) packing of equal discs of radius `r` filling
+/// `width × height`; rows run along x, so bonds lie at 0°, 60° and 120°.
+pub fn hexagonal(width_m: f64, height_m: f64, r: f64) -> Packing {
+    let row_pitch = r * 3f64.sqrt();
+    let rows = ((height_m - 2.0 * r) / row_pitch).floor() as usize + 1;
+    let mut packing = Packing::default();
+    for row in 0..rows {
+        let offset = if row % 2 == 1 { r } else { 0.0 };
+        let per_row = ((width_m - 2.0 * r - offset) / (2.0 * r)).floor() as usize + 1;
+        for c in 0..per_row {
+            packing.position.push(Vect::new(r + offset + 2.0 * r * c as f64, r + row_pitch * row as f64));
+            packing.radius.push(r);
+        }
+    }
+    packing
+}

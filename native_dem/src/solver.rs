@@ -1,0 +1,394 @@
+//! The time step as an explicit pipeline of named stages (after Yade):
+//! half kick and drift → neighbour update → bond law → contact law →
+//! force gather → local damping → half kick.
+
+use rayon::prelude::*;
+
+use crate::dim::{self, Vect};
+use crate::laws::{BondResponse, BondState};
+use crate::neighbors::{CellGrid, Incidence};
+use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
+
+/// Below this many interactions a stage runs on the calling thread: rayon's
+/// fork/join costs more than the work.
+const PARALLEL_MIN: usize = 2048;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverSettings {
+    pub timestep_s: f64,
+    /// Cundall local damping coefficient α (0 = none).
+    pub local_damping: f64,
+    /// Extra reach of the neighbour list beyond touching (m).
+    pub skin_m: f64,
+    pub contact: ContactModel,
+    /// A free particle moving more than this fraction of the smallest radius
+    /// in one step means the integration has blown up.
+    pub max_step_fraction_of_radius: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondEvent {
+    pub step: u64,
+    pub bond: usize,
+    pub state: BondState,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// The integration blew up: typically a timestep above the critical one.
+    Unstable { step: u64, particle: usize, step_displacement_m: f64, limit_m: f64 },
+    NonFinite { step: u64, particle: usize },
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepError::Unstable { step, particle, step_displacement_m, limit_m } => write!(
+                f,
+                "numerical instability at step {step}: particle {particle} moved {step_displacement_m:.3e} m in one step \
+                 (limit {limit_m:.3e} m); the timestep is probably above the critical timestep"
+            ),
+            StepError::NonFinite { step, particle } => {
+                write!(f, "numerical instability at step {step}: particle {particle} has a non-finite position or velocity")
+            }
+        }
+    }
+}
+
+impl std::error::Error for StepError {}
+
+pub struct Solver {
+    pub particles: Particles,
+    pub bonds: Bonds,
+    pub contacts: Contacts,
+    pub settings: SolverSettings,
+    step: u64,
+    bond_incidence: Incidence,
+    contact_incidence: Incidence,
+    bond_kicks: Vec<Kick>,
+    bond_changes: Vec<Option<BondState>>,
+    contact_kicks: Vec<Kick>,
+    positions_at_rebuild: Vec<Vect>,
+    rebuild_due: bool,
+    min_radius: f64,
+    max_radius: f64,
+    events: Vec<BondEvent>,
+}
+
+impl Solver {
+    pub fn new(particles: Particles, bonds: Bonds, settings: SolverSettings) -> Solver {
+        let bond_incidence = Incidence::build(particles.len(), &bonds.pair);
+        let min_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let max_radius = particles.radius.iter().cloned().fold(0.0, f64::max);
+        let mut solver = Solver {
+            bond_kicks: vec![Kick::default(); bonds.len()],
+            bond_changes: vec![None; bonds.len()],
+            particles,
+            bonds,
+            contacts: Contacts::default(),
+            settings,
+            step: 0,
+            bond_incidence,
+            contact_incidence: Incidence::default(),
+            contact_kicks: Vec::new(),
+            positions_at_rebuild: Vec::new(),
+            rebuild_due: true,
+            min_radius,
+            max_radius,
+            events: Vec::new(),
+        };
+        solver.update_neighbours();
+        solver.compute_forces(0.0);
+        solver.apply_local_damping();
+        solver
+    }
+
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Bond state changes since the last call, in step then bond order.
+    pub fn take_events(&mut self) -> Vec<BondEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    pub fn step(&mut self) -> Result<(), StepError> {
+        let dt = self.settings.timestep_s;
+        self.kick_and_drift(dt)?;
+        self.update_neighbours();
+        self.compute_forces(dt);
+        self.apply_local_damping();
+        self.kick(dt);
+        self.step += 1;
+        Ok(())
+    }
+
+    /// First half of velocity Verlet: v(t+½Δt) and x(t+Δt). Also the cheapest
+    /// place to notice a blow-up and a need to rebuild the neighbour list.
+    fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
+        let p = &mut self.particles;
+        let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
+        let half_skin_sq = 0.25 * self.settings.skin_m * self.settings.skin_m;
+        let mut rebuild = false;
+        for i in 0..p.position.len() {
+            if !p.prescribed[i] {
+                p.velocity[i] += p.drive_force[i] * (0.5 * dt / p.mass[i]);
+                p.spin[i] += p.drive_torque[i] * (0.5 * dt / p.inertia[i]);
+            }
+            let step = p.velocity[i] * dt;
+            p.position[i] += step;
+            if !p.prescribed[i] {
+                let moved = step.norm();
+                if !(moved.is_finite() && p.spin[i].is_finite()) {
+                    return Err(StepError::NonFinite { step: self.step, particle: i });
+                }
+                if moved > limit {
+                    return Err(StepError::Unstable {
+                        step: self.step,
+                        particle: i,
+                        step_displacement_m: moved,
+                        limit_m: limit,
+                    });
+                }
+            }
+            rebuild |= (p.position[i] - self.positions_at_rebuild[i]).norm_squared() > half_skin_sq;
+        }
+        self.rebuild_due |= rebuild;
+        Ok(())
+    }
+
+    fn kick(&mut self, dt: f64) {
+        let p = &mut self.particles;
+        for i in 0..p.position.len() {
+            if !p.prescribed[i] {
+                p.velocity[i] += p.drive_force[i] * (0.5 * dt / p.mass[i]);
+                p.spin[i] += p.drive_torque[i] * (0.5 * dt / p.inertia[i]);
+            }
+        }
+    }
+
+    fn update_neighbours(&mut self) {
+        if !self.rebuild_due {
+            return;
+        }
+        self.rebuild_due = false;
+        let p = &self.particles;
+        let skin = self.settings.skin_m;
+        let grid = CellGrid::build(&p.position, 2.0 * self.max_radius + skin);
+        let bonds = &self.bonds;
+        let incidence = &self.bond_incidence;
+        let bonded = |i: usize, j: usize| {
+            incidence.of(i).iter().any(|&e| {
+                let k = (e >> 1) as usize;
+                let pair = bonds.pair[k];
+                (pair[0] as usize == j || pair[1] as usize == j) && !bonds.history[k].state.is_broken()
+            })
+        };
+        let pairs = grid.pairs_within(&p.position, |i, j| {
+            (!bonded(i, j)).then(|| p.radius[i] + p.radius[j] + skin)
+        });
+        let old = std::mem::take(&mut self.contacts);
+        let mut contacts = Contacts::default();
+        let mut o = 0;
+        for pair in pairs {
+            while o < old.pair.len() && old.pair[o] < pair {
+                o += 1;
+            }
+            let carried = if o < old.pair.len() && old.pair[o] == pair { old.shear_disp[o] } else { 0.0 };
+            let (i, j) = (pair[0] as usize, pair[1] as usize);
+            contacts.law.push(self.settings.contact.between(p.radius[i], p.radius[j]));
+            contacts.pair.push(pair);
+            contacts.shear_disp.push(carried);
+        }
+        let n = contacts.pair.len();
+        contacts.overlap = vec![0.0; n];
+        contacts.normal_force = vec![0.0; n];
+        contacts.stored_energy = vec![0.0; n];
+        self.contact_incidence = Incidence::build(p.len(), &contacts.pair);
+        self.contact_kicks = vec![Kick::default(); n];
+        self.contacts = contacts;
+        self.positions_at_rebuild = p.position.clone();
+    }
+
+    fn compute_forces(&mut self, dt: f64) {
+        self.bond_law(dt);
+        self.contact_law(dt);
+        self.gather();
+    }
+
+    fn bond_law(&mut self, dt: f64) {
+        let p = &self.particles;
+        let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
+        let one = |k: usize, kick: &mut Kick, hist: &mut _, resp: &mut BondResponse, change: &mut Option<BondState>| {
+            let [i, j] = pair[k];
+            let (i, j) = (i as usize, j as usize);
+            let bond = &law[k];
+            let (n, t, distance) = frame(p.position[i], p.position[j]);
+            let lever_i = bond.lever_i * distance;
+            let lever_j = distance - lever_i;
+            let relative = p.velocity[j] - p.velocity[i];
+            let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
+            *change = bond.update(hist, distance, slip * dt, (p.spin[j] - p.spin[i]) * dt, resp);
+            if hist.state.is_broken() {
+                *kick = Kick::default();
+                return;
+            }
+            let normal = resp.normal_force + dashpot[k] * relative.dot(&n);
+            let shear = resp.shear_force;
+            *kick = Kick {
+                on_j: -n * normal + t * shear,
+                torque_i: -lever_i * shear - resp.moment,
+                torque_j: -lever_j * shear + resp.moment,
+            };
+        };
+        let work = self.bond_kicks.iter_mut().zip(history.iter_mut()).zip(response.iter_mut()).zip(self.bond_changes.iter_mut());
+        if pair.len() < PARALLEL_MIN {
+            for (k, (((kick, hist), resp), change)) in work.enumerate() {
+                one(k, kick, hist, resp, change);
+            }
+        } else {
+            self.bond_kicks
+                .par_iter_mut()
+                .zip(history.par_iter_mut())
+                .zip(response.par_iter_mut())
+                .zip(self.bond_changes.par_iter_mut())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(k, (((kick, hist), resp), change))| one(k, kick, hist, resp, change));
+        }
+        for (k, change) in self.bond_changes.iter_mut().enumerate() {
+            if let Some(state) = change.take() {
+                if state.is_broken() {
+                    self.rebuild_due = true;
+                }
+                self.events.push(BondEvent { step: self.step, bond: k, state });
+            }
+        }
+    }
+
+    fn contact_law(&mut self, dt: f64) {
+        let p = &self.particles;
+        let Contacts { pair, law, shear_disp, overlap, normal_force, stored_energy } = &mut self.contacts;
+        let one = |k: usize, ((((kick, s), o), f), e): ((((&mut Kick, &mut f64), &mut f64), &mut f64), &mut f64)| {
+            let [i, j] = pair[k];
+            let (i, j) = (i as usize, j as usize);
+            let (n, t, distance) = frame(p.position[i], p.position[j]);
+            let law = &law[k];
+            let lever_i = law.lever_i * distance;
+            let lever_j = distance - lever_i;
+            let relative = p.velocity[j] - p.velocity[i];
+            let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
+            let r = law.update(p.radius[i] + p.radius[j] - distance, s, slip * dt);
+            *o = r.overlap;
+            *f = r.normal_force;
+            *e = r.stored_energy;
+            *kick = Kick {
+                on_j: n * r.normal_force + t * r.shear_force,
+                torque_i: -lever_i * r.shear_force,
+                torque_j: -lever_j * r.shear_force,
+            };
+        };
+        if pair.len() < PARALLEL_MIN {
+            let work = self.contact_kicks.iter_mut().zip(shear_disp.iter_mut()).zip(overlap.iter_mut());
+            for (k, item) in work.zip(normal_force.iter_mut()).zip(stored_energy.iter_mut()).enumerate() {
+                one(k, item);
+            }
+        } else {
+            self.contact_kicks
+                .par_iter_mut()
+                .zip(shear_disp.par_iter_mut())
+                .zip(overlap.par_iter_mut())
+                .zip(normal_force.par_iter_mut())
+                .zip(stored_energy.par_iter_mut())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(k, item)| one(k, item));
+        }
+    }
+
+    /// Sums every interaction's kick onto its two particles, in incidence order.
+    fn gather(&mut self) {
+        let bond_kicks = &self.bond_kicks;
+        let contact_kicks = &self.contact_kicks;
+        let bond_incidence = &self.bond_incidence;
+        let contact_incidence = &self.contact_incidence;
+        let one = |i: usize, force: &mut Vect, torque: &mut f64| {
+            let mut f = Vect::zeros();
+            let mut t = 0.0;
+            for (incidence, kicks) in [(bond_incidence, bond_kicks), (contact_incidence, contact_kicks)] {
+                for &e in incidence.of(i) {
+                    let kick = &kicks[(e >> 1) as usize];
+                    if e & 1 == 1 {
+                        f += kick.on_j;
+                        t += kick.torque_j;
+                    } else {
+                        f -= kick.on_j;
+                        t += kick.torque_i;
+                    }
+                }
+            }
+            *force = f;
+            *torque = t;
+        };
+        let p = &mut self.particles;
+        if p.len() < PARALLEL_MIN {
+            for (i, (f, t)) in p.force.iter_mut().zip(p.torque.iter_mut()).enumerate() {
+                one(i, f, t);
+            }
+        } else {
+            p.force
+                .par_iter_mut()
+                .zip(p.torque.par_iter_mut())
+                .enumerate()
+                .with_min_len(512)
+                .for_each(|(i, (f, t))| one(i, f, t));
+        }
+    }
+
+    /// Cundall's local damping: each force component is reduced by α|F| against the motion.
+    fn apply_local_damping(&mut self) {
+        let alpha = self.settings.local_damping;
+        let p = &mut self.particles;
+        for i in 0..p.len() {
+            let f = p.force[i];
+            let v = p.velocity[i];
+            p.drive_force[i] = Vect::from_fn(|d, _| f[d] - alpha * f[d].abs() * signum0(v[d]));
+            p.drive_torque[i] = p.torque[i] - alpha * p.torque[i].abs() * signum0(p.spin[i]);
+        }
+    }
+
+    /// Kinetic energy of the free particles (J); prescribed ones move rigidly by design.
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| !p.prescribed[i])
+            .map(|i| 0.5 * (p.mass[i] * p.velocity[i].norm_squared() + p.inertia[i] * p.spin[i] * p.spin[i]))
+            .sum()
+    }
+
+    /// Elastic energy stored in bonds and contacts (J).
+    pub fn strain_energy(&self) -> f64 {
+        let bonds: f64 = self.bonds.response.iter().map(|r| r.stored_energy).sum();
+        bonds + self.contacts.stored_energy.iter().sum::<f64>()
+    }
+}
+
+/// Unit normal from i to j, its tangent and the centre distance.
+#[inline(always)]
+fn frame(xi: Vect, xj: Vect) -> (Vect, Vect, f64) {
+    let d = xj - xi;
+    let distance = d.norm();
+    let n = d / distance;
+    (n, dim::perp(n), distance)
+}
+
+#[inline(always)]
+fn signum0(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}

@@ -1,0 +1,107 @@
+//! Plain data sets the step pipeline works on: particles, bonds and contacts,
+//! each as parallel arrays so every stage is a straight loop.
+
+use crate::dim::{self, Spin, Vect};
+use crate::laws::{BondHistory, BondResponse, LinearContact, SoftBond, SoftBondParams};
+
+#[derive(Clone, Debug, Default)]
+pub struct Particles {
+    pub position: Vec<Vect>,
+    pub velocity: Vec<Vect>,
+    pub spin: Vec<Spin>,
+    /// Sum of the interaction forces (N), before local damping.
+    pub force: Vec<Vect>,
+    pub torque: Vec<Spin>,
+    /// Force and torque that drive the integrator: interaction plus damping.
+    pub(crate) drive_force: Vec<Vect>,
+    pub(crate) drive_torque: Vec<Spin>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub inertia: Vec<f64>,
+    /// Prescribed particles keep the velocity and spin they were given.
+    pub prescribed: Vec<bool>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    pub fn push(&mut self, position: Vect, radius: f64, mass: f64) {
+        self.position.push(position);
+        self.velocity.push(Vect::zeros());
+        self.spin.push(0.0);
+        self.force.push(Vect::zeros());
+        self.torque.push(0.0);
+        self.drive_force.push(Vect::zeros());
+        self.drive_torque.push(0.0);
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.inertia.push(dim::particle_inertia(mass, radius));
+        self.prescribed.push(false);
+    }
+}
+
+/// Bonds with their constants, history and last response.
+#[derive(Clone, Debug, Default)]
+pub struct Bonds {
+    pub pair: Vec<[u32; 2]>,
+    pub law: Vec<SoftBond>,
+    pub history: Vec<BondHistory>,
+    pub response: Vec<BondResponse>,
+    /// Viscous normal dashpot coefficient of each bond (N·s/m); zero when off.
+    pub dashpot: Vec<f64>,
+}
+
+impl Bonds {
+    pub fn len(&self) -> usize {
+        self.pair.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pair.is_empty()
+    }
+}
+
+/// What an unbonded contact is made of: the soft-bond stiffness and a friction coefficient.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactModel {
+    pub bond: SoftBondParams,
+    pub friction: f64,
+}
+
+impl ContactModel {
+    pub fn between(&self, ri: f64, rj: f64) -> LinearContact {
+        let as_bond = SoftBond::new(&self.bond, ri, rj, ri + rj);
+        LinearContact {
+            normal_stiffness: as_bond.normal_stiffness(),
+            shear_stiffness: as_bond.shear_stiffness(),
+            friction: self.friction,
+            lever_i: as_bond.lever_i,
+        }
+    }
+}
+
+/// Candidate contact pairs (within reach after the last neighbour rebuild) with their shear history.
+#[derive(Clone, Debug, Default)]
+pub struct Contacts {
+    /// Sorted by (i, j), i < j, so history can be merged across rebuilds.
+    pub pair: Vec<[u32; 2]>,
+    pub law: Vec<LinearContact>,
+    pub shear_disp: Vec<f64>,
+    pub overlap: Vec<f64>,
+    pub normal_force: Vec<f64>,
+    pub stored_energy: Vec<f64>,
+}
+
+/// Force and torques one interaction applies: `on_j` on j, its opposite on i.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Kick {
+    pub on_j: Vect,
+    pub torque_i: Spin,
+    pub torque_j: Spin,
+}
