@@ -1,0 +1,19 @@
+//! gepdem: calibration of discrete element models of ductile adhesive joints
+//! with gene expression programming.
+//!
+//! * [`scene`]: specimens as plain data no engine owns;
+//! * [`engine`]: the narrow engine interface and the engine registry;
+//! * [`virtual_tests`]: virtual experiments, one file each, registered by name;
+//! * [`properties`]: macroscopic properties read off measured curves;
+//! * [`config`]: the parameter file and its checks;
+//! * [`output`]: JSON, CSV, SVG and VTK writers (the only module that does I/O besides the CLI).
+
+pub mod config;
+pub mod engine;
+pub mod output;
+pub mod properties;
+pub mod sampling;
+pub mod scene;
+pub mod specimen;
+pub mod timestep;
+pub mod virtual_tests;

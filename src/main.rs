@@ -1,1 +1,255 @@
-fn main() {}
+//! The `gepdem` command line.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+use gepdem::config;
+use gepdem::engine::{self, EngineOptions};
+use gepdem::output::{self, plot, vtk::FrameWriter};
+use gepdem::virtual_tests::{self, Progress, TestContext, TestError, TestOutcome};
+
+#[derive(Parser)]
+#[command(
+    name = "gepdem",
+    version,
+    about = "Calibrates discrete element models of ductile adhesive joints with gene expression programming"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one virtual experiment and write result.json, curve.csv, a plot and optionally VTK.
+    Simulate(SimulateArgs),
+    /// Print the parameters that a file and overrides resolve to, as TOML.
+    Params {
+        #[arg(long)]
+        params: Option<PathBuf>,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+}
+
+#[derive(clap::Args)]
+struct SimulateArgs {
+    /// Virtual test to run.
+    #[arg(long, default_value = "ut")]
+    test: String,
+    /// Simulation engine (native; lammps and liggghts need a feature build).
+    #[arg(long, default_value = "native")]
+    engine: String,
+    /// Parameter file (TOML) overlaid on the built-in Teroson MS 9399 defaults.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Override one parameter, e.g. --set sb_emod_mpa=2.0 or --set solver.timestep_s=1e-6.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Output directory.
+    #[arg(long)]
+    out: PathBuf,
+    /// Write VTK frames for ParaView to OUT/vtk/.
+    #[arg(long)]
+    vtk: bool,
+    /// Number of VTK frames spread up to the test's maximum strain (the final state is always written).
+    #[arg(long, default_value_t = 50)]
+    frames: u32,
+    /// Packing seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads for the native engine (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+/// Exit status 2: the input was wrong; 1: the run itself failed.
+enum Failure {
+    Input(anyhow::Error),
+    Run(anyhow::Error),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Simulate(args) => simulate(args),
+        Command::Params { params, set } => config::load(params.as_deref(), &set)
+            .map_err(|e| Failure::Input(e.into()))
+            .and_then(|l| {
+                print!(
+                    "{}",
+                    toml::to_string(&l.parameters).map_err(|e| Failure::Run(e.into()))?
+                );
+                Ok(())
+            }),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn simulate(args: SimulateArgs) -> Result<(), Failure> {
+    let loaded =
+        config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
+    let mut engine = engine::create(
+        &args.engine,
+        &EngineOptions {
+            threads: args.threads,
+        },
+    )
+    .map_err(Failure::Input)?;
+    let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create output directory {}", args.out.display()))
+        .map_err(Failure::Input)?;
+    for stale in ["result.json", "failure.json"] {
+        let _ = std::fs::remove_file(args.out.join(stale));
+    }
+    let mut frames = if args.vtk {
+        Some(FrameWriter::new(&args.out.join("vtk")).map_err(Failure::Run)?)
+    } else {
+        None
+    };
+    let bar = ProgressBar::new(1000);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {bar:30} {msg}")
+            .expect("valid template"),
+    );
+    bar.set_prefix(format!("{} on {}", args.test, args.engine));
+    let on_progress = |p: Progress| {
+        bar.set_position((p.fraction * 1000.0) as u64);
+        bar.set_message(p.message);
+    };
+    let mut last_frame = None;
+    let mut on_frame = |f: &gepdem::engine::Frame| -> anyhow::Result<()> {
+        if let Some(w) = frames.as_mut() {
+            w.write(f)?;
+        }
+        last_frame = Some(f.step);
+        Ok(())
+    };
+    let started = Instant::now();
+    let mut ctx = TestContext {
+        parameters: &loaded.parameters,
+        seed: args.seed,
+        frames: args.vtk.then_some(args.frames),
+        on_frame: &mut on_frame,
+        on_progress: &on_progress,
+    };
+    let outcome = test.run(engine.as_mut(), &mut ctx);
+    bar.finish_and_clear();
+    let wall = started.elapsed().as_secs_f64();
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e) => {
+            let message = match &e {
+                TestError::Engine(engine::EngineError::Unstable { .. }) => {
+                    let forced = loaded.parameters.solver.timestep_s.value();
+                    let hint = match forced {
+                        Some(dt) => format!(
+                            " (solver.timestep_s = {dt:e} s was forced; set it to \"auto\")"
+                        ),
+                        None => String::new(),
+                    };
+                    format!("{e}{hint}")
+                }
+                _ => e.to_string(),
+            };
+            let record = json!({ "status": "failed", "test": args.test, "engine": args.engine, "seed": args.seed, "reason": message });
+            let _ = output::write_json(&args.out.join("failure.json"), &record);
+            return Err(Failure::Run(anyhow::anyhow!(
+                "{message}; no results written (see {})",
+                args.out.join("failure.json").display()
+            )));
+        }
+    };
+    write_outcome(&args, &loaded.parameters, &outcome, wall).map_err(Failure::Run)?;
+    print_summary(&args.out, &outcome, wall);
+    Ok(())
+}
+
+fn write_outcome(
+    args: &SimulateArgs,
+    parameters: &config::Parameters,
+    o: &TestOutcome,
+    wall: f64,
+) -> anyhow::Result<()> {
+    output::write_atomic(
+        &args.out.join("curve.csv"),
+        output::curve_csv(&o.curve).as_bytes(),
+    )?;
+    let series = o
+        .plot
+        .series
+        .iter()
+        .map(|(x, y)| plot::Series {
+            label: format!("{y} vs {x}"),
+            points: o
+                .curve
+                .column(x)
+                .unwrap_or_default()
+                .into_iter()
+                .zip(o.curve.column(y).unwrap_or_default())
+                .collect(),
+        })
+        .collect();
+    plot::line_plot_svg(
+        &args.out.join("stress_strain.svg"),
+        &plot::LinePlot {
+            title: &o.plot.title,
+            x_label: "strain (-)",
+            y_label: "stress (MPa)",
+            series,
+        },
+    )?;
+    let record = json!({
+        "status": "ok",
+        "gepdem_version": env!("CARGO_PKG_VERSION"),
+        "git_revision": env!("GEPDEM_GIT_REV"),
+        "test": o.test,
+        "engine": args.engine,
+        "seed": args.seed,
+        "parameters": parameters,
+        "particles": o.particles,
+        "bonds": o.bonds,
+        "stepping": o.stepping,
+        "quasi_static": o.quasi_static,
+        "run": o.run,
+        "properties": o.properties,
+        "timing": { "wall_time_s": wall, "threads": args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())) },
+    });
+    // result.json last: its presence means the other files are complete.
+    output::write_json(&args.out.join("result.json"), &record)
+}
+
+fn print_summary(out: &Path, o: &TestOutcome, wall: f64) {
+    println!(
+        "{} finished in {wall:.1} s: {} particles, {} bonds, {} steps",
+        o.test, o.particles, o.bonds, o.run.steps
+    );
+    for (k, v) in &o.properties {
+        match v {
+            Some(v) => println!("  {k} = {v:.4}"),
+            None => println!("  {k} = (not reached)"),
+        }
+    }
+    println!(
+        "  quasi-static: max kinetic/strain energy before the peak {:.2e}, density scale {:.1}",
+        o.quasi_static.max_kinetic_to_strain_energy_pre_peak, o.quasi_static.mass_scale
+    );
+    println!("results in {}", out.display());
+}

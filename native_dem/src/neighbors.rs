@@ -27,7 +27,14 @@ impl CellGrid {
         }
         let nx = (((hi.x - lo.x) / cell).floor() as usize + 1).max(1);
         let ny = (((hi.y - lo.y) / cell).floor() as usize + 1).max(1);
-        let mut grid = CellGrid { origin: lo, cell, nx, ny, start: vec![0; nx * ny + 1], members: vec![0; position.len()] };
+        let mut grid = CellGrid {
+            origin: lo,
+            cell,
+            nx,
+            ny,
+            start: vec![0; nx * ny + 1],
+            members: vec![0; position.len()],
+        };
         let cells: Vec<usize> = position.iter().map(|p| grid.cell_of(*p)).collect();
         for &c in &cells {
             grid.start[c + 1] += 1;
@@ -50,7 +57,11 @@ impl CellGrid {
     }
 
     /// Every pair (i < j) whose centres are within `reach(i, j)`, sorted.
-    pub fn pairs_within(&self, position: &[Vect], mut reach: impl FnMut(usize, usize) -> Option<f64>) -> Vec<[u32; 2]> {
+    pub fn pairs_within(
+        &self,
+        position: &[Vect],
+        mut reach: impl FnMut(usize, usize) -> Option<f64>,
+    ) -> Vec<[u32; 2]> {
         let mut out = Vec::new();
         for (i, p) in position.iter().enumerate() {
             let ix = (((p.x - self.origin.x) / self.cell) as usize).min(self.nx - 1);

@@ -23,7 +23,9 @@ impl Packing {
     pub fn touching_pairs(&self, gap_tolerance: f64) -> Vec<[u32; 2]> {
         let rmax = self.radius.iter().cloned().fold(0.0, f64::max);
         let grid = CellGrid::build(&self.position, 2.0 * rmax + gap_tolerance);
-        grid.pairs_within(&self.position, |i, j| Some(self.radius[i] + self.radius[j] + gap_tolerance))
+        grid.pairs_within(&self.position, |i, j| {
+            Some(self.radius[i] + self.radius[j] + gap_tolerance)
+        })
     }
 }
 
@@ -47,7 +49,11 @@ pub fn expansive(spec: &ExpansiveSpec) -> Packing {
     let mut radius = Vec::new();
     let mut solid = 0.0;
     while solid < target {
-        let r = if spec.rmax_m > spec.rmin_m { rng.random_range(spec.rmin_m..spec.rmax_m) } else { spec.rmin_m };
+        let r = if spec.rmax_m > spec.rmin_m {
+            rng.random_range(spec.rmin_m..spec.rmax_m)
+        } else {
+            spec.rmin_m
+        };
         solid += dim::particle_volume(r);
         radius.push(r);
     }
@@ -85,7 +91,11 @@ fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
             *r = rf * scale;
         }
         let stale = at_build.is_empty()
-            || packing.position.iter().zip(&at_build).any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin);
+            || packing
+                .position
+                .iter()
+                .zip(&at_build)
+                .any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin);
         if stale || step <= GROW_STEPS && step % 50 == 0 {
             let grid = CellGrid::build(&packing.position, 2.0 * rmax + skin);
             let radius = &packing.radius;
@@ -129,7 +139,10 @@ pub fn hexagonal(width_m: f64, height_m: f64, r: f64) -> Packing {
         let offset = if row % 2 == 1 { r } else { 0.0 };
         let per_row = ((width_m - 2.0 * r - offset) / (2.0 * r)).floor() as usize + 1;
         for c in 0..per_row {
-            packing.position.push(Vect::new(r + offset + 2.0 * r * c as f64, r + row_pitch * row as f64));
+            packing.position.push(Vect::new(
+                r + offset + 2.0 * r * c as f64,
+                r + row_pitch * row as f64,
+            ));
             packing.radius.push(r);
         }
     }

@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::dim::{self, Vect};
-use crate::laws::{BondResponse, BondState};
+use crate::laws::{BondResponse, BondState, SoftBond};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
 
@@ -24,6 +24,10 @@ pub struct SolverSettings {
     /// A free particle moving more than this fraction of the smallest radius
     /// in one step means the integration has blown up.
     pub max_step_fraction_of_radius: f64,
+    /// Steps between energy-balance checks: kinetic energy beyond twice the
+    /// energy ever put in (initial energy + work of the prescribed particles)
+    /// can only come from an unstable integration.
+    pub energy_check_every: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,8 +40,22 @@ pub struct BondEvent {
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepError {
     /// The integration blew up: typically a timestep above the critical one.
-    Unstable { step: u64, particle: usize, step_displacement_m: f64, limit_m: f64 },
-    NonFinite { step: u64, particle: usize },
+    Unstable {
+        step: u64,
+        particle: usize,
+        step_displacement_m: f64,
+        limit_m: f64,
+    },
+    /// Kinetic energy outgrew every source of energy.
+    EnergyGrowth {
+        step: u64,
+        kinetic_j: f64,
+        supplied_j: f64,
+    },
+    NonFinite {
+        step: u64,
+        particle: usize,
+    },
 }
 
 impl std::fmt::Display for StepError {
@@ -47,6 +65,11 @@ impl std::fmt::Display for StepError {
                 f,
                 "numerical instability at step {step}: particle {particle} moved {step_displacement_m:.3e} m in one step \
                  (limit {limit_m:.3e} m); the timestep is probably above the critical timestep"
+            ),
+            StepError::EnergyGrowth { step, kinetic_j, supplied_j } => write!(
+                f,
+                "numerical instability at step {step}: kinetic energy {kinetic_j:.3e} J exceeds twice the \
+                 {supplied_j:.3e} J ever supplied; the timestep is probably above the critical timestep"
             ),
             StepError::NonFinite { step, particle } => {
                 write!(f, "numerical instability at step {step}: particle {particle} has a non-finite position or velocity")
@@ -73,12 +96,18 @@ pub struct Solver {
     min_radius: f64,
     max_radius: f64,
     events: Vec<BondEvent>,
+    /// Initial energy plus work done on the system by the prescribed particles (J).
+    supplied_energy: f64,
 }
 
 impl Solver {
     pub fn new(particles: Particles, bonds: Bonds, settings: SolverSettings) -> Solver {
         let bond_incidence = Incidence::build(particles.len(), &bonds.pair);
-        let min_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let min_radius = particles
+            .radius
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         let max_radius = particles.radius.iter().cloned().fold(0.0, f64::max);
         let mut solver = Solver {
             bond_kicks: vec![Kick::default(); bonds.len()],
@@ -96,10 +125,12 @@ impl Solver {
             min_radius,
             max_radius,
             events: Vec::new(),
+            supplied_energy: 0.0,
         };
         solver.update_neighbours();
         solver.compute_forces(0.0);
         solver.apply_local_damping();
+        solver.supplied_energy = solver.kinetic_energy() + solver.strain_energy();
         solver
     }
 
@@ -119,7 +150,19 @@ impl Solver {
         self.compute_forces(dt);
         self.apply_local_damping();
         self.kick(dt);
+        self.account_external_work(dt);
         self.step += 1;
+        if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0
+        {
+            let kinetic = self.kinetic_energy();
+            if kinetic > 2.0 * self.supplied_energy.max(0.0) + f64::MIN_POSITIVE {
+                return Err(StepError::EnergyGrowth {
+                    step: self.step,
+                    kinetic_j: kinetic,
+                    supplied_j: self.supplied_energy,
+                });
+            }
+        }
         Ok(())
     }
 
@@ -140,7 +183,10 @@ impl Solver {
             if !p.prescribed[i] {
                 let moved = step.norm();
                 if !(moved.is_finite() && p.spin[i].is_finite()) {
-                    return Err(StepError::NonFinite { step: self.step, particle: i });
+                    return Err(StepError::NonFinite {
+                        step: self.step,
+                        particle: i,
+                    });
                 }
                 if moved > limit {
                     return Err(StepError::Unstable {
@@ -155,6 +201,19 @@ impl Solver {
         }
         self.rebuild_due |= rebuild;
         Ok(())
+    }
+
+    /// A prescribed particle is held on its path against the interaction force,
+    /// so whatever holds it does work −F·v.
+    fn account_external_work(&mut self, dt: f64) {
+        let p = &self.particles;
+        let mut work = 0.0;
+        for i in 0..p.len() {
+            if p.prescribed[i] {
+                work -= (p.force[i].dot(&p.velocity[i]) + p.torque[i] * p.spin[i]) * dt;
+            }
+        }
+        self.supplied_energy += work.max(0.0);
     }
 
     fn kick(&mut self, dt: f64) {
@@ -181,7 +240,8 @@ impl Solver {
             incidence.of(i).iter().any(|&e| {
                 let k = (e >> 1) as usize;
                 let pair = bonds.pair[k];
-                (pair[0] as usize == j || pair[1] as usize == j) && !bonds.history[k].state.is_broken()
+                (pair[0] as usize == j || pair[1] as usize == j)
+                    && !bonds.history[k].state.is_broken()
             })
         };
         let pairs = grid.pairs_within(&p.position, |i, j| {
@@ -194,9 +254,15 @@ impl Solver {
             while o < old.pair.len() && old.pair[o] < pair {
                 o += 1;
             }
-            let carried = if o < old.pair.len() && old.pair[o] == pair { old.shear_disp[o] } else { 0.0 };
+            let carried = if o < old.pair.len() && old.pair[o] == pair {
+                old.shear_disp[o]
+            } else {
+                0.0
+            };
             let (i, j) = (pair[0] as usize, pair[1] as usize);
-            contacts.law.push(self.settings.contact.between(p.radius[i], p.radius[j]));
+            contacts
+                .law
+                .push(self.settings.contact.between(p.radius[i], p.radius[j]));
             contacts.pair.push(pair);
             contacts.shear_disp.push(carried);
         }
@@ -218,8 +284,18 @@ impl Solver {
 
     fn bond_law(&mut self, dt: f64) {
         let p = &self.particles;
-        let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
-        let one = |k: usize, kick: &mut Kick, hist: &mut _, resp: &mut BondResponse, change: &mut Option<BondState>| {
+        let Bonds {
+            pair,
+            law,
+            history,
+            response,
+            dashpot,
+        } = &mut self.bonds;
+        let one = |k: usize,
+                   kick: &mut Kick,
+                   hist: &mut _,
+                   resp: &mut BondResponse,
+                   change: &mut Option<BondState>| {
             let [i, j] = pair[k];
             let (i, j) = (i as usize, j as usize);
             let bond = &law[k];
@@ -228,7 +304,13 @@ impl Solver {
             let lever_j = distance - lever_i;
             let relative = p.velocity[j] - p.velocity[i];
             let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
-            *change = bond.update(hist, distance, slip * dt, (p.spin[j] - p.spin[i]) * dt, resp);
+            *change = bond.update(
+                hist,
+                distance,
+                slip * dt,
+                (p.spin[j] - p.spin[i]) * dt,
+                resp,
+            );
             if hist.state.is_broken() {
                 *kick = Kick::default();
                 return;
@@ -241,7 +323,12 @@ impl Solver {
                 torque_j: -lever_j * shear + resp.moment,
             };
         };
-        let work = self.bond_kicks.iter_mut().zip(history.iter_mut()).zip(response.iter_mut()).zip(self.bond_changes.iter_mut());
+        let work = self
+            .bond_kicks
+            .iter_mut()
+            .zip(history.iter_mut())
+            .zip(response.iter_mut())
+            .zip(self.bond_changes.iter_mut());
         if pair.len() < PARALLEL_MIN {
             for (k, (((kick, hist), resp), change)) in work.enumerate() {
                 one(k, kick, hist, resp, change);
@@ -261,15 +348,30 @@ impl Solver {
                 if state.is_broken() {
                     self.rebuild_due = true;
                 }
-                self.events.push(BondEvent { step: self.step, bond: k, state });
+                self.events.push(BondEvent {
+                    step: self.step,
+                    bond: k,
+                    state,
+                });
             }
         }
     }
 
     fn contact_law(&mut self, dt: f64) {
         let p = &self.particles;
-        let Contacts { pair, law, shear_disp, overlap, normal_force, stored_energy } = &mut self.contacts;
-        let one = |k: usize, ((((kick, s), o), f), e): ((((&mut Kick, &mut f64), &mut f64), &mut f64), &mut f64)| {
+        let Contacts {
+            pair,
+            law,
+            shear_disp,
+            overlap,
+            normal_force,
+            stored_energy,
+        } = &mut self.contacts;
+        let one = |k: usize,
+                   ((((kick, s), o), f), e): (
+            (((&mut Kick, &mut f64), &mut f64), &mut f64),
+            &mut f64,
+        )| {
             let [i, j] = pair[k];
             let (i, j) = (i as usize, j as usize);
             let (n, t, distance) = frame(p.position[i], p.position[j]);
@@ -289,8 +391,16 @@ impl Solver {
             };
         };
         if pair.len() < PARALLEL_MIN {
-            let work = self.contact_kicks.iter_mut().zip(shear_disp.iter_mut()).zip(overlap.iter_mut());
-            for (k, item) in work.zip(normal_force.iter_mut()).zip(stored_energy.iter_mut()).enumerate() {
+            let work = self
+                .contact_kicks
+                .iter_mut()
+                .zip(shear_disp.iter_mut())
+                .zip(overlap.iter_mut());
+            for (k, item) in work
+                .zip(normal_force.iter_mut())
+                .zip(stored_energy.iter_mut())
+                .enumerate()
+            {
                 one(k, item);
             }
         } else {
@@ -315,7 +425,10 @@ impl Solver {
         let one = |i: usize, force: &mut Vect, torque: &mut f64| {
             let mut f = Vect::zeros();
             let mut t = 0.0;
-            for (incidence, kicks) in [(bond_incidence, bond_kicks), (contact_incidence, contact_kicks)] {
+            for (incidence, kicks) in [
+                (bond_incidence, bond_kicks),
+                (contact_incidence, contact_kicks),
+            ] {
                 for &e in incidence.of(i) {
                     let kick = &kicks[(e >> 1) as usize];
                     if e & 1 == 1 {
@@ -362,13 +475,22 @@ impl Solver {
         let p = &self.particles;
         (0..p.len())
             .filter(|&i| !p.prescribed[i])
-            .map(|i| 0.5 * (p.mass[i] * p.velocity[i].norm_squared() + p.inertia[i] * p.spin[i] * p.spin[i]))
+            .map(|i| {
+                0.5 * (p.mass[i] * p.velocity[i].norm_squared()
+                    + p.inertia[i] * p.spin[i] * p.spin[i])
+            })
             .sum()
     }
 
     /// Elastic energy stored in bonds and contacts (J).
     pub fn strain_energy(&self) -> f64 {
-        let bonds: f64 = self.bonds.response.iter().map(|r| r.stored_energy).sum();
+        let b = &self.bonds;
+        let bonds: f64 = b
+            .history
+            .iter()
+            .zip(&b.response)
+            .map(|(h, r)| SoftBond::stored_energy(h, r))
+            .sum();
         bonds + self.contacts.stored_energy.iter().sum::<f64>()
     }
 }

@@ -105,7 +105,12 @@ pub struct BondHistory {
 
 impl Default for BondHistory {
     fn default() -> Self {
-        BondHistory { shear_disp: 0.0, rotation: 0.0, max_edge_stretch: 0.0, state: BondState::Intact }
+        BondHistory {
+            shear_disp: 0.0,
+            rotation: 0.0,
+            max_edge_stretch: 0.0,
+            state: BondState::Intact,
+        }
     }
 }
 
@@ -123,8 +128,8 @@ pub struct BondResponse {
     pub edge_stress: f64,
     /// Shear stress τ = |F_s|/A (Pa).
     pub shear_stress: f64,
-    /// Elastic energy currently stored (J).
-    pub stored_energy: f64,
+    /// Normal stretch d − d₀ this step (m), kept for the stored-energy sum.
+    pub stretch: f64,
 }
 
 impl SoftBond {
@@ -143,7 +148,8 @@ impl SoftBond {
         let break_strength = break_fraction * tensile_strength;
         // The strength falls by k_u = k_n/ζ per unit stretch, so it reaches the break
         // level after (σ_t − σ_break)/k_u = ζ·(σ_t − σ_break)/k_n of extra stretch.
-        let break_stretch = onset_stretch + params.softening_factor * (tensile_strength - break_strength) / kn;
+        let break_stretch =
+            onset_stretch + params.softening_factor * (tensile_strength - break_strength) / kn;
         SoftBond {
             rest_length_m: distance,
             kn,
@@ -176,6 +182,14 @@ impl SoftBond {
         self.kn * self.inertia
     }
 
+    /// Elastic energy stored in the bond after `update` produced `response` (J):
+    /// every force is linear in its displacement, secant-damaged or not.
+    pub fn stored_energy(history: &BondHistory, response: &BondResponse) -> f64 {
+        0.5 * (response.normal_force * response.stretch
+            - response.shear_force * history.shear_disp
+            - response.moment * history.rotation)
+    }
+
     /// Softening stiffness k_u = k_n/ζ (Pa/m); infinite for a brittle bond (ζ = 0).
     pub fn softening_stiffness(&self) -> f64 {
         (self.tensile_strength - self.break_strength) / (self.break_stretch - self.onset_stretch)
@@ -197,6 +211,7 @@ impl SoftBond {
     /// displacement of j relative to i at the bond point over the step (m).
     /// `rotation_increment`: (ω_j − ω_i)·Δt (rad).
     /// Returns the new state if the bond changed state this step.
+    #[inline]
     pub fn update(
         &self,
         history: &mut BondHistory,
@@ -249,12 +264,8 @@ impl SoftBond {
             moment,
             edge_stress,
             shear_stress,
-            stored_energy: 0.5
-                * (normal_force * stretch
-                    + shear_force * shear_force / (self.ks * self.area)
-                    + moment * moment / (secant * self.kn * self.inertia)),
+            stretch,
         };
         (history.state != previous).then_some(history.state)
     }
-
 }

@@ -1,0 +1,488 @@
+//! The parameter file: the embedded defaults (`data/teroson_ms9399.toml`),
+//! overlaid by a user file and by `--set KEY=VALUE`, then checked key by key.
+//! Every error names the key and where its value came from.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use native_dem::laws::{BreakRule, SoftBondParams};
+
+pub const DEFAULTS_TOML: &str = include_str!("../data/teroson_ms9399.toml");
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Parameters {
+    pub material: Material,
+    pub solver: SolverConfig,
+    pub packing: PackingConfig,
+    pub ut: UtConfig,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub sb_emod_mpa: f64,
+    pub sb_kratio: f64,
+    pub sb_rmul: f64,
+    pub sb_ref_str_mpa: f64,
+    pub beta: f64,
+    pub sb_fa_deg: f64,
+    pub sb_soft: f64,
+    pub sb_cut: f64,
+    pub sb_break: BreakRule,
+    pub porosity: f64,
+    pub rmin_mm: f64,
+    pub alpha_a: f64,
+    pub density_kg_m3: f64,
+    pub contact_friction: f64,
+}
+
+impl Material {
+    pub fn soft_bond(&self) -> SoftBondParams {
+        SoftBondParams {
+            emod_pa: self.sb_emod_mpa * 1e6,
+            kratio: self.sb_kratio,
+            rmul: self.sb_rmul,
+            ref_strength_pa: self.sb_ref_str_mpa * 1e6,
+            beta: self.beta,
+            friction_angle_rad: self.sb_fa_deg.to_radians(),
+            softening_factor: self.sb_soft,
+            cut: self.sb_cut,
+            break_rule: self.sb_break,
+        }
+    }
+}
+
+/// "auto" or a number.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum AutoOr {
+    Value(f64),
+    Auto(AutoWord),
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "lowercase")]
+pub enum AutoWord {
+    Auto,
+}
+
+impl AutoOr {
+    pub fn value(self) -> Option<f64> {
+        match self {
+            AutoOr::Value(v) => Some(v),
+            AutoOr::Auto(_) => None,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SolverConfig {
+    pub local_damping: f64,
+    pub bond_damping_ratio: f64,
+    pub timestep_safety: f64,
+    pub timestep_s: AutoOr,
+    pub density_scale: AutoOr,
+    pub quasi_static_mach: f64,
+    pub skin_fraction: f64,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum PackingKind {
+    Random,
+    Hexagonal,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PackingConfig {
+    pub kind: PackingKind,
+    pub bond_gap_fraction: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct UtConfig {
+    pub length_mm: f64,
+    pub width_mm: f64,
+    pub grip_layers: u32,
+    pub grip_speed_m_s: f64,
+    pub gauge_length_mm: f64,
+    pub stop_fraction_of_peak: f64,
+    pub max_strain: f64,
+    pub sample_strain: f64,
+}
+
+/// Where a key's value came from, for error messages.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Origin {
+    Default,
+    File { path: PathBuf, line: usize },
+    Override(String),
+}
+
+impl std::fmt::Display for Origin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Origin::Default => write!(f, "the built-in defaults"),
+            Origin::File { path, line } => write!(f, "{}:{}", path.display(), line),
+            Origin::Override(arg) => write!(f, "--set {arg}"),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("cannot read parameter file {path}: {source}")]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("malformed TOML in {path}: {message}")]
+    Syntax { path: PathBuf, message: String },
+    #[error("unknown key `{key}` at {origin}; known keys in [{section}]: {known}")]
+    UnknownKey {
+        key: String,
+        origin: Origin,
+        section: String,
+        known: String,
+    },
+    #[error("bad --set argument `{0}`: expected KEY=VALUE, e.g. --set sb_emod_mpa=2.0")]
+    BadOverride(String),
+    #[error("key `{key}` at {origin}: {message}")]
+    BadValue {
+        key: String,
+        origin: Origin,
+        message: String,
+    },
+    #[error("parameter `{key}` = {value} at {origin} is out of range: {rule}")]
+    OutOfRange {
+        key: String,
+        value: String,
+        origin: Origin,
+        rule: String,
+    },
+}
+
+/// A parameter set with the provenance of each key.
+pub struct Loaded {
+    pub parameters: Parameters,
+    pub origins: BTreeMap<String, Origin>,
+}
+
+impl Loaded {
+    pub fn origin(&self, key: &str) -> Origin {
+        self.origins.get(key).cloned().unwrap_or(Origin::Default)
+    }
+}
+
+pub fn defaults() -> Parameters {
+    toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse")
+}
+
+/// Defaults, then `file`, then each `--set` override, in that order.
+pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigError> {
+    let mut table: toml::Table =
+        toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse");
+    let mut origins = BTreeMap::new();
+    if let Some(path) = file {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.into(),
+            source,
+        })?;
+        let user: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Syntax {
+            path: path.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        for (section, value) in user {
+            let line = line_of(&text, None, &section);
+            let Some(toml::Value::Table(entries)) = value.clone().try_into::<toml::Value>().ok()
+            else {
+                return Err(ConfigError::UnknownKey {
+                    key: section.clone(),
+                    origin: Origin::File {
+                        path: path.into(),
+                        line,
+                    },
+                    section: "top level".into(),
+                    known: known_keys(&table),
+                });
+            };
+            for (key, v) in entries {
+                let line = line_of(&text, Some(&section), &key);
+                let origin = Origin::File {
+                    path: path.into(),
+                    line,
+                };
+                let full = set_key(&mut table, Some(&section), &key, v, &origin)?;
+                origins.insert(full, origin);
+            }
+        }
+    }
+    for arg in overrides {
+        let (key, raw) = arg
+            .split_once('=')
+            .ok_or_else(|| ConfigError::BadOverride(arg.clone()))?;
+        let key = key.trim();
+        let raw = raw.trim();
+        let value = parse_override_value(raw);
+        let origin = Origin::Override(arg.clone());
+        let (section, key) = match key.split_once('.') {
+            Some((s, k)) => (Some(s.to_string()), k.to_string()),
+            None => (section_of(&table, key), key.to_string()),
+        };
+        let full = set_key(&mut table, section.as_deref(), &key, value, &origin)?;
+        origins.insert(full, origin);
+    }
+    let parameters: Parameters =
+        toml::Value::Table(table.clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                let message = e.message().to_string();
+                let key = e.to_string();
+                let key = key.split('`').nth(1).unwrap_or("?").to_string();
+                ConfigError::BadValue {
+                    origin: origins.get(&key).cloned().unwrap_or(Origin::Default),
+                    key,
+                    message,
+                }
+            })?;
+    let loaded = Loaded {
+        parameters,
+        origins,
+    };
+    validate(&loaded)?;
+    Ok(loaded)
+}
+
+/// A bare word such as `one_minus_gamma` is taken as a string.
+fn parse_override_value(raw: &str) -> toml::Value {
+    let doc = format!("v = {raw}");
+    match toml::from_str::<toml::Table>(&doc) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(raw.into())),
+        Err(_) => toml::Value::String(raw.into()),
+    }
+}
+
+fn section_of(table: &toml::Table, key: &str) -> Option<String> {
+    table.iter().find_map(|(s, v)| {
+        v.as_table()
+            .filter(|t| t.contains_key(key))
+            .map(|_| s.clone())
+    })
+}
+
+fn known_keys(table: &toml::Table) -> String {
+    table.keys().cloned().collect::<Vec<_>>().join(", ")
+}
+
+fn set_key(
+    table: &mut toml::Table,
+    section: Option<&str>,
+    key: &str,
+    value: toml::Value,
+    origin: &Origin,
+) -> Result<String, ConfigError> {
+    let sections = known_keys(table);
+    let Some(section) = section else {
+        return Err(ConfigError::UnknownKey {
+            key: key.into(),
+            origin: origin.clone(),
+            section: "any section".into(),
+            known: format!("sections {sections}"),
+        });
+    };
+    let Some(toml::Value::Table(entries)) = table.get_mut(section) else {
+        return Err(ConfigError::UnknownKey {
+            key: section.into(),
+            origin: origin.clone(),
+            section: "top level".into(),
+            known: sections,
+        });
+    };
+    let Some(slot) = entries.get_mut(key) else {
+        let known = entries.keys().cloned().collect::<Vec<_>>().join(", ");
+        return Err(ConfigError::UnknownKey {
+            key: format!("{section}.{key}"),
+            origin: origin.clone(),
+            section: section.into(),
+            known,
+        });
+    };
+    // TOML writes 2 for 2.0; a float key given an integer is still a number.
+    *slot = match (&*slot, value) {
+        (toml::Value::Float(_), toml::Value::Integer(i)) => toml::Value::Float(i as f64),
+        (_, v) => v,
+    };
+    Ok(format!("{section}.{key}"))
+}
+
+/// 1-based line of `key = ...` inside `[section]` of a TOML text (best effort).
+fn line_of(text: &str, section: Option<&str>, key: &str) -> usize {
+    let mut current: Option<String> = None;
+    for (n, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if let Some(name) = t.strip_prefix('[').and_then(|r| r.strip_suffix(']')) {
+            current = Some(name.trim().to_string());
+            if section.is_none() && name.trim() == key {
+                return n + 1;
+            }
+            continue;
+        }
+        let in_section = match section {
+            Some(s) => current.as_deref() == Some(s),
+            None => current.is_none(),
+        };
+        if in_section && t.split('=').next().map(str::trim) == Some(key) {
+            return n + 1;
+        }
+    }
+    0
+}
+
+struct Check<'a> {
+    loaded: &'a Loaded,
+}
+
+impl Check<'_> {
+    fn rule(&self, key: &str, value: f64, ok: bool, rule: &str) -> Result<(), ConfigError> {
+        if ok && value.is_finite() {
+            Ok(())
+        } else {
+            Err(ConfigError::OutOfRange {
+                key: key.into(),
+                value: value.to_string(),
+                origin: self.loaded.origin(key),
+                rule: rule.into(),
+            })
+        }
+    }
+    fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+        self.rule(key, v, v > 0.0, "must be > 0")
+    }
+    fn within(&self, key: &str, v: f64, lo: f64, hi: f64, rule: &str) -> Result<(), ConfigError> {
+        self.rule(key, v, v >= lo && v <= hi, rule)
+    }
+}
+
+pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
+    let c = Check { loaded };
+    let m = &loaded.parameters.material;
+    c.positive("material.sb_emod_mpa", m.sb_emod_mpa)?;
+    c.positive("material.sb_kratio", m.sb_kratio)?;
+    c.positive("material.sb_rmul", m.sb_rmul)?;
+    c.positive("material.sb_ref_str_mpa", m.sb_ref_str_mpa)?;
+    c.positive("material.beta", m.beta)?;
+    c.rule(
+        "material.sb_fa_deg",
+        m.sb_fa_deg,
+        (0.0..90.0).contains(&m.sb_fa_deg),
+        "must be in [0, 90) degrees",
+    )?;
+    c.rule(
+        "material.sb_soft",
+        m.sb_soft,
+        m.sb_soft >= 0.0,
+        "must be ≥ 0 (0 is brittle)",
+    )?;
+    c.within("material.sb_cut", m.sb_cut, 0.0, 1.0, "must be in [0, 1]")?;
+    c.rule(
+        "material.porosity",
+        m.porosity,
+        (0.0..1.0).contains(&m.porosity),
+        "must be in [0, 1)",
+    )?;
+    c.positive("material.rmin_mm", m.rmin_mm)?;
+    c.rule(
+        "material.alpha_a",
+        m.alpha_a,
+        m.alpha_a >= 1.0,
+        "must be ≥ 1 (it is rmax/rmin)",
+    )?;
+    c.positive("material.density_kg_m3", m.density_kg_m3)?;
+    c.rule(
+        "material.contact_friction",
+        m.contact_friction,
+        m.contact_friction >= 0.0,
+        "must be ≥ 0",
+    )?;
+    let s = &loaded.parameters.solver;
+    c.rule(
+        "solver.local_damping",
+        s.local_damping,
+        (0.0..1.0).contains(&s.local_damping),
+        "must be in [0, 1)",
+    )?;
+    c.rule(
+        "solver.bond_damping_ratio",
+        s.bond_damping_ratio,
+        s.bond_damping_ratio >= 0.0,
+        "must be ≥ 0",
+    )?;
+    c.rule(
+        "solver.timestep_safety",
+        s.timestep_safety,
+        s.timestep_safety > 0.0 && s.timestep_safety <= 1.0,
+        "must be in (0, 1]",
+    )?;
+    if let Some(dt) = s.timestep_s.value() {
+        c.positive("solver.timestep_s", dt)?;
+    }
+    if let Some(scale) = s.density_scale.value() {
+        c.rule(
+            "solver.density_scale",
+            scale,
+            scale >= 1.0,
+            "must be ≥ 1 (or \"auto\")",
+        )?;
+    }
+    c.positive("solver.quasi_static_mach", s.quasi_static_mach)?;
+    c.positive("solver.skin_fraction", s.skin_fraction)?;
+    let p = &loaded.parameters.packing;
+    c.rule(
+        "packing.bond_gap_fraction",
+        p.bond_gap_fraction,
+        p.bond_gap_fraction >= 0.0,
+        "must be ≥ 0",
+    )?;
+    let u = &loaded.parameters.ut;
+    c.positive("ut.length_mm", u.length_mm)?;
+    c.positive("ut.width_mm", u.width_mm)?;
+    c.rule(
+        "ut.grip_layers",
+        u.grip_layers as f64,
+        u.grip_layers >= 1,
+        "must be ≥ 1",
+    )?;
+    c.positive("ut.grip_speed_m_s", u.grip_speed_m_s)?;
+    c.rule(
+        "ut.gauge_length_mm",
+        u.gauge_length_mm,
+        u.gauge_length_mm > 0.0 && u.gauge_length_mm < u.length_mm,
+        "must be > 0 and shorter than ut.length_mm",
+    )?;
+    c.within(
+        "ut.stop_fraction_of_peak",
+        u.stop_fraction_of_peak,
+        0.0,
+        1.0,
+        "must be in [0, 1]",
+    )?;
+    c.positive("ut.max_strain", u.max_strain)?;
+    c.positive("ut.sample_strain", u.sample_strain)?;
+    let rmax = m.rmin_mm * m.alpha_a;
+    c.rule(
+        "material.rmin_mm",
+        m.rmin_mm,
+        u.width_mm >= 10.0 * rmax,
+        &format!(
+            "rmin·alpha_a = {rmax} mm leaves fewer than 5 particles across the {} mm specimen",
+            u.width_mm
+        ),
+    )?;
+    Ok(())
+}

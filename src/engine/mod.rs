@@ -1,0 +1,165 @@
+//! The narrow interface between virtual experiments and simulators: an engine
+//! runs a [`Scene`] under a [`Protocol`] and reports to an [`Observer`].
+//! Calibration and diagnosis only ever see this module.
+
+pub mod native;
+
+use serde::{Deserialize, Serialize};
+
+use crate::scene::Scene;
+
+/// Prescribed rigid motion of a group: velocity held fixed, spin held at zero.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroupMotion {
+    pub group: String,
+    pub velocity_m_s: [f64; 2],
+}
+
+/// How to run a scene: identical numbers for every engine.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Protocol {
+    pub timestep_s: f64,
+    /// Mass multiplier (density scaling) for quasi-static runs.
+    pub mass_scale: f64,
+    pub local_damping: f64,
+    pub bond_damping_ratio: f64,
+    /// Neighbour-list skin (m).
+    pub skin_m: f64,
+    pub motions: Vec<GroupMotion>,
+    /// Groups whose total interaction force and mean position each sample reports.
+    pub probes: Vec<String>,
+    pub sample_every_steps: u64,
+    pub frame_every_steps: Option<u64>,
+    pub max_steps: u64,
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct BondCounts {
+    pub intact: usize,
+    pub softening: usize,
+    pub broken_tension: usize,
+    pub broken_shear: usize,
+}
+
+/// What an engine reports every `sample_every_steps`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    pub step: u64,
+    pub time_s: f64,
+    /// Per probe, in [`Protocol::probes`] order: sum of interaction forces (N).
+    pub probe_force_n: Vec<[f64; 2]>,
+    /// Per probe: mean particle position (m).
+    pub probe_position_m: Vec<[f64; 2]>,
+    pub kinetic_energy_j: f64,
+    pub strain_energy_j: f64,
+    pub bonds: BondCounts,
+}
+
+/// Bond state as written to VTK: 0 intact, 1 softening, 2 broken.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BondView {
+    Intact = 0,
+    Softening = 1,
+    Broken = 2,
+}
+
+/// The whole specimen at one instant, for VTK.
+#[derive(Clone, Debug, Default)]
+pub struct Frame {
+    pub step: u64,
+    pub time_s: f64,
+    pub position_m: Vec<[f64; 2]>,
+    pub radius_m: Vec<f64>,
+    pub velocity_m_s: Vec<[f64; 2]>,
+    pub force_n: Vec<[f64; 2]>,
+    /// Fraction of each particle's bonds that are broken.
+    pub damage: Vec<f64>,
+    /// [`Scene::group_codes`] of each particle.
+    pub group: Vec<i32>,
+    pub bond_pair: Vec<[u32; 2]>,
+    pub bond_state: Vec<u8>,
+    /// Edge normal stress, tension positive (Pa).
+    pub bond_normal_stress_pa: Vec<f64>,
+}
+
+pub enum Control {
+    Continue,
+    Stop,
+}
+
+/// `Send` because an engine may drive the run from one of its worker threads.
+pub trait Observer: Send {
+    fn sample(&mut self, sample: &Sample) -> Control;
+    /// Called when a frame is due; an error aborts the run.
+    fn frame(&mut self, _frame: &Frame) -> anyhow::Result<()> {
+        Ok(())
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RunSummary {
+    pub steps: u64,
+    pub simulated_time_s: f64,
+    pub first_softening_step: Option<u64>,
+    pub first_break_step: Option<u64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum EngineError {
+    #[error("{engine} engine: {message}")]
+    Unstable { engine: String, message: String },
+    #[error("{engine} engine: {message}")]
+    Failed { engine: String, message: String },
+    #[error("observer: {0}")]
+    Observer(anyhow::Error),
+}
+
+pub trait Engine {
+    fn name(&self) -> &'static str;
+    fn run(
+        &mut self,
+        scene: &Scene,
+        protocol: &Protocol,
+        observer: &mut dyn Observer,
+    ) -> Result<RunSummary, EngineError>;
+}
+
+pub struct EngineOptions {
+    pub threads: Option<usize>,
+}
+
+type Factory = fn(&EngineOptions) -> anyhow::Result<Box<dyn Engine>>;
+
+/// Engines by name, as `--engine NAME` selects them. A new engine is one file plus one line here.
+const REGISTRY: &[(&str, Factory)] = &[("native", native::create)];
+
+/// Engines that exist in the design but need a feature build, with the hint to give.
+const NOT_BUILT: &[(&str, &str)] = &[
+    (
+        "lammps",
+        "the LAMMPS engine is not in this build. Install Debian's LAMMPS (`apt-get install liblammps-dev lammps \
+         libclang-dev libfmt-dev openmpi-bin libopenmpi-dev`) and build with `cargo build --release --features lammps`",
+    ),
+    (
+        "liggghts",
+        "the LIGGGHTS engine is not in this build. Install Debian's LIGGGHTS (`apt-get install liggghts \
+         libliggghts-dev`) and build with `cargo build --release --features liggghts`",
+    ),
+];
+
+pub fn names() -> Vec<&'static str> {
+    REGISTRY.iter().map(|(n, _)| *n).collect()
+}
+
+pub fn create(name: &str, options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
+    if let Some((_, factory)) = REGISTRY.iter().find(|(n, _)| *n == name) {
+        return factory(options);
+    }
+    if let Some((_, hint)) = NOT_BUILT.iter().find(|(n, _)| *n == name) {
+        anyhow::bail!("--engine {name}: {hint}");
+    }
+    anyhow::bail!(
+        "--engine {name}: unknown engine; available: {}",
+        names().join(", ")
+    )
+}

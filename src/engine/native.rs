@@ -1,0 +1,227 @@
+//! The built-in engine: hands the scene to `native_dem` unchanged.
+
+use native_dem::dim::{self, Vect};
+use native_dem::laws::{BondHistory, BondResponse, BondState, SoftBond};
+use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
+
+use super::{
+    BondCounts, Control, Engine, EngineError, EngineOptions, Frame, Observer, Protocol, RunSummary,
+    Sample,
+};
+use crate::scene::Scene;
+
+pub struct NativeEngine {
+    pool: rayon::ThreadPool,
+}
+
+pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(n) = options.threads {
+        builder = builder.num_threads(n);
+    }
+    Ok(Box::new(NativeEngine {
+        pool: builder.build()?,
+    }))
+}
+
+/// Moving a whole radius in one step defeats contact detection: treat it as a blow-up.
+const BLOW_UP_FRACTION_OF_RADIUS: f64 = 1.0;
+const ENERGY_CHECK_EVERY_STEPS: u64 = 50;
+
+pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, EngineError> {
+    let failed = |message: String| EngineError::Failed {
+        engine: "native".into(),
+        message,
+    };
+    let mut particles = Particles::default();
+    for p in &scene.particles {
+        let mass = dim::particle_mass(p.density_kg_m3, p.radius_m) * protocol.mass_scale;
+        particles.push(
+            Vect::new(p.position_m[0], p.position_m[1]),
+            p.radius_m,
+            mass,
+        );
+    }
+    let mut bonds = Bonds::default();
+    for b in &scene.bonds {
+        let (i, j) = (b.i as usize, b.j as usize);
+        let params = scene
+            .bond_materials
+            .get(b.material as usize)
+            .ok_or_else(|| {
+                failed(format!(
+                    "bond {}-{} refers to missing bond material {}",
+                    b.i, b.j, b.material
+                ))
+            })?;
+        let distance = (particles.position[j] - particles.position[i]).norm();
+        let law = SoftBond::new(params, particles.radius[i], particles.radius[j], distance);
+        let reduced_mass =
+            particles.mass[i] * particles.mass[j] / (particles.mass[i] + particles.mass[j]);
+        bonds.pair.push([b.i, b.j]);
+        bonds.dashpot.push(
+            2.0 * protocol.bond_damping_ratio * (reduced_mass * law.normal_stiffness()).sqrt(),
+        );
+        bonds.law.push(law);
+        bonds.history.push(BondHistory::default());
+        bonds.response.push(BondResponse::default());
+    }
+    for motion in &protocol.motions {
+        for &i in scene.group(&motion.group) {
+            particles.prescribed[i as usize] = true;
+            particles.velocity[i as usize] =
+                Vect::new(motion.velocity_m_s[0], motion.velocity_m_s[1]);
+        }
+    }
+    let contact = scene
+        .contact
+        .ok_or_else(|| failed("the scene has no contact material".into()))?;
+    let settings = SolverSettings {
+        timestep_s: protocol.timestep_s,
+        local_damping: protocol.local_damping,
+        skin_m: protocol.skin_m,
+        contact: ContactModel {
+            bond: contact.stiffness_from,
+            friction: contact.friction,
+        },
+        max_step_fraction_of_radius: BLOW_UP_FRACTION_OF_RADIUS,
+        energy_check_every: ENERGY_CHECK_EVERY_STEPS,
+    };
+    Ok(Solver::new(particles, bonds, settings))
+}
+
+fn sample_of(solver: &Solver, scene: &Scene, protocol: &Protocol, time_s: f64) -> Sample {
+    let p = &solver.particles;
+    let mut probe_force_n = Vec::with_capacity(protocol.probes.len());
+    let mut probe_position_m = Vec::with_capacity(protocol.probes.len());
+    for name in &protocol.probes {
+        let members = scene.group(name);
+        let mut f = Vect::zeros();
+        let mut x = Vect::zeros();
+        for &i in members {
+            f += p.force[i as usize];
+            x += p.position[i as usize];
+        }
+        x /= members.len().max(1) as f64;
+        probe_force_n.push([f.x, f.y]);
+        probe_position_m.push([x.x, x.y]);
+    }
+    let mut bonds = BondCounts::default();
+    for h in &solver.bonds.history {
+        match h.state {
+            BondState::Intact => bonds.intact += 1,
+            BondState::Softening => bonds.softening += 1,
+            BondState::BrokenTension => bonds.broken_tension += 1,
+            BondState::BrokenShear => bonds.broken_shear += 1,
+        }
+    }
+    Sample {
+        step: solver.step_count(),
+        time_s,
+        probe_force_n,
+        probe_position_m,
+        kinetic_energy_j: solver.kinetic_energy(),
+        strain_energy_j: solver.strain_energy(),
+        bonds,
+    }
+}
+
+pub fn frame_of(solver: &Solver, scene: &Scene, time_s: f64) -> Frame {
+    let p = &solver.particles;
+    let b = &solver.bonds;
+    let mut bonded = vec![0u32; p.len()];
+    let mut broken = vec![0u32; p.len()];
+    for (pair, h) in b.pair.iter().zip(&b.history) {
+        for &a in pair {
+            bonded[a as usize] += 1;
+            broken[a as usize] += h.state.is_broken() as u32;
+        }
+    }
+    Frame {
+        step: solver.step_count(),
+        time_s,
+        position_m: p.position.iter().map(|v| [v.x, v.y]).collect(),
+        radius_m: p.radius.clone(),
+        velocity_m_s: p.velocity.iter().map(|v| [v.x, v.y]).collect(),
+        force_n: p.force.iter().map(|v| [v.x, v.y]).collect(),
+        group: scene.group_codes(),
+        damage: bonded
+            .iter()
+            .zip(&broken)
+            .map(|(&n, &k)| if n == 0 { 0.0 } else { k as f64 / n as f64 })
+            .collect(),
+        bond_pair: b.pair.clone(),
+        bond_state: b
+            .history
+            .iter()
+            .map(|h| match h.state {
+                BondState::Intact => 0,
+                BondState::Softening => 1,
+                _ => 2,
+            })
+            .collect(),
+        bond_normal_stress_pa: b.response.iter().map(|r| r.edge_stress).collect(),
+    }
+}
+
+impl Engine for NativeEngine {
+    fn name(&self) -> &'static str {
+        "native"
+    }
+
+    fn run(
+        &mut self,
+        scene: &Scene,
+        protocol: &Protocol,
+        observer: &mut dyn Observer,
+    ) -> Result<RunSummary, EngineError> {
+        // The whole loop runs on a pool thread: a caller outside the pool would
+        // pay two context switches per parallel stage.
+        self.pool.install(|| {
+            let mut solver = build_solver(scene, protocol)?;
+            let mut summary = RunSummary {
+                steps: 0,
+                simulated_time_s: 0.0,
+                first_softening_step: None,
+                first_break_step: None,
+            };
+            if protocol.frame_every_steps.is_some() {
+                observer
+                    .frame(&frame_of(&solver, scene, 0.0))
+                    .map_err(EngineError::Observer)?;
+            }
+            let sample_every = protocol.sample_every_steps.max(1);
+            for step in 1..=protocol.max_steps {
+                solver.step().map_err(|e| EngineError::Unstable {
+                    engine: "native".into(),
+                    message: e.to_string(),
+                })?;
+                let time_s = step as f64 * protocol.timestep_s;
+                if let Some(every) = protocol.frame_every_steps {
+                    if step % every.max(1) == 0 {
+                        observer
+                            .frame(&frame_of(&solver, scene, time_s))
+                            .map_err(EngineError::Observer)?;
+                    }
+                }
+                if step % sample_every == 0 {
+                    for event in solver.take_events() {
+                        let first = match event.state {
+                            BondState::Softening => &mut summary.first_softening_step,
+                            _ => &mut summary.first_break_step,
+                        };
+                        first.get_or_insert(event.step);
+                    }
+                    summary.steps = step;
+                    summary.simulated_time_s = time_s;
+                    if let Control::Stop =
+                        observer.sample(&sample_of(&solver, scene, protocol, time_s))
+                    {
+                        break;
+                    }
+                }
+            }
+            Ok(summary)
+        })
+    }
+}

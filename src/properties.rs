@@ -1,0 +1,67 @@
+//! Bulk properties read off an engineering stress–strain curve (paper §3.1).
+
+use serde::Serialize;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct BulkProperties {
+    /// f_t: the peak engineering stress (MPa).
+    pub tensile_strength_mpa: f64,
+    /// ε_p: the engineering strain at f_t.
+    pub peak_strain: f64,
+    /// E_s: σ(ε = 0.1)/0.1 (MPa); `None` if the curve never reached ε = 0.1 before the peak.
+    pub secant_modulus_mpa: Option<f64>,
+    /// Slope of the curve through the origin over ε ≤ 0.02 (MPa).
+    pub initial_modulus_mpa: Option<f64>,
+    /// ∫σ dε over the whole curve (MJ/m³).
+    pub energy_to_failure_mj_m3: f64,
+}
+
+pub const SECANT_STRAIN: f64 = 0.1;
+const INITIAL_STRAIN: f64 = 0.02;
+
+pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
+    let (peak_index, &peak) = stress_mpa
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))?;
+    let secant = interpolate_first_crossing(
+        &strain[..=peak_index],
+        &stress_mpa[..=peak_index],
+        SECANT_STRAIN,
+    )
+    .map(|s| s / SECANT_STRAIN);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (&e, &s) in strain.iter().zip(stress_mpa).take(peak_index + 1) {
+        if e > INITIAL_STRAIN {
+            break;
+        }
+        sxy += e * s;
+        sxx += e * e;
+    }
+    let energy = strain
+        .windows(2)
+        .zip(stress_mpa.windows(2))
+        .map(|(e, s)| 0.5 * (s[0] + s[1]) * (e[1] - e[0]))
+        .sum();
+    Some(BulkProperties {
+        tensile_strength_mpa: peak,
+        peak_strain: strain[peak_index],
+        secant_modulus_mpa: secant,
+        initial_modulus_mpa: (sxx > 0.0).then(|| sxy / sxx),
+        energy_to_failure_mj_m3: energy,
+    })
+}
+
+/// y at the first point where x reaches `x0`, linearly interpolated.
+pub fn interpolate_first_crossing(x: &[f64], y: &[f64], x0: f64) -> Option<f64> {
+    if x.first().is_some_and(|&x_first| x_first >= x0) {
+        return Some(y[0] * x0 / x[0]);
+    }
+    x.windows(2)
+        .zip(y.windows(2))
+        .find(|(xw, _)| xw[0] < x0 && xw[1] >= x0)
+        .map(|(xw, yw)| {
+            let t = (x0 - xw[0]) / (xw[1] - xw[0]);
+            yw[0] + t * (yw[1] - yw[0])
+        })
+}

@@ -1,0 +1,108 @@
+//! Virtual experiments, one file each, registered by name (`--test NAME`).
+//! A test builds its scene, chooses the protocol, watches the engine's
+//! samples and turns them into a curve and properties. It never does I/O.
+
+pub mod ut;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::config::Parameters;
+use crate::engine::{Engine, EngineError, Frame, RunSummary};
+use crate::timestep::Stepping;
+
+/// Columns of a measured curve; headers carry their unit.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Curve {
+    pub headers: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Curve {
+    pub fn column(&self, header: &str) -> Option<Vec<f64>> {
+        let k = self.headers.iter().position(|h| h == header)?;
+        Some(self.rows.iter().map(|r| r[k]).collect())
+    }
+}
+
+/// Kinetic over strain energy: a run is quasi-static when it stays small.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct QuasiStatic {
+    pub max_kinetic_to_strain_energy_pre_peak: f64,
+    pub mean_kinetic_to_strain_energy: f64,
+    pub mass_scale: f64,
+    pub loading_mach: f64,
+}
+
+/// Which two columns a plot of the test shows.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlotSpec {
+    pub title: String,
+    pub series: Vec<(String, String)>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct TestOutcome {
+    pub test: &'static str,
+    /// Property name (with unit suffix) → value; `None` when the run did not reach it.
+    pub properties: BTreeMap<String, Option<f64>>,
+    pub curve: Curve,
+    pub quasi_static: QuasiStatic,
+    pub stepping: Stepping,
+    pub particles: usize,
+    pub bonds: usize,
+    pub run: RunSummary,
+    #[serde(skip)]
+    pub plot: PlotSpec,
+}
+
+pub struct Progress {
+    pub fraction: f64,
+    pub message: String,
+}
+
+pub struct TestContext<'a> {
+    pub parameters: &'a Parameters,
+    pub seed: u64,
+    /// Number of VTK frames wanted over the run, if any.
+    pub frames: Option<u32>,
+    pub on_frame: &'a mut (dyn FnMut(&Frame) -> anyhow::Result<()> + Send),
+    pub on_progress: &'a (dyn Fn(Progress) + Sync),
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum TestError {
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error("{0}")]
+    Setup(String),
+}
+
+pub trait VirtualTest {
+    fn name(&self) -> &'static str;
+    fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext)
+        -> Result<TestOutcome, TestError>;
+}
+
+type Factory = fn() -> Box<dyn VirtualTest>;
+
+/// Tests by name. A new test is one file plus one line here.
+const REGISTRY: &[(&str, Factory)] = &[("ut", ut::create)];
+
+pub fn names() -> Vec<&'static str> {
+    REGISTRY.iter().map(|(n, _)| *n).collect()
+}
+
+pub fn create(name: &str) -> anyhow::Result<Box<dyn VirtualTest>> {
+    REGISTRY
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map(|(_, f)| f())
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "--test {name}: unknown virtual test; available: {}",
+                names().join(", ")
+            )
+        })
+}

@@ -1,0 +1,343 @@
+//! Uniaxial tension of the bulk adhesive (paper §3.1, Fig. 5): a 20 mm × 5 mm
+//! bonded packing, the outer particle layers at each end gripped and pulled
+//! apart at constant speed, strain read by an extensometer over the centre.
+
+use std::collections::BTreeMap;
+
+use native_dem::dim;
+
+use super::{
+    Curve, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest,
+};
+use crate::config::Parameters;
+use crate::engine::{Control, Engine, GroupMotion, Observer, Protocol, Sample};
+use crate::properties;
+use crate::scene::Scene;
+use crate::specimen;
+use crate::timestep::{self, Stepping};
+
+pub struct UniaxialTension;
+
+pub fn create() -> Box<dyn VirtualTest> {
+    Box::new(UniaxialTension)
+}
+
+pub const GRIP_LEFT: &str = "grip_left";
+pub const GRIP_RIGHT: &str = "grip_right";
+pub const GAUGE_LEFT: &str = "gauge_left";
+pub const GAUGE_RIGHT: &str = "gauge_right";
+pub const EDGE_TOP: &str = "edge_top";
+pub const EDGE_BOTTOM: &str = "edge_bottom";
+
+/// The UT specimen with its grips, extensometer points and edge markers.
+pub fn build_scene(parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
+    let ut = &parameters.ut;
+    let m = &parameters.material;
+    let (length, width) = (ut.length_mm * 1e-3, ut.width_mm * 1e-3);
+    let mut scene = specimen::bonded_block(m, &parameters.packing, length, width, seed);
+    if scene.particles.is_empty() || scene.bonds.is_empty() {
+        return Err(TestError::Setup(
+            "the UT packing produced no bonded particles".into(),
+        ));
+    }
+    let dmax = 2.0 * m.rmin_mm * 1e-3 * m.alpha_a;
+    let rmean = scene.mean_radius_m();
+    let (xmin, xmax) = extent(&scene, 0);
+    let (ymin, ymax) = extent(&scene, 1);
+    let grip = ut.grip_layers as f64 * dmax;
+    let centre = 0.5 * (xmin + xmax);
+    let gauge = 0.5 * ut.gauge_length_mm * 1e-3;
+    let groups = [
+        (
+            GRIP_LEFT,
+            specimen::select(&scene, |p| p.position_m[0] < xmin + grip),
+        ),
+        (
+            GRIP_RIGHT,
+            specimen::select(&scene, |p| p.position_m[0] > xmax - grip),
+        ),
+        (
+            GAUGE_LEFT,
+            specimen::select(&scene, |p| {
+                (p.position_m[0] - (centre - gauge)).abs() < rmean
+            }),
+        ),
+        (
+            GAUGE_RIGHT,
+            specimen::select(&scene, |p| {
+                (p.position_m[0] - (centre + gauge)).abs() < rmean
+            }),
+        ),
+        (
+            EDGE_TOP,
+            specimen::select(&scene, |p| {
+                p.position_m[1] > ymax - dmax && (p.position_m[0] - centre).abs() < gauge
+            }),
+        ),
+        (
+            EDGE_BOTTOM,
+            specimen::select(&scene, |p| {
+                p.position_m[1] < ymin + dmax && (p.position_m[0] - centre).abs() < gauge
+            }),
+        ),
+    ];
+    for (name, members) in groups {
+        if members.is_empty() {
+            return Err(TestError::Setup(format!(
+                "UT group `{name}` is empty: the specimen is too coarse"
+            )));
+        }
+        scene.groups.insert(name.to_string(), members);
+    }
+    Ok(scene)
+}
+
+fn extent(scene: &Scene, axis: usize) -> (f64, f64) {
+    scene
+        .particles
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            (
+                lo.min(p.position_m[axis] - p.radius_m),
+                hi.max(p.position_m[axis] + p.radius_m),
+            )
+        })
+}
+
+pub fn protocol(
+    parameters: &Parameters,
+    scene: &Scene,
+    stepping: &Stepping,
+    frames: Option<u32>,
+) -> Protocol {
+    let ut = &parameters.ut;
+    let length = ut.length_mm * 1e-3;
+    let speed = ut.grip_speed_m_s;
+    let strain_rate = speed / length;
+    let steps_per_strain = 1.0 / (strain_rate * stepping.timestep_s);
+    // The grips' strain exceeds the gauge's once the specimen necks; allow headroom.
+    let max_steps = (1.5 * ut.max_strain * steps_per_strain).ceil() as u64;
+    Protocol {
+        timestep_s: stepping.timestep_s,
+        mass_scale: stepping.mass_scale,
+        local_damping: parameters.solver.local_damping,
+        bond_damping_ratio: parameters.solver.bond_damping_ratio,
+        skin_m: parameters.solver.skin_fraction * scene.min_radius_m(),
+        motions: vec![
+            GroupMotion {
+                group: GRIP_LEFT.into(),
+                velocity_m_s: [-0.5 * speed, 0.0],
+            },
+            GroupMotion {
+                group: GRIP_RIGHT.into(),
+                velocity_m_s: [0.5 * speed, 0.0],
+            },
+        ],
+        probes: [
+            GRIP_LEFT,
+            GRIP_RIGHT,
+            GAUGE_LEFT,
+            GAUGE_RIGHT,
+            EDGE_TOP,
+            EDGE_BOTTOM,
+        ]
+        .map(String::from)
+        .to_vec(),
+        sample_every_steps: ((ut.sample_strain * steps_per_strain).round() as u64).max(1),
+        frame_every_steps: frames
+            .map(|n| ((ut.max_strain * steps_per_strain / n.max(1) as f64).round() as u64).max(1)),
+        max_steps,
+    }
+}
+
+pub const CURVE_HEADERS: [&str; 10] = [
+    "time_s",
+    "grip_displacement_mm",
+    "eng_strain",
+    "eng_stress_mpa",
+    "true_strain",
+    "true_stress_mpa",
+    "kinetic_energy_j",
+    "strain_energy_j",
+    "bonds_softening",
+    "bonds_broken",
+];
+
+/// Turns engine samples into the stress–strain curve and decides when the specimen has failed.
+struct Extensometer {
+    area_m2: f64,
+    initial: Option<(f64, f64, f64)>,
+    stop_fraction: f64,
+    max_strain: f64,
+    rows: Vec<Vec<f64>>,
+    peak_stress: f64,
+    peak_strain: f64,
+    energy_ratio_max_pre_peak: f64,
+    energy_ratio_sum: f64,
+    energy_ratio_count: usize,
+    progress: Vec<(f64, String)>,
+}
+
+impl Observer for Extensometer {
+    fn sample(&mut self, s: &Sample) -> Control {
+        let [left, right, gauge_l, gauge_r, top, bottom] =
+            [0, 1, 2, 3, 4, 5].map(|k| (s.probe_force_n[k], s.probe_position_m[k]));
+        let (l0, w0, x0) = *self.initial.get_or_insert((
+            gauge_r.1[0] - gauge_l.1[0],
+            top.1[1] - bottom.1[1],
+            right.1[0] - left.1[0],
+        ));
+        let tension_n = 0.5 * (left.0[0] - right.0[0]);
+        let stress_mpa = tension_n / self.area_m2 * 1e-6;
+        let strain = (gauge_r.1[0] - gauge_l.1[0]) / l0 - 1.0;
+        let width_ratio = (top.1[1] - bottom.1[1]) / w0;
+        let grip_mm = (right.1[0] - left.1[0] - x0) * 1e3;
+        if stress_mpa > self.peak_stress {
+            self.peak_stress = stress_mpa;
+            self.peak_strain = strain;
+        }
+        if s.strain_energy_j > 0.0 {
+            let ratio = s.kinetic_energy_j / s.strain_energy_j;
+            if strain <= self.peak_strain {
+                self.energy_ratio_max_pre_peak = self.energy_ratio_max_pre_peak.max(ratio);
+            }
+            self.energy_ratio_sum += ratio;
+            self.energy_ratio_count += 1;
+        }
+        self.rows.push(vec![
+            s.time_s,
+            grip_mm,
+            strain,
+            stress_mpa,
+            (1.0 + strain).max(f64::MIN_POSITIVE).ln(),
+            stress_mpa / width_ratio,
+            s.kinetic_energy_j,
+            s.strain_energy_j,
+            s.bonds.softening as f64,
+            (s.bonds.broken_tension + s.bonds.broken_shear) as f64,
+        ]);
+        self.progress.push((
+            strain.max(grip_mm * 1e-3 / x0) / self.max_strain,
+            format!(
+                "strain {strain:.3}, stress {stress_mpa:.3} MPa, peak {:.3} MPa",
+                self.peak_stress
+            ),
+        ));
+        let failed = self.peak_stress > 0.0
+            && strain > self.peak_strain
+            && stress_mpa < self.stop_fraction * self.peak_stress;
+        let grip_strain = grip_mm * 1e-3 / x0;
+        if failed || strain >= self.max_strain || grip_strain >= 1.5 * self.max_strain {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+}
+
+/// Forwards samples to the extensometer and frames/progress to the caller.
+struct Relay<'a, 'b> {
+    inner: Extensometer,
+    ctx: &'a mut TestContext<'b>,
+}
+
+impl Observer for Relay<'_, '_> {
+    fn sample(&mut self, s: &Sample) -> Control {
+        let c = self.inner.sample(s);
+        if let Some((fraction, message)) = self.inner.progress.pop() {
+            (self.ctx.on_progress)(Progress {
+                fraction: fraction.clamp(0.0, 1.0),
+                message,
+            });
+        }
+        c
+    }
+    fn frame(&mut self, frame: &crate::engine::Frame) -> anyhow::Result<()> {
+        (self.ctx.on_frame)(frame)
+    }
+}
+
+impl VirtualTest for UniaxialTension {
+    fn name(&self) -> &'static str {
+        "ut"
+    }
+
+    fn run(
+        &self,
+        engine: &mut dyn Engine,
+        ctx: &mut TestContext,
+    ) -> Result<TestOutcome, TestError> {
+        let parameters = ctx.parameters.clone();
+        let scene = build_scene(&parameters, ctx.seed)?;
+        let stepping = timestep::choose(&scene, &parameters.solver, parameters.ut.grip_speed_m_s);
+        let protocol = protocol(&parameters, &scene, &stepping, ctx.frames);
+        let observer = Extensometer {
+            area_m2: parameters.ut.width_mm * 1e-3 * dim::THICKNESS_M,
+            initial: None,
+            stop_fraction: parameters.ut.stop_fraction_of_peak,
+            max_strain: parameters.ut.max_strain,
+            rows: Vec::new(),
+            peak_stress: 0.0,
+            peak_strain: 0.0,
+            energy_ratio_max_pre_peak: 0.0,
+            energy_ratio_sum: 0.0,
+            energy_ratio_count: 0,
+            progress: Vec::new(),
+        };
+        let mut relay = Relay {
+            inner: observer,
+            ctx,
+        };
+        let run = engine.run(&scene, &protocol, &mut relay)?;
+        let ext = relay.inner;
+        let curve = Curve {
+            headers: CURVE_HEADERS.map(String::from).to_vec(),
+            rows: ext.rows,
+        };
+        let strain = curve.column("eng_strain").unwrap_or_default();
+        let stress = curve.column("eng_stress_mpa").unwrap_or_default();
+        let bulk = properties::bulk(&strain, &stress);
+        let mut props = BTreeMap::new();
+        props.insert(
+            "tensile_strength_mpa".to_string(),
+            bulk.map(|b| b.tensile_strength_mpa),
+        );
+        props.insert("peak_strain".to_string(), bulk.map(|b| b.peak_strain));
+        props.insert(
+            "secant_modulus_mpa".to_string(),
+            bulk.and_then(|b| b.secant_modulus_mpa),
+        );
+        props.insert(
+            "initial_modulus_mpa".to_string(),
+            bulk.and_then(|b| b.initial_modulus_mpa),
+        );
+        props.insert(
+            "energy_to_failure_mj_m3".to_string(),
+            bulk.map(|b| b.energy_to_failure_mj_m3),
+        );
+        let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
+        Ok(TestOutcome {
+            test: "ut",
+            properties: props,
+            curve,
+            quasi_static: QuasiStatic {
+                max_kinetic_to_strain_energy_pre_peak: ext.energy_ratio_max_pre_peak,
+                mean_kinetic_to_strain_energy: ext.energy_ratio_sum
+                    / ext.energy_ratio_count.max(1) as f64,
+                mass_scale: stepping.mass_scale,
+                loading_mach: parameters.ut.grip_speed_m_s / wave,
+            },
+            stepping,
+            particles: scene.particles.len(),
+            bonds: scene.bonds.len(),
+            run,
+            plot: PlotSpec {
+                title: "Uniaxial tension".into(),
+                series: vec![
+                    ("eng_strain".into(), "eng_stress_mpa".into()),
+                    ("true_strain".into(), "true_stress_mpa".into()),
+                ],
+            },
+        })
+    }
+}
