@@ -10,14 +10,14 @@ pub struct BulkProperties {
     pub peak_strain: f64,
     /// E_s: σ(ε = 0.1)/0.1 (MPa); `None` if the curve never reached ε = 0.1 before the peak.
     pub secant_modulus_mpa: Option<f64>,
-    /// Slope of the curve through the origin over ε ≤ 0.02 (MPa).
+    /// Least-squares slope (with intercept, which absorbs the start-up transient) over 0 < ε ≤ 0.05 (MPa).
     pub initial_modulus_mpa: Option<f64>,
     /// ∫σ dε over the whole curve (MJ/m³).
     pub energy_to_failure_mj_m3: f64,
 }
 
 pub const SECANT_STRAIN: f64 = 0.1;
-const INITIAL_STRAIN: f64 = 0.02;
+const INITIAL_STRAIN: f64 = 0.05;
 
 pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
     let (peak_index, &peak) = stress_mpa
@@ -30,14 +30,14 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
         SECANT_STRAIN,
     )
     .map(|s| s / SECANT_STRAIN);
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for (&e, &s) in strain.iter().zip(stress_mpa).take(peak_index + 1) {
-        if e > INITIAL_STRAIN {
-            break;
-        }
-        sxy += e * s;
-        sxx += e * e;
-    }
+    let initial: Vec<(f64, f64)> = strain
+        .iter()
+        .zip(stress_mpa)
+        .take(peak_index + 1)
+        .take_while(|(&e, _)| e <= INITIAL_STRAIN)
+        .filter(|(&e, _)| e > 0.0)
+        .map(|(&e, &s)| (e, s))
+        .collect();
     let energy = strain
         .windows(2)
         .zip(stress_mpa.windows(2))
@@ -47,14 +47,14 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
         tensile_strength_mpa: peak,
         peak_strain: strain[peak_index],
         secant_modulus_mpa: secant,
-        initial_modulus_mpa: (sxx > 0.0).then(|| sxy / sxx),
+        initial_modulus_mpa: least_squares_slope(&initial),
         energy_to_failure_mj_m3: energy,
     })
 }
 
 /// y at the first point where x reaches `x0`, linearly interpolated.
 pub fn interpolate_first_crossing(x: &[f64], y: &[f64], x0: f64) -> Option<f64> {
-    if x.first().is_some_and(|&x_first| x_first >= x0) {
+    if x.first().is_some_and(|&x_first| x_first >= x0 && x_first > 0.0) {
         return Some(y[0] * x0 / x[0]);
     }
     x.windows(2)
@@ -64,4 +64,15 @@ pub fn interpolate_first_crossing(x: &[f64], y: &[f64], x0: f64) -> Option<f64> 
             let t = (x0 - xw[0]) / (xw[1] - xw[0]);
             yw[0] + t * (yw[1] - yw[0])
         })
+}
+
+/// Slope of the least-squares line through `points`; `None` for fewer than three points.
+pub fn least_squares_slope(points: &[(f64, f64)]) -> Option<f64> {
+    if points.len() < 3 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (mx, my) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2)));
+    (sxx > 0.0).then(|| sxy / sxx)
 }

@@ -8,11 +8,25 @@ use serde::{Deserialize, Serialize};
 
 use crate::scene::Scene;
 
-/// Prescribed rigid motion of a group: velocity held fixed, spin held at zero.
+/// Prescribed rigid motion of a group: constant velocity, spin held at zero.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GroupMotion {
     pub group: String,
     pub velocity_m_s: [f64; 2],
+}
+
+/// Initial velocity of the free particles: v = rate ⊙ (x − origin), a homogeneous
+/// stretching field, so that a test starting at full loading speed launches no stress wave.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InitialStretch {
+    pub origin_m: [f64; 2],
+    pub rate_1_s: [f64; 2],
+}
+
+impl InitialStretch {
+    pub fn velocity_at(&self, x: [f64; 2]) -> [f64; 2] {
+        [self.rate_1_s[0] * (x[0] - self.origin_m[0]), self.rate_1_s[1] * (x[1] - self.origin_m[1])]
+    }
 }
 
 /// How to run a scene: identical numbers for every engine.
@@ -26,6 +40,7 @@ pub struct Protocol {
     /// Neighbour-list skin (m).
     pub skin_m: f64,
     pub motions: Vec<GroupMotion>,
+    pub initial_stretch: Option<InitialStretch>,
     /// Groups whose total interaction force and mean position each sample reports.
     pub probes: Vec<String>,
     pub sample_every_steps: u64,

@@ -66,13 +66,18 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         bonds.history.push(BondHistory::default());
         bonds.response.push(BondResponse::default());
     }
+    if let Some(field) = &protocol.initial_stretch {
+        for (i, p) in scene.particles.iter().enumerate() {
+            let v = field.velocity_at(p.position_m);
+            particles.velocity[i] = Vect::new(v[0], v[1]);
+        }
+    }
     for motion in &protocol.motions {
         for &i in scene.group(&motion.group) {
             particles.prescribed[i as usize] = true;
-            particles.velocity[i as usize] =
-                Vect::new(motion.velocity_m_s[0], motion.velocity_m_s[1]);
         }
     }
+    impose_motions(&mut particles, scene, protocol);
     let contact = scene
         .contact
         .ok_or_else(|| failed("the scene has no contact material".into()))?;
@@ -88,6 +93,16 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         energy_check_every: ENERGY_CHECK_EVERY_STEPS,
     };
     Ok(Solver::new(particles, bonds, settings))
+}
+
+/// Prescribed particles move at their group's velocity throughout.
+fn impose_motions(particles: &mut Particles, scene: &Scene, protocol: &Protocol) {
+    for motion in &protocol.motions {
+        let v = Vect::new(motion.velocity_m_s[0], motion.velocity_m_s[1]);
+        for &i in scene.group(&motion.group) {
+            particles.velocity[i as usize] = v;
+        }
+    }
 }
 
 fn sample_of(solver: &Solver, scene: &Scene, protocol: &Protocol, time_s: f64) -> Sample {

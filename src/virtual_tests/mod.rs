@@ -26,7 +26,8 @@ impl Curve {
     }
 }
 
-/// Kinetic over strain energy: a run is quasi-static when it stays small.
+/// Kinetic over strain energy, sampled once the grips are at speed (ε > 0.05):
+/// a run is quasi-static when it stays small.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct QuasiStatic {
     pub max_kinetic_to_strain_energy_pre_peak: f64,

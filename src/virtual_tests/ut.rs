@@ -10,7 +10,7 @@ use super::{
     Curve, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest,
 };
 use crate::config::Parameters;
-use crate::engine::{Control, Engine, GroupMotion, Observer, Protocol, Sample};
+use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample};
 use crate::properties;
 use crate::scene::Scene;
 use crate::specimen;
@@ -92,6 +92,16 @@ pub fn build_scene(parameters: &Parameters, seed: u64) -> Result<Scene, TestErro
     Ok(scene)
 }
 
+fn mean_position(scene: &Scene, group: &str) -> [f64; 2] {
+    let members = scene.group(group);
+    let n = members.len().max(1) as f64;
+    let sum = members.iter().fold([0.0, 0.0], |acc, &i| {
+        let p = scene.particles[i as usize].position_m;
+        [acc[0] + p[0], acc[1] + p[1]]
+    });
+    [sum[0] / n, sum[1] / n]
+}
+
 fn extent(scene: &Scene, axis: usize) -> (f64, f64) {
     scene
         .particles
@@ -117,6 +127,8 @@ pub fn protocol(
     let steps_per_strain = 1.0 / (strain_rate * stepping.timestep_s);
     // The grips' strain exceeds the gauge's once the specimen necks; allow headroom.
     let max_steps = (1.5 * ut.max_strain * steps_per_strain).ceil() as u64;
+    let left_end = mean_position(scene, GRIP_LEFT)[0];
+    let right_end = mean_position(scene, GRIP_RIGHT)[0];
     Protocol {
         timestep_s: stepping.timestep_s,
         mass_scale: stepping.mass_scale,
@@ -133,6 +145,10 @@ pub fn protocol(
                 velocity_m_s: [0.5 * speed, 0.0],
             },
         ],
+        initial_stretch: Some(InitialStretch {
+            origin_m: [0.5 * (left_end + right_end), 0.0],
+            rate_1_s: [speed / (right_end - left_end), 0.0],
+        }),
         probes: [
             GRIP_LEFT,
             GRIP_RIGHT,
@@ -150,13 +166,16 @@ pub fn protocol(
     }
 }
 
-pub const CURVE_HEADERS: [&str; 10] = [
+const QUASI_STATIC_FROM_STRAIN: f64 = 0.05;
+
+pub const CURVE_HEADERS: [&str; 11] = [
     "time_s",
     "grip_displacement_mm",
     "eng_strain",
     "eng_stress_mpa",
     "true_strain",
     "true_stress_mpa",
+    "lateral_strain",
     "kinetic_energy_j",
     "strain_energy_j",
     "bonds_softening",
@@ -166,7 +185,8 @@ pub const CURVE_HEADERS: [&str; 10] = [
 /// Turns engine samples into the stress–strain curve and decides when the specimen has failed.
 struct Extensometer {
     area_m2: f64,
-    initial: Option<(f64, f64, f64)>,
+    /// Gauge length, width and grip distance of the undeformed specimen (m).
+    initial: (f64, f64, f64),
     stop_fraction: f64,
     max_strain: f64,
     rows: Vec<Vec<f64>>,
@@ -182,11 +202,7 @@ impl Observer for Extensometer {
     fn sample(&mut self, s: &Sample) -> Control {
         let [left, right, gauge_l, gauge_r, top, bottom] =
             [0, 1, 2, 3, 4, 5].map(|k| (s.probe_force_n[k], s.probe_position_m[k]));
-        let (l0, w0, x0) = *self.initial.get_or_insert((
-            gauge_r.1[0] - gauge_l.1[0],
-            top.1[1] - bottom.1[1],
-            right.1[0] - left.1[0],
-        ));
+        let (l0, w0, x0) = self.initial;
         let tension_n = 0.5 * (left.0[0] - right.0[0]);
         let stress_mpa = tension_n / self.area_m2 * 1e-6;
         let strain = (gauge_r.1[0] - gauge_l.1[0]) / l0 - 1.0;
@@ -196,7 +212,8 @@ impl Observer for Extensometer {
             self.peak_stress = stress_mpa;
             self.peak_strain = strain;
         }
-        if s.strain_energy_j > 0.0 {
+        // Near ε = 0 the strain energy is still ~0 and the ratio says nothing.
+        if s.strain_energy_j > 0.0 && strain > QUASI_STATIC_FROM_STRAIN {
             let ratio = s.kinetic_energy_j / s.strain_energy_j;
             if strain <= self.peak_strain {
                 self.energy_ratio_max_pre_peak = self.energy_ratio_max_pre_peak.max(ratio);
@@ -211,6 +228,7 @@ impl Observer for Extensometer {
             stress_mpa,
             (1.0 + strain).max(f64::MIN_POSITIVE).ln(),
             stress_mpa / width_ratio,
+            width_ratio - 1.0,
             s.kinetic_energy_j,
             s.strain_energy_j,
             s.bonds.softening as f64,
@@ -273,7 +291,11 @@ impl VirtualTest for UniaxialTension {
         let protocol = protocol(&parameters, &scene, &stepping, ctx.frames);
         let observer = Extensometer {
             area_m2: parameters.ut.width_mm * 1e-3 * dim::THICKNESS_M,
-            initial: None,
+            initial: (
+                mean_position(&scene, GAUGE_RIGHT)[0] - mean_position(&scene, GAUGE_LEFT)[0],
+                mean_position(&scene, EDGE_TOP)[1] - mean_position(&scene, EDGE_BOTTOM)[1],
+                mean_position(&scene, GRIP_RIGHT)[0] - mean_position(&scene, GRIP_LEFT)[0],
+            ),
             stop_fraction: parameters.ut.stop_fraction_of_peak,
             max_strain: parameters.ut.max_strain,
             rows: Vec::new(),
@@ -315,6 +337,12 @@ impl VirtualTest for UniaxialTension {
             "energy_to_failure_mj_m3".to_string(),
             bulk.map(|b| b.energy_to_failure_mj_m3),
         );
+        let lateral = curve.column("lateral_strain").unwrap_or_default();
+        let pre_peak = bulk.map_or(0, |b| strain.iter().position(|&e| e == b.peak_strain).map_or(0, |k| k + 1));
+        let poisson =
+            properties::interpolate_first_crossing(&strain[..pre_peak], &lateral[..pre_peak], properties::SECANT_STRAIN)
+                .map(|l| -l / properties::SECANT_STRAIN);
+        props.insert("poisson_ratio".to_string(), poisson);
         let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
         Ok(TestOutcome {
             test: "ut",
