@@ -199,25 +199,25 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
             message: e.to_string().trim_end().to_string(),
         })?;
         for (section, value) in user {
-            let line = line_of(&text, None, &section);
-            let Some(toml::Value::Table(entries)) = value.clone().try_into::<toml::Value>().ok()
-            else {
+            let section_origin = Origin::File { path: path.into(), line: line_of(&text, None, &section) };
+            let toml::Value::Table(entries) = value else {
                 return Err(ConfigError::UnknownKey {
-                    key: section.clone(),
-                    origin: Origin::File {
-                        path: path.into(),
-                        line,
-                    },
+                    key: section,
+                    origin: section_origin,
                     section: "top level".into(),
-                    known: known_keys(&table),
+                    known: format!("sections {}", known_keys(&table)),
                 });
             };
+            if !table.contains_key(&section) {
+                return Err(ConfigError::UnknownKey {
+                    key: section,
+                    origin: section_origin,
+                    section: "top level".into(),
+                    known: format!("sections {}", known_keys(&table)),
+                });
+            }
             for (key, v) in entries {
-                let line = line_of(&text, Some(&section), &key);
-                let origin = Origin::File {
-                    path: path.into(),
-                    line,
-                };
+                let origin = Origin::File { path: path.into(), line: line_of(&text, Some(&section), &key) };
                 let full = set_key(&mut table, Some(&section), &key, v, &origin)?;
                 origins.insert(full, origin);
             }
@@ -289,11 +289,15 @@ fn set_key(
 ) -> Result<String, ConfigError> {
     let sections = known_keys(table);
     let Some(section) = section else {
+        let all: Vec<String> = table
+            .iter()
+            .flat_map(|(s, v)| v.as_table().into_iter().flat_map(move |t| t.keys().map(move |k| format!("{s}.{k}"))))
+            .collect();
         return Err(ConfigError::UnknownKey {
             key: key.into(),
             origin: origin.clone(),
             section: "any section".into(),
-            known: format!("sections {sections}"),
+            known: all.join(", "),
         });
     };
     let Some(toml::Value::Table(entries)) = table.get_mut(section) else {

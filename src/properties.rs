@@ -54,7 +54,9 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
 
 /// y at the first point where x reaches `x0`, linearly interpolated.
 pub fn interpolate_first_crossing(x: &[f64], y: &[f64], x0: f64) -> Option<f64> {
-    if x.first().is_some_and(|&x_first| x_first >= x0 && x_first > 0.0) {
+    if x.first()
+        .is_some_and(|&x_first| x_first >= x0 && x_first > 0.0)
+    {
         return Some(y[0] * x0 / x[0]);
     }
     x.windows(2)
@@ -72,7 +74,11 @@ pub fn least_squares_slope(points: &[(f64, f64)]) -> Option<f64> {
         return None;
     }
     let n = points.len() as f64;
-    let (mx, my) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
-    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2)));
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| {
+        (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
+    });
     (sxx > 0.0).then(|| sxy / sxx)
 }

@@ -3,32 +3,41 @@
 
 use crate::dim::Vect;
 
+/// A dense cell grid over the bulk of the particles. Its box spans the 1st to
+/// 99th percentile of positions, and particles outside it are clamped onto
+/// its border cells: clamping never separates two nearby particles by more
+/// than one cell, so no pair is missed, and a fragment flying far from the
+/// specimen cannot inflate the grid.
 pub struct CellGrid {
     origin: Vect,
     cell: f64,
     nx: usize,
     ny: usize,
-    /// Particles sorted by cell, and where each cell's run starts (counting sort).
     start: Vec<u32>,
     members: Vec<u32>,
 }
 
+fn percentile_range(values: &mut [f64]) -> (f64, f64) {
+    let n = values.len();
+    let lo_k = n / 100;
+    let hi_k = n - 1 - n / 100;
+    let lo = *values.select_nth_unstable_by(lo_k, f64::total_cmp).1;
+    let hi = *values.select_nth_unstable_by(hi_k, f64::total_cmp).1;
+    (lo, hi)
+}
+
 impl CellGrid {
     pub fn build(position: &[Vect], cell: f64) -> CellGrid {
-        let mut lo = Vect::repeat(f64::INFINITY);
-        let mut hi = Vect::repeat(f64::NEG_INFINITY);
-        for p in position {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
+        let (mut origin, mut nx, mut ny) = (Vect::zeros(), 1, 1);
+        if !position.is_empty() {
+            let (x0, x1) = percentile_range(&mut position.iter().map(|p| p.x).collect::<Vec<_>>());
+            let (y0, y1) = percentile_range(&mut position.iter().map(|p| p.y).collect::<Vec<_>>());
+            origin = Vect::new(x0 - cell, y0 - cell);
+            nx = ((x1 - x0) / cell) as usize + 3;
+            ny = ((y1 - y0) / cell) as usize + 3;
         }
-        if position.is_empty() {
-            lo = Vect::zeros();
-            hi = Vect::zeros();
-        }
-        let nx = (((hi.x - lo.x) / cell).floor() as usize + 1).max(1);
-        let ny = (((hi.y - lo.y) / cell).floor() as usize + 1).max(1);
         let mut grid = CellGrid {
-            origin: lo,
+            origin,
             cell,
             nx,
             ny,
@@ -50,22 +59,42 @@ impl CellGrid {
         grid
     }
 
+    #[inline]
+    fn coords(&self, p: Vect) -> (usize, usize) {
+        let fx = ((p.x - self.origin.x) / self.cell).clamp(0.0, (self.nx - 1) as f64);
+        let fy = ((p.y - self.origin.y) / self.cell).clamp(0.0, (self.ny - 1) as f64);
+        (fx as usize, fy as usize)
+    }
+
     fn cell_of(&self, p: Vect) -> usize {
-        let ix = (((p.x - self.origin.x) / self.cell) as usize).min(self.nx - 1);
-        let iy = (((p.y - self.origin.y) / self.cell) as usize).min(self.ny - 1);
+        let (ix, iy) = self.coords(p);
         iy * self.nx + ix
     }
 
-    /// Every pair (i < j) whose centres are within `reach(i, j)`, sorted.
+    /// Particles filed in the 3×3 cells around `p` (as positioned when the grid was built).
+    pub fn near(&self, p: Vect) -> impl Iterator<Item = usize> + '_ {
+        let (ix, iy) = self.coords(p);
+        let (y0, y1) = (iy.saturating_sub(1), (iy + 1).min(self.ny - 1));
+        let (x0, x1) = (ix.saturating_sub(1), (ix + 1).min(self.nx - 1));
+        (y0..=y1).flat_map(move |cy| {
+            let row = cy * self.nx;
+            self.members[self.start[row + x0] as usize..self.start[row + x1 + 1] as usize]
+                .iter()
+                .map(|&j| j as usize)
+        })
+    }
+
+    /// Every pair (i < j) whose centres are within `reach(i, j)` and that `keep`s, sorted.
+    /// `keep` is asked only about pairs already within reach.
     pub fn pairs_within(
         &self,
         position: &[Vect],
-        mut reach: impl FnMut(usize, usize) -> Option<f64>,
+        reach: impl Fn(usize, usize) -> f64,
+        keep: impl Fn(usize, usize) -> bool,
     ) -> Vec<[u32; 2]> {
         let mut out = Vec::new();
         for (i, p) in position.iter().enumerate() {
-            let ix = (((p.x - self.origin.x) / self.cell) as usize).min(self.nx - 1);
-            let iy = (((p.y - self.origin.y) / self.cell) as usize).min(self.ny - 1);
+            let (ix, iy) = self.coords(*p);
             for cy in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
                 for cx in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
                     let c = cy * self.nx + cx;
@@ -74,10 +103,9 @@ impl CellGrid {
                         if j <= i {
                             continue;
                         }
-                        if let Some(r) = reach(i, j) {
-                            if (position[j] - p).norm_squared() < r * r {
-                                out.push([i as u32, j as u32]);
-                            }
+                        let r = reach(i, j);
+                        if (position[j] - p).norm_squared() < r * r && keep(i, j) {
+                            out.push([i as u32, j as u32]);
                         }
                     }
                 }

@@ -23,9 +23,11 @@ impl Packing {
     pub fn touching_pairs(&self, gap_tolerance: f64) -> Vec<[u32; 2]> {
         let rmax = self.radius.iter().cloned().fold(0.0, f64::max);
         let grid = CellGrid::build(&self.position, 2.0 * rmax + gap_tolerance);
-        grid.pairs_within(&self.position, |i, j| {
-            Some(self.radius[i] + self.radius[j] + gap_tolerance)
-        })
+        grid.pairs_within(
+            &self.position,
+            |i, j| self.radius[i] + self.radius[j] + gap_tolerance,
+            |_, _| true,
+        )
     }
 }
 
@@ -99,7 +101,11 @@ fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
         if stale || step <= GROW_STEPS && step % 50 == 0 {
             let grid = CellGrid::build(&packing.position, 2.0 * rmax + skin);
             let radius = &packing.radius;
-            pairs = grid.pairs_within(&packing.position, |i, j| Some(radius[i] + radius[j] + skin));
+            pairs = grid.pairs_within(
+                &packing.position,
+                |i, j| radius[i] + radius[j] + skin,
+                |_, _| true,
+            );
             at_build = packing.position.clone();
         }
         force.iter_mut().for_each(|f| *f = Vect::zeros());

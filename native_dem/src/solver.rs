@@ -93,11 +93,20 @@ pub struct Solver {
     contact_kicks: Vec<Kick>,
     positions_at_rebuild: Vec<Vect>,
     rebuild_due: bool,
+    /// The grid of the last rebuild, kept to watch the free-flying particles.
+    grid: Option<CellGrid>,
+    /// Particles with neither an intact bond nor a contact candidate at the last
+    /// rebuild. Their own motion does not invalidate the list (a fragment thrown
+    /// clear would otherwise force a rebuild every step); instead each step
+    /// checks whether one has come within reach of anything.
+    free_flying: Vec<u32>,
+    is_free_flying: Vec<bool>,
     min_radius: f64,
     max_radius: f64,
     events: Vec<BondEvent>,
     /// Initial energy plus work done on the system by the prescribed particles (J).
     supplied_energy: f64,
+    rebuilds: u64,
 }
 
 impl Solver {
@@ -122,16 +131,25 @@ impl Solver {
             contact_kicks: Vec::new(),
             positions_at_rebuild: Vec::new(),
             rebuild_due: true,
+            grid: None,
+            free_flying: Vec::new(),
+            is_free_flying: Vec::new(),
             min_radius,
             max_radius,
             events: Vec::new(),
             supplied_energy: 0.0,
+            rebuilds: 0,
         };
         solver.update_neighbours();
         solver.compute_forces(0.0);
         solver.apply_local_damping();
         solver.supplied_energy = solver.kinetic_energy() + solver.strain_energy();
         solver
+    }
+
+    /// How often the neighbour list has been rebuilt.
+    pub fn neighbour_rebuilds(&self) -> u64 {
+        self.rebuilds
     }
 
     pub fn step_count(&self) -> u64 {
@@ -197,9 +215,10 @@ impl Solver {
                     });
                 }
             }
-            rebuild |= (p.position[i] - self.positions_at_rebuild[i]).norm_squared() > half_skin_sq;
+            rebuild |= !self.is_free_flying[i]
+                && (p.position[i] - self.positions_at_rebuild[i]).norm_squared() > half_skin_sq;
         }
-        self.rebuild_due |= rebuild;
+        self.rebuild_due |= rebuild || self.free_flyer_within_reach();
         Ok(())
     }
 
@@ -214,6 +233,27 @@ impl Solver {
             }
         }
         self.supplied_energy += work.max(0.0);
+    }
+
+    /// Whether some free-flying particle is now within contact reach of another.
+    /// Every other particle has moved less than half a skin since the grid was
+    /// built, so the grid's 3×3 neighbourhood still holds all candidates.
+    fn free_flyer_within_reach(&self) -> bool {
+        let (Some(grid), p, skin) = (&self.grid, &self.particles, self.settings.skin_m) else {
+            return false;
+        };
+        let within = |f: usize, j: usize| {
+            let r = p.radius[f] + p.radius[j] + skin;
+            j != f && (p.position[j] - p.position[f]).norm_squared() < r * r
+        };
+        self.free_flying.iter().enumerate().any(|(k, &f)| {
+            let f = f as usize;
+            grid.near(p.position[f])
+                .any(|j| !self.is_free_flying[j] && within(f, j))
+                || self.free_flying[k + 1..]
+                    .iter()
+                    .any(|&g| within(f, g as usize))
+        })
     }
 
     fn kick(&mut self, dt: f64) {
@@ -231,9 +271,11 @@ impl Solver {
             return;
         }
         self.rebuild_due = false;
+        self.rebuilds += 1;
         let p = &self.particles;
         let skin = self.settings.skin_m;
-        let grid = CellGrid::build(&p.position, 2.0 * self.max_radius + skin);
+        // Half a skin wider than the reach, for the free-flyer watch between rebuilds.
+        let grid = CellGrid::build(&p.position, 2.0 * self.max_radius + 1.5 * skin);
         let bonds = &self.bonds;
         let incidence = &self.bond_incidence;
         let bonded = |i: usize, j: usize| {
@@ -244,9 +286,11 @@ impl Solver {
                     && !bonds.history[k].state.is_broken()
             })
         };
-        let pairs = grid.pairs_within(&p.position, |i, j| {
-            (!bonded(i, j)).then(|| p.radius[i] + p.radius[j] + skin)
-        });
+        let pairs = grid.pairs_within(
+            &p.position,
+            |i, j| p.radius[i] + p.radius[j] + skin,
+            |i, j| !bonded(i, j),
+        );
         let old = std::mem::take(&mut self.contacts);
         let mut contacts = Contacts::default();
         let mut o = 0;
@@ -274,6 +318,27 @@ impl Solver {
         self.contact_kicks = vec![Kick::default(); n];
         self.contacts = contacts;
         self.positions_at_rebuild = p.position.clone();
+        let mut engaged = vec![false; p.len()];
+        for pair in self.contacts.pair.iter().chain(
+            self.bonds
+                .pair
+                .iter()
+                .zip(&self.bonds.history)
+                .filter(|(_, h)| !h.state.is_broken())
+                .map(|(pair, _)| pair),
+        ) {
+            engaged[pair[0] as usize] = true;
+            engaged[pair[1] as usize] = true;
+        }
+        self.is_free_flying = engaged
+            .iter()
+            .zip(&p.prescribed)
+            .map(|(&e, &fixed)| !e && !fixed)
+            .collect();
+        self.free_flying = (0..p.len() as u32)
+            .filter(|&i| self.is_free_flying[i as usize])
+            .collect();
+        self.grid = Some(grid);
     }
 
     fn compute_forces(&mut self, dt: f64) {

@@ -44,7 +44,10 @@ fn bonded_pair(dt_fraction_of_period: f64) -> Solver {
         timestep_s: dt_fraction_of_period * period,
         local_damping: 0.0,
         skin_m: 0.3e-4,
-        contact: ContactModel { bond: params(), friction: 0.5 },
+        contact: ContactModel {
+            bond: params(),
+            friction: 0.5,
+        },
         max_step_fraction_of_radius: 1.0,
         energy_check_every: 0,
     };
@@ -53,7 +56,9 @@ fn bonded_pair(dt_fraction_of_period: f64) -> Solver {
 
 fn angular_momentum(s: &Solver) -> f64 {
     let p = &s.particles;
-    (0..p.len()).map(|i| p.mass[i] * dim::cross(p.position[i], p.velocity[i]) + p.inertia[i] * p.spin[i]).sum()
+    (0..p.len())
+        .map(|i| p.mass[i] * dim::cross(p.position[i], p.velocity[i]) + p.inertia[i] * p.spin[i])
+        .sum()
 }
 
 fn momentum(s: &Solver) -> Vect {
@@ -73,7 +78,10 @@ fn undamped_bonded_pair_conserves_energy_over_1e5_steps() {
             worst = worst.max(((e - e0) / e0).abs());
         }
     }
-    assert!(s.strain_energy() > 0.0 && s.bonds.history[0].max_edge_stretch < s.bonds.law[0].onset_stretch);
+    assert!(
+        s.strain_energy() > 0.0
+            && s.bonds.history[0].max_edge_stretch < s.bonds.law[0].onset_stretch
+    );
     assert!(worst < 1e-6, "relative energy error {worst:e}");
 }
 
@@ -91,7 +99,10 @@ fn energy_error_shrinks_with_the_square_of_the_timestep() {
         worst
     };
     let ratio = error_at(4e-3) / error_at(2e-3);
-    assert!((3.0..5.0).contains(&ratio), "halving Δt divided the error by {ratio}, not ≈4");
+    assert!(
+        (3.0..5.0).contains(&ratio),
+        "halving Δt divided the error by {ratio}, not ≈4"
+    );
 }
 
 #[test]
@@ -104,7 +115,11 @@ fn bonded_pair_conserves_momentum_and_angular_momentum() {
     let scale = s.particles.mass[0] * 0.03;
     assert!((momentum(&s) - p0).norm() < 1e-12 * scale);
     let l_scale = l0.abs().max(scale * 1e-4);
-    assert!(((angular_momentum(&s) - l0) / l_scale).abs() < 1e-9, "ΔL/L = {:e}", (angular_momentum(&s) - l0) / l_scale);
+    assert!(
+        ((angular_momentum(&s) - l0) / l_scale).abs() < 1e-9,
+        "ΔL/L = {:e}",
+        (angular_momentum(&s) - l0) / l_scale
+    );
 }
 
 #[test]
@@ -119,6 +134,8 @@ fn timestep_above_critical_is_reported_as_an_instability() {
     );
     s.settings.timestep_s = 3.0 * critical;
     s.settings.energy_check_every = 10;
-    let err = (0..10_000).find_map(|_| s.step().err()).expect("blow-up detected");
+    let err = (0..10_000)
+        .find_map(|_| s.step().err())
+        .expect("blow-up detected");
     assert!(err.to_string().contains("numerical instability"), "{err}");
 }

@@ -25,7 +25,10 @@ pub struct InitialStretch {
 
 impl InitialStretch {
     pub fn velocity_at(&self, x: [f64; 2]) -> [f64; 2] {
-        [self.rate_1_s[0] * (x[0] - self.origin_m[0]), self.rate_1_s[1] * (x[1] - self.origin_m[1])]
+        [
+            self.rate_1_s[0] * (x[0] - self.origin_m[0]),
+            self.rate_1_s[1] * (x[1] - self.origin_m[1]),
+        ]
     }
 }
 
@@ -117,6 +120,7 @@ pub struct RunSummary {
     pub simulated_time_s: f64,
     pub first_softening_step: Option<u64>,
     pub first_break_step: Option<u64>,
+    pub neighbour_rebuilds: u64,
 }
 
 #[derive(Debug, thiserror::Error)]

@@ -199,6 +199,7 @@ impl Engine for NativeEngine {
                 simulated_time_s: 0.0,
                 first_softening_step: None,
                 first_break_step: None,
+                neighbour_rebuilds: 0,
             };
             if protocol.frame_every_steps.is_some() {
                 observer
@@ -228,6 +229,7 @@ impl Engine for NativeEngine {
                         first.get_or_insert(event.step);
                     }
                     summary.steps = step;
+                    summary.neighbour_rebuilds = solver.neighbour_rebuilds();
                     summary.simulated_time_s = time_s;
                     if let Control::Stop =
                         observer.sample(&sample_of(&solver, scene, protocol, time_s))

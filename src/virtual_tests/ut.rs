@@ -241,9 +241,8 @@ impl Observer for Extensometer {
                 self.peak_stress
             ),
         ));
-        let failed = self.peak_stress > 0.0
-            && strain > self.peak_strain
-            && stress_mpa < self.stop_fraction * self.peak_stress;
+        // Not tied to the gauge strain: a tear outside the gauge makes it recover.
+        let failed = self.peak_stress > 0.0 && stress_mpa < self.stop_fraction * self.peak_stress;
         let grip_strain = grip_mm * 1e-3 / x0;
         if failed || strain >= self.max_strain || grip_strain >= 1.5 * self.max_strain {
             Control::Stop
@@ -338,11 +337,27 @@ impl VirtualTest for UniaxialTension {
             bulk.map(|b| b.energy_to_failure_mj_m3),
         );
         let lateral = curve.column("lateral_strain").unwrap_or_default();
-        let pre_peak = bulk.map_or(0, |b| strain.iter().position(|&e| e == b.peak_strain).map_or(0, |k| k + 1));
-        let poisson =
-            properties::interpolate_first_crossing(&strain[..pre_peak], &lateral[..pre_peak], properties::SECANT_STRAIN)
-                .map(|l| -l / properties::SECANT_STRAIN);
+        let pre_peak = bulk.map_or(0, |b| {
+            strain
+                .iter()
+                .position(|&e| e == b.peak_strain)
+                .map_or(0, |k| k + 1)
+        });
+        let poisson = properties::interpolate_first_crossing(
+            &strain[..pre_peak],
+            &lateral[..pre_peak],
+            properties::SECANT_STRAIN,
+        )
+        .map(|l| -l / properties::SECANT_STRAIN);
         props.insert("poisson_ratio".to_string(), poisson);
+        // A tear outside the gauge unloads it: its strain falls back below ε_p
+        // and ε_p itself is then unreliable (paper §3.2).
+        let final_strain = strain.last().copied();
+        props.insert(
+            "failure_in_gauge".to_string(),
+            bulk.zip(final_strain)
+                .map(|(b, e)| if e >= b.peak_strain { 1.0 } else { 0.0 }),
+        );
         let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
         Ok(TestOutcome {
             test: "ut",
