@@ -199,7 +199,10 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
             message: e.to_string().trim_end().to_string(),
         })?;
         for (section, value) in user {
-            let section_origin = Origin::File { path: path.into(), line: line_of(&text, None, &section) };
+            let section_origin = Origin::File {
+                path: path.into(),
+                line: line_of(&text, None, &section),
+            };
             let toml::Value::Table(entries) = value else {
                 return Err(ConfigError::UnknownKey {
                     key: section,
@@ -217,7 +220,10 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
                 });
             }
             for (key, v) in entries {
-                let origin = Origin::File { path: path.into(), line: line_of(&text, Some(&section), &key) };
+                let origin = Origin::File {
+                    path: path.into(),
+                    line: line_of(&text, Some(&section), &key),
+                };
                 let full = set_key(&mut table, Some(&section), &key, v, &origin)?;
                 origins.insert(full, origin);
             }
@@ -291,7 +297,11 @@ fn set_key(
     let Some(section) = section else {
         let all: Vec<String> = table
             .iter()
-            .flat_map(|(s, v)| v.as_table().into_iter().flat_map(move |t| t.keys().map(move |k| format!("{s}.{k}"))))
+            .flat_map(|(s, v)| {
+                v.as_table()
+                    .into_iter()
+                    .flat_map(move |t| t.keys().map(move |k| format!("{s}.{k}")))
+            })
             .collect();
         return Err(ConfigError::UnknownKey {
             key: key.into(),

@@ -228,14 +228,22 @@ impl Engine for NativeEngine {
                         };
                         first.get_or_insert(event.step);
                     }
-                    summary.steps = step;
-                    summary.neighbour_rebuilds = solver.neighbour_rebuilds();
-                    summary.simulated_time_s = time_s;
                     if let Control::Stop =
                         observer.sample(&sample_of(&solver, scene, protocol, time_s))
                     {
                         break;
                     }
+                }
+            }
+            summary.steps = solver.step_count();
+            summary.simulated_time_s = summary.steps as f64 * protocol.timestep_s;
+            summary.neighbour_rebuilds = solver.neighbour_rebuilds();
+            // The state the run ended in is always a frame.
+            if let Some(every) = protocol.frame_every_steps {
+                if summary.steps % every.max(1) != 0 {
+                    observer
+                        .frame(&frame_of(&solver, scene, summary.simulated_time_s))
+                        .map_err(EngineError::Observer)?;
                 }
             }
             Ok(summary)
