@@ -245,13 +245,14 @@ impl SoftBond {
         } else {
             1.0
         };
-        let normal_force = if stretch > 0.0 { secant } else { 1.0 } * self.kn * self.area * stretch;
+        // Stresses first: F_n/A and |M|·r̄/I follow without dividing by A or I.
+        let mean_stress = if stretch > 0.0 { secant } else { 1.0 } * self.kn * stretch;
+        let bending_stress = secant * self.kn * history.rotation.abs() * self.rbar;
+        let edge_stress = mean_stress + bending_stress;
+        let shear_stress = self.ks * history.shear_disp.abs();
+        let normal_force = mean_stress * self.area;
         let moment = -secant * self.kn * self.inertia * history.rotation;
         let shear_force = -self.ks * self.area * history.shear_disp;
-
-        let mean_stress = normal_force / self.area;
-        let edge_stress = mean_stress + moment.abs() * self.rbar / self.inertia;
-        let shear_stress = shear_force.abs() / self.area;
         let shear_strength = (self.cohesion - mean_stress * self.tan_friction).max(0.0);
         if shear_stress > shear_strength {
             history.state = BondState::BrokenShear;
