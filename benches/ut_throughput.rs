@@ -1,1 +1,75 @@
-fn main() {}
+//! Native-engine throughput on the Table 4 UT specimen (a benchmark that prints
+//! figures, not a timed test):
+//!   * particle-steps per second over a fixed window of steps, 1 thread and all threads;
+//!   * wall time of one UT run to failure, packing included.
+//!
+//!     cargo bench --bench ut_throughput
+
+use std::time::Instant;
+
+use gepdem::config;
+use gepdem::engine::{self, native, EngineOptions};
+use gepdem::timestep;
+use gepdem::virtual_tests::{self, ut, TestContext};
+
+const WINDOW_STEPS: u64 = 5000;
+const GOAL_PER_CORE: f64 = 2.0e7;
+const GOAL_RUN_S: f64 = 10.0;
+
+fn main() {
+    let parameters = config::defaults();
+    let t0 = Instant::now();
+    let scene = ut::build_scene(&parameters, 1).expect("scene");
+    let packing_s = t0.elapsed().as_secs_f64();
+    let stepping = timestep::choose(&scene, &parameters.solver, parameters.ut.grip_speed_m_s);
+    let protocol = ut::protocol(&parameters, &scene, &stepping, None);
+    let n = scene.particles.len();
+    println!(
+        "UT specimen (Table 4): {n} particles, {} bonds, packing {packing_s:.2} s",
+        scene.bonds.len()
+    );
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    for threads in [1, cores] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let rate = pool.install(|| {
+            let mut solver = native::build_solver(&scene, &protocol).expect("solver");
+            // Warm up past the first neighbour rebuilds, then time a window.
+            for _ in 0..500 {
+                solver.step().unwrap();
+            }
+            let t = Instant::now();
+            for _ in 0..WINDOW_STEPS {
+                solver.step().unwrap();
+            }
+            (n as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64()
+        });
+        println!(
+            "  {threads} thread(s): {rate:.3e} particle-steps/s ({:.3e} per core; goal {GOAL_PER_CORE:.0e} per core: {:.0}%)",
+            rate / threads as f64,
+            100.0 * rate / threads as f64 / GOAL_PER_CORE
+        );
+    }
+    let mut engine = engine::create("native", &EngineOptions { threads: None }).unwrap();
+    let test = virtual_tests::create("ut").unwrap();
+    let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
+    let on_progress = |_| {};
+    let mut ctx = TestContext {
+        parameters: &parameters,
+        seed: 1,
+        frames: None,
+        on_frame: &mut on_frame,
+        on_progress: &on_progress,
+    };
+    let t = Instant::now();
+    let outcome = test.run(engine.as_mut(), &mut ctx).expect("UT run");
+    let wall = t.elapsed().as_secs_f64();
+    println!(
+        "  one UT run to failure ({cores} threads): {wall:.2} s, {} steps, {:.3e} particle-steps/s overall (goal ≤ {GOAL_RUN_S} s: {})",
+        outcome.run.steps,
+        n as f64 * outcome.run.steps as f64 / wall,
+        if wall <= GOAL_RUN_S { "met" } else { "not met" }
+    );
+}

@@ -24,8 +24,10 @@ pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
     }))
 }
 
-/// Moving a whole radius in one step defeats contact detection: treat it as a blow-up.
-const BLOW_UP_FRACTION_OF_RADIUS: f64 = 1.0;
+/// Blow-ups are caught by the energy balance. A fragment thrown clear when a
+/// bond snaps may legitimately cross its own radius in a step; several radii
+/// per step can only be a blow-up the energy check has not seen yet.
+const BLOW_UP_FRACTION_OF_RADIUS: f64 = 5.0;
 const ENERGY_CHECK_EVERY_STEPS: u64 = 50;
 
 pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, EngineError> {

@@ -70,16 +70,24 @@ pub fn line_plot_svg(path: &Path, plot: &LinePlot) -> anyhow::Result<()> {
             .draw()?;
         for (k, s) in plot.series.iter().enumerate() {
             let color = PALETTE[k % PALETTE.len()];
-            let points = s.points.iter().cloned().filter(|p| finite(p.0) && finite(p.1));
+            let points = s
+                .points
+                .iter()
+                .cloned()
+                .filter(|p| finite(p.0) && finite(p.1));
             let drawn = chart.draw_series(LineSeries::new(points, color.stroke_width(2)))?;
             if !s.label.is_empty() {
-                drawn
-                    .label(s.label.clone())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                drawn.label(s.label.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
             }
         }
         if plot.series.iter().any(|s| !s.label.is_empty()) {
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
         }
         root.present()?;
         Ok(())
