@@ -24,16 +24,10 @@ fn main() {
     let stepping = timestep::choose(&scene, &parameters.solver, parameters.ut.grip_speed_m_s);
     let protocol = ut::protocol(&parameters, &scene, &stepping, None);
     let n = scene.particles.len();
-    println!(
-        "UT specimen (Table 4): {n} particles, {} bonds, packing {packing_s:.2} s",
-        scene.bonds.len()
-    );
+    println!("UT specimen (Table 4): {n} particles, {} bonds, packing {packing_s:.2} s", scene.bonds.len());
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     for threads in [1, cores] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         let rate = pool.install(|| {
             let mut solver = native::build_solver(&scene, &protocol).expect("solver");
             // Warm up past the first neighbour rebuilds, then time a window.

@@ -31,11 +31,8 @@ const TABLE_2: [(&str, f64, f64); 7] = [
 ];
 
 /// Paper §3.1: the ranges its 300 virtual experiments spanned.
-const PAPER: [(&str, f64, f64); 3] = [
-    ("tensile_strength_mpa", 0.3, 11.4),
-    ("peak_strain", 0.1, 5.6),
-    ("secant_modulus_mpa", 0.4, 13.9),
-];
+const PAPER: [(&str, f64, f64); 3] =
+    [("tensile_strength_mpa", 0.3, 11.4), ("peak_strain", 0.1, 5.6), ("secant_modulus_mpa", 0.4, 13.9)];
 
 struct Run {
     rule: &'static str,
@@ -54,10 +51,8 @@ fn main() -> anyhow::Result<()> {
     std::fs::create_dir_all(&out)?;
     let design = sampling::latin_hypercube(n, TABLE_2.len(), 200, 2024);
     let ranges: Vec<(f64, f64)> = TABLE_2.iter().map(|(_, lo, hi)| (*lo, *hi)).collect();
-    let jobs: Vec<(&'static str, usize)> = ["gamma", "one_minus_gamma"]
-        .iter()
-        .flat_map(|&r| (0..n).map(move |k| (r, k)))
-        .collect();
+    let jobs: Vec<(&'static str, usize)> =
+        ["gamma", "one_minus_gamma"].iter().flat_map(|&r| (0..n).map(move |k| (r, k))).collect();
     let started = Instant::now();
     let done = Mutex::new(0usize);
     // One worker per core, each taking the next job: an engine owns a thread
@@ -66,11 +61,7 @@ fn main() -> anyhow::Result<()> {
     let workers = std::thread::available_parallelism().map_or(1, |c| c.get());
     let run_one = |&(rule, k): &(&'static str, usize)| {
         let values = sampling::scale(&design[k], &ranges);
-        let mut set: Vec<String> = TABLE_2
-            .iter()
-            .zip(&values)
-            .map(|((key, _, _), v)| format!("{key}={v}"))
-            .collect();
+        let mut set: Vec<String> = TABLE_2.iter().zip(&values).map(|((key, _, _), v)| format!("{key}={v}")).collect();
         set.push(format!("sb_break={rule}"));
         let loaded = config::load(None, &set).expect("Table 2 values are in range");
         let mut engine = engine::create("native", &EngineOptions { threads: Some(1) }).unwrap();
@@ -106,24 +97,16 @@ fn main() -> anyhow::Result<()> {
         let mut d = done.lock().unwrap();
         *d += 1;
         println!(
-                "[{:>3}/{}] {rule:>15} #{k:<3} f_t {:>8} ε_p {:>8} E_s {:>8}  ({wall_s:.1} s, {:.0} s elapsed)",
-                *d,
-                jobs.len(),
-                fmt(props[0]),
-                fmt(props[1]),
-                fmt(props[2]),
-                started.elapsed().as_secs_f64()
-            );
+            "[{:>3}/{}] {rule:>15} #{k:<3} f_t {:>8} ε_p {:>8} E_s {:>8}  ({wall_s:.1} s, {:.0} s elapsed)",
+            *d,
+            jobs.len(),
+            fmt(props[0]),
+            fmt(props[1]),
+            fmt(props[2]),
+            started.elapsed().as_secs_f64()
+        );
         std::io::stdout().flush().ok();
-        Run {
-            rule,
-            sample: k,
-            values,
-            props,
-            in_gauge,
-            wall_s,
-            curve,
-        }
+        Run { rule, sample: k, values, props, in_gauge, wall_s, curve }
     };
     let mut runs: Vec<Run> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..workers)
@@ -138,10 +121,7 @@ fn main() -> anyhow::Result<()> {
                 })
             })
             .collect();
-        handles
-            .into_iter()
-            .flat_map(|h| h.join().unwrap())
-            .collect()
+        handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
     });
     runs.sort_by_key(|r| (r.rule, r.sample));
 
@@ -149,9 +129,7 @@ fn main() -> anyhow::Result<()> {
     for (key, _, _) in TABLE_2 {
         csv.push_str(&format!(",{key}"));
     }
-    csv.push_str(
-        ",tensile_strength_mpa,peak_strain,secant_modulus_mpa,failure_in_gauge,wall_time_s\n",
-    );
+    csv.push_str(",tensile_strength_mpa,peak_strain,secant_modulus_mpa,failure_in_gauge,wall_time_s\n");
     for r in &runs {
         csv.push_str(&format!("{},{}", r.rule, r.sample));
         for v in &r.values {
@@ -175,29 +153,13 @@ fn main() -> anyhow::Result<()> {
     );
     for (k, (name, lo, hi)) in PAPER.iter().enumerate() {
         let range = |rule: &str| {
-            let v: Vec<f64> = runs
-                .iter()
-                .filter(|r| r.rule == rule)
-                .filter_map(|r| r.props[k])
-                .collect();
-            let (a, b) = v
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                    (a.min(x), b.max(x))
-                });
+            let v: Vec<f64> = runs.iter().filter(|r| r.rule == rule).filter_map(|r| r.props[k]).collect();
+            let (a, b) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
             format!("{a:.2} – {b:.2} ({} runs)", v.len())
         };
-        md.push_str(&format!(
-            "| {name} | {lo} – {hi} | {} | {} |\n",
-            range("gamma"),
-            range("one_minus_gamma")
-        ));
+        md.push_str(&format!("| {name} | {lo} – {hi} | {} | {} |\n", range("gamma"), range("one_minus_gamma")));
     }
-    let tears_outside = |rule: &str| {
-        runs.iter()
-            .filter(|r| r.rule == rule && r.in_gauge == Some(0.0))
-            .count()
-    };
+    let tears_outside = |rule: &str| runs.iter().filter(|r| r.rule == rule && r.in_gauge == Some(0.0)).count();
     md.push_str(&format!(
         "\nRuns torn outside the extensometer gauge (their ε_p is unreliable, as the paper notes in §3.2): \
          (a) {}, (b) {}.\n",
@@ -210,10 +172,7 @@ fn main() -> anyhow::Result<()> {
         let series = runs
             .iter()
             .filter(|r| r.rule == rule && !r.curve.is_empty())
-            .map(|r| plot::Series {
-                label: String::new(),
-                points: r.curve.clone(),
-            })
+            .map(|r| plot::Series { label: String::new(), points: r.curve.clone() })
             .collect();
         plot::line_plot_svg(
             &out.join(format!("stress_strain_cloud_{rule}.svg")),

@@ -11,16 +11,13 @@ use gepdem::config;
 use gepdem::output::plot;
 
 fn main() -> anyhow::Result<()> {
-    let path = std::env::args()
-        .nth(1)
-        .unwrap_or_else(|| "docs/soft_bond_law.svg".into());
+    let path = std::env::args().nth(1).unwrap_or_else(|| "docs/soft_bond_law.svg".into());
     let material = config::defaults().material;
     let r = material.rmin_mm * 1e-3;
     let mut series = Vec::new();
-    for (rule, label) in [
-        (BreakRule::Gamma, "(a) breaks at γ·σ_t"),
-        (BreakRule::OneMinusGamma, "(b) breaks at (1−γ)·σ_t"),
-    ] {
+    for (rule, label) in
+        [(BreakRule::Gamma, "(a) breaks at γ·σ_t"), (BreakRule::OneMinusGamma, "(b) breaks at (1−γ)·σ_t")]
+    {
         let mut params = material.soft_bond();
         params.break_rule = rule;
         let bond = SoftBond::new(&params, r, r, 2.0 * r);
@@ -36,22 +33,10 @@ fn main() -> anyhow::Result<()> {
             if history.state.is_broken() {
                 break;
             }
-            bond.update(
-                &mut history,
-                bond.rest_length_m + u,
-                0.0,
-                0.0,
-                &mut response,
-            );
-            points.push((
-                u / ut,
-                response.normal_force / (bond.tensile_strength * bond.area),
-            ));
+            bond.update(&mut history, bond.rest_length_m + u, 0.0, 0.0, &mut response);
+            points.push((u / ut, response.normal_force / (bond.tensile_strength * bond.area)));
         }
-        series.push(plot::Series {
-            label: label.into(),
-            points,
-        });
+        series.push(plot::Series { label: label.into(), points });
     }
     plot::line_plot_svg(
         std::path::Path::new(&path),

@@ -138,34 +138,17 @@ impl std::fmt::Display for Origin {
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     #[error("cannot read parameter file {path}: {source}")]
-    Read {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Read { path: PathBuf, source: std::io::Error },
     #[error("malformed TOML in {path}: {message}")]
     Syntax { path: PathBuf, message: String },
     #[error("unknown key `{key}` at {origin}; known keys in [{section}]: {known}")]
-    UnknownKey {
-        key: String,
-        origin: Origin,
-        section: String,
-        known: String,
-    },
+    UnknownKey { key: String, origin: Origin, section: String, known: String },
     #[error("bad --set argument `{0}`: expected KEY=VALUE, e.g. --set sb_emod_mpa=2.0")]
     BadOverride(String),
     #[error("key `{key}` at {origin}: {message}")]
-    BadValue {
-        key: String,
-        origin: Origin,
-        message: String,
-    },
+    BadValue { key: String, origin: Origin, message: String },
     #[error("parameter `{key}` = {value} at {origin} is out of range: {rule}")]
-    OutOfRange {
-        key: String,
-        value: String,
-        origin: Origin,
-        rule: String,
-    },
+    OutOfRange { key: String, value: String, origin: Origin, rule: String },
 }
 
 /// A parameter set with the provenance of each key.
@@ -186,23 +169,14 @@ pub fn defaults() -> Parameters {
 
 /// Defaults, then `file`, then each `--set` override, in that order.
 pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigError> {
-    let mut table: toml::Table =
-        toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse");
+    let mut table: toml::Table = toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse");
     let mut origins = BTreeMap::new();
     if let Some(path) = file {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.into(),
-            source,
-        })?;
-        let user: toml::Table = toml::from_str(&text).map_err(|e| ConfigError::Syntax {
-            path: path.into(),
-            message: e.to_string().trim_end().to_string(),
-        })?;
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.into(), source })?;
+        let user: toml::Table = toml::from_str(&text)
+            .map_err(|e| ConfigError::Syntax { path: path.into(), message: e.to_string().trim_end().to_string() })?;
         for (section, value) in user {
-            let section_origin = Origin::File {
-                path: path.into(),
-                line: line_of(&text, None, &section),
-            };
+            let section_origin = Origin::File { path: path.into(), line: line_of(&text, None, &section) };
             let toml::Value::Table(entries) = value else {
                 return Err(ConfigError::UnknownKey {
                     key: section,
@@ -220,19 +194,14 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
                 });
             }
             for (key, v) in entries {
-                let origin = Origin::File {
-                    path: path.into(),
-                    line: line_of(&text, Some(&section), &key),
-                };
+                let origin = Origin::File { path: path.into(), line: line_of(&text, Some(&section), &key) };
                 let full = set_key(&mut table, Some(&section), &key, v, &origin)?;
                 origins.insert(full, origin);
             }
         }
     }
     for arg in overrides {
-        let (key, raw) = arg
-            .split_once('=')
-            .ok_or_else(|| ConfigError::BadOverride(arg.clone()))?;
+        let (key, raw) = arg.split_once('=').ok_or_else(|| ConfigError::BadOverride(arg.clone()))?;
         let key = key.trim();
         let raw = raw.trim();
         let value = parse_override_value(raw);
@@ -244,23 +213,13 @@ pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigE
         let full = set_key(&mut table, section.as_deref(), &key, value, &origin)?;
         origins.insert(full, origin);
     }
-    let parameters: Parameters =
-        toml::Value::Table(table.clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| {
-                let message = e.message().to_string();
-                let key = e.to_string();
-                let key = key.split('`').nth(1).unwrap_or("?").to_string();
-                ConfigError::BadValue {
-                    origin: origins.get(&key).cloned().unwrap_or(Origin::Default),
-                    key,
-                    message,
-                }
-            })?;
-    let loaded = Loaded {
-        parameters,
-        origins,
-    };
+    let parameters: Parameters = toml::Value::Table(table.clone()).try_into().map_err(|e: toml::de::Error| {
+        let message = e.message().to_string();
+        let key = e.to_string();
+        let key = key.split('`').nth(1).unwrap_or("?").to_string();
+        ConfigError::BadValue { origin: origins.get(&key).cloned().unwrap_or(Origin::Default), key, message }
+    })?;
+    let loaded = Loaded { parameters, origins };
     validate(&loaded)?;
     Ok(loaded)
 }
@@ -275,11 +234,7 @@ fn parse_override_value(raw: &str) -> toml::Value {
 }
 
 fn section_of(table: &toml::Table, key: &str) -> Option<String> {
-    table.iter().find_map(|(s, v)| {
-        v.as_table()
-            .filter(|t| t.contains_key(key))
-            .map(|_| s.clone())
-    })
+    table.iter().find_map(|(s, v)| v.as_table().filter(|t| t.contains_key(key)).map(|_| s.clone()))
 }
 
 fn known_keys(table: &toml::Table) -> String {
@@ -297,11 +252,7 @@ fn set_key(
     let Some(section) = section else {
         let all: Vec<String> = table
             .iter()
-            .flat_map(|(s, v)| {
-                v.as_table()
-                    .into_iter()
-                    .flat_map(move |t| t.keys().map(move |k| format!("{s}.{k}")))
-            })
+            .flat_map(|(s, v)| v.as_table().into_iter().flat_map(move |t| t.keys().map(move |k| format!("{s}.{k}"))))
             .collect();
         return Err(ConfigError::UnknownKey {
             key: key.into(),
@@ -391,52 +342,17 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.positive("material.sb_rmul", m.sb_rmul)?;
     c.positive("material.sb_ref_str_mpa", m.sb_ref_str_mpa)?;
     c.positive("material.beta", m.beta)?;
-    c.rule(
-        "material.sb_fa_deg",
-        m.sb_fa_deg,
-        (0.0..90.0).contains(&m.sb_fa_deg),
-        "must be in [0, 90) degrees",
-    )?;
-    c.rule(
-        "material.sb_soft",
-        m.sb_soft,
-        m.sb_soft >= 0.0,
-        "must be ≥ 0 (0 is brittle)",
-    )?;
+    c.rule("material.sb_fa_deg", m.sb_fa_deg, (0.0..90.0).contains(&m.sb_fa_deg), "must be in [0, 90) degrees")?;
+    c.rule("material.sb_soft", m.sb_soft, m.sb_soft >= 0.0, "must be ≥ 0 (0 is brittle)")?;
     c.within("material.sb_cut", m.sb_cut, 0.0, 1.0, "must be in [0, 1]")?;
-    c.rule(
-        "material.porosity",
-        m.porosity,
-        (0.0..1.0).contains(&m.porosity),
-        "must be in [0, 1)",
-    )?;
+    c.rule("material.porosity", m.porosity, (0.0..1.0).contains(&m.porosity), "must be in [0, 1)")?;
     c.positive("material.rmin_mm", m.rmin_mm)?;
-    c.rule(
-        "material.alpha_a",
-        m.alpha_a,
-        m.alpha_a >= 1.0,
-        "must be ≥ 1 (it is rmax/rmin)",
-    )?;
+    c.rule("material.alpha_a", m.alpha_a, m.alpha_a >= 1.0, "must be ≥ 1 (it is rmax/rmin)")?;
     c.positive("material.density_kg_m3", m.density_kg_m3)?;
-    c.rule(
-        "material.contact_friction",
-        m.contact_friction,
-        m.contact_friction >= 0.0,
-        "must be ≥ 0",
-    )?;
+    c.rule("material.contact_friction", m.contact_friction, m.contact_friction >= 0.0, "must be ≥ 0")?;
     let s = &loaded.parameters.solver;
-    c.rule(
-        "solver.local_damping",
-        s.local_damping,
-        (0.0..1.0).contains(&s.local_damping),
-        "must be in [0, 1)",
-    )?;
-    c.rule(
-        "solver.bond_damping_ratio",
-        s.bond_damping_ratio,
-        s.bond_damping_ratio >= 0.0,
-        "must be ≥ 0",
-    )?;
+    c.rule("solver.local_damping", s.local_damping, (0.0..1.0).contains(&s.local_damping), "must be in [0, 1)")?;
+    c.rule("solver.bond_damping_ratio", s.bond_damping_ratio, s.bond_damping_ratio >= 0.0, "must be ≥ 0")?;
     c.rule(
         "solver.timestep_safety",
         s.timestep_safety,
@@ -447,31 +363,16 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
         c.positive("solver.timestep_s", dt)?;
     }
     if let Some(scale) = s.density_scale.value() {
-        c.rule(
-            "solver.density_scale",
-            scale,
-            scale >= 1.0,
-            "must be ≥ 1 (or \"auto\")",
-        )?;
+        c.rule("solver.density_scale", scale, scale >= 1.0, "must be ≥ 1 (or \"auto\")")?;
     }
     c.positive("solver.quasi_static_mach", s.quasi_static_mach)?;
     c.positive("solver.skin_fraction", s.skin_fraction)?;
     let p = &loaded.parameters.packing;
-    c.rule(
-        "packing.bond_gap_fraction",
-        p.bond_gap_fraction,
-        p.bond_gap_fraction >= 0.0,
-        "must be ≥ 0",
-    )?;
+    c.rule("packing.bond_gap_fraction", p.bond_gap_fraction, p.bond_gap_fraction >= 0.0, "must be ≥ 0")?;
     let u = &loaded.parameters.ut;
     c.positive("ut.length_mm", u.length_mm)?;
     c.positive("ut.width_mm", u.width_mm)?;
-    c.rule(
-        "ut.grip_layers",
-        u.grip_layers as f64,
-        u.grip_layers >= 1,
-        "must be ≥ 1",
-    )?;
+    c.rule("ut.grip_layers", u.grip_layers as f64, u.grip_layers >= 1, "must be ≥ 1")?;
     c.positive("ut.grip_speed_m_s", u.grip_speed_m_s)?;
     c.rule(
         "ut.gauge_length_mm",
@@ -479,13 +380,7 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
         u.gauge_length_mm > 0.0 && u.gauge_length_mm < u.length_mm,
         "must be > 0 and shorter than ut.length_mm",
     )?;
-    c.within(
-        "ut.stop_fraction_of_peak",
-        u.stop_fraction_of_peak,
-        0.0,
-        1.0,
-        "must be in [0, 1]",
-    )?;
+    c.within("ut.stop_fraction_of_peak", u.stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
     c.positive("ut.max_strain", u.max_strain)?;
     c.positive("ut.sample_strain", u.sample_strain)?;
     let rmax = m.rmin_mm * m.alpha_a;
@@ -493,10 +388,7 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
         "material.rmin_mm",
         m.rmin_mm,
         u.width_mm >= 10.0 * rmax,
-        &format!(
-            "rmin·alpha_a = {rmax} mm leaves fewer than 5 particles across the {} mm specimen",
-            u.width_mm
-        ),
+        &format!("rmin·alpha_a = {rmax} mm leaves fewer than 5 particles across the {} mm specimen", u.width_mm),
     )?;
     Ok(())
 }

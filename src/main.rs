@@ -79,15 +79,12 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => simulate(args),
-        Command::Params { params, set } => config::load(params.as_deref(), &set)
-            .map_err(|e| Failure::Input(e.into()))
-            .and_then(|l| {
-                print!(
-                    "{}",
-                    toml::to_string(&l.parameters).map_err(|e| Failure::Run(e.into()))?
-                );
+        Command::Params { params, set } => {
+            config::load(params.as_deref(), &set).map_err(|e| Failure::Input(e.into())).and_then(|l| {
+                print!("{}", toml::to_string(&l.parameters).map_err(|e| Failure::Run(e.into()))?);
                 Ok(())
-            }),
+            })
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -103,15 +100,8 @@ fn main() -> ExitCode {
 }
 
 fn simulate(args: SimulateArgs) -> Result<(), Failure> {
-    let loaded =
-        config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
-    let mut engine = engine::create(
-        &args.engine,
-        &EngineOptions {
-            threads: args.threads,
-        },
-    )
-    .map_err(Failure::Input)?;
+    let loaded = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
+    let mut engine = engine::create(&args.engine, &EngineOptions { threads: args.threads }).map_err(Failure::Input)?;
     let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))
@@ -119,15 +109,10 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     for stale in ["result.json", "failure.json"] {
         let _ = std::fs::remove_file(args.out.join(stale));
     }
-    let mut frames = if args.vtk {
-        Some(FrameWriter::new(&args.out.join("vtk")).map_err(Failure::Run)?)
-    } else {
-        None
-    };
+    let mut frames = if args.vtk { Some(FrameWriter::new(&args.out.join("vtk")).map_err(Failure::Run)?) } else { None };
     let bar = ProgressBar::new(1000);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {bar:30} {msg}")
-            .expect("valid template"),
+        ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {bar:30} {msg}").expect("valid template"),
     );
     bar.set_prefix(format!("{} on {}", args.test, args.engine));
     let on_progress = |p: Progress| {
@@ -160,9 +145,7 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
                 TestError::Engine(engine::EngineError::Unstable { .. }) => {
                     let forced = loaded.parameters.solver.timestep_s.value();
                     let hint = match forced {
-                        Some(dt) => format!(
-                            " (solver.timestep_s = {dt:e} s was forced; set it to \"auto\")"
-                        ),
+                        Some(dt) => format!(" (solver.timestep_s = {dt:e} s was forced; set it to \"auto\")"),
                         None => String::new(),
                     };
                     format!("{e}{hint}")
@@ -188,10 +171,7 @@ fn write_outcome(
     o: &TestOutcome,
     wall: f64,
 ) -> anyhow::Result<()> {
-    output::write_atomic(
-        &args.out.join("curve.csv"),
-        output::curve_csv(&o.curve).as_bytes(),
-    )?;
+    output::write_atomic(&args.out.join("curve.csv"), output::curve_csv(&o.curve).as_bytes())?;
     let series = o
         .plot
         .series
@@ -209,12 +189,7 @@ fn write_outcome(
         .collect();
     plot::line_plot_svg(
         &args.out.join("stress_strain.svg"),
-        &plot::LinePlot {
-            title: &o.plot.title,
-            x_label: "strain (-)",
-            y_label: "stress (MPa)",
-            series,
-        },
+        &plot::LinePlot { title: &o.plot.title, x_label: "strain (-)", y_label: "stress (MPa)", series },
     )?;
     let record = json!({
         "status": "ok",
@@ -237,10 +212,7 @@ fn write_outcome(
 }
 
 fn print_summary(out: &Path, o: &TestOutcome, wall: f64) {
-    println!(
-        "{} finished in {wall:.1} s: {} particles, {} bonds, {} steps",
-        o.test, o.particles, o.bonds, o.run.steps
-    );
+    println!("{} finished in {wall:.1} s: {} particles, {} bonds, {} steps", o.test, o.particles, o.bonds, o.run.steps);
     for (k, v) in &o.properties {
         match v {
             Some(v) => println!("  {k} = {v:.4}"),

@@ -20,16 +20,9 @@ pub const SECANT_STRAIN: f64 = 0.1;
 const INITIAL_STRAIN: f64 = 0.05;
 
 pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
-    let (peak_index, &peak) = stress_mpa
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))?;
-    let secant = interpolate_first_crossing(
-        &strain[..=peak_index],
-        &stress_mpa[..=peak_index],
-        SECANT_STRAIN,
-    )
-    .map(|s| s / SECANT_STRAIN);
+    let (peak_index, &peak) = stress_mpa.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
+    let secant = interpolate_first_crossing(&strain[..=peak_index], &stress_mpa[..=peak_index], SECANT_STRAIN)
+        .map(|s| s / SECANT_STRAIN);
     let initial: Vec<(f64, f64)> = strain
         .iter()
         .zip(stress_mpa)
@@ -38,11 +31,7 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
         .filter(|(&e, _)| e > 0.0)
         .map(|(&e, &s)| (e, s))
         .collect();
-    let energy = strain
-        .windows(2)
-        .zip(stress_mpa.windows(2))
-        .map(|(e, s)| 0.5 * (s[0] + s[1]) * (e[1] - e[0]))
-        .sum();
+    let energy = strain.windows(2).zip(stress_mpa.windows(2)).map(|(e, s)| 0.5 * (s[0] + s[1]) * (e[1] - e[0])).sum();
     Some(BulkProperties {
         tensile_strength_mpa: peak,
         peak_strain: strain[peak_index],
@@ -54,18 +43,13 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
 
 /// y at the first point where x reaches `x0`, linearly interpolated.
 pub fn interpolate_first_crossing(x: &[f64], y: &[f64], x0: f64) -> Option<f64> {
-    if x.first()
-        .is_some_and(|&x_first| x_first >= x0 && x_first > 0.0)
-    {
+    if x.first().is_some_and(|&x_first| x_first >= x0 && x_first > 0.0) {
         return Some(y[0] * x0 / x[0]);
     }
-    x.windows(2)
-        .zip(y.windows(2))
-        .find(|(xw, _)| xw[0] < x0 && xw[1] >= x0)
-        .map(|(xw, yw)| {
-            let t = (x0 - xw[0]) / (xw[1] - xw[0]);
-            yw[0] + t * (yw[1] - yw[0])
-        })
+    x.windows(2).zip(y.windows(2)).find(|(xw, _)| xw[0] < x0 && xw[1] >= x0).map(|(xw, yw)| {
+        let t = (x0 - xw[0]) / (xw[1] - xw[0]);
+        yw[0] + t * (yw[1] - yw[0])
+    })
 }
 
 /// Slope of the least-squares line through `points`; `None` for fewer than three points.
@@ -74,11 +58,7 @@ pub fn least_squares_slope(points: &[(f64, f64)]) -> Option<f64> {
         return None;
     }
     let n = points.len() as f64;
-    let (mx, my) = points
-        .iter()
-        .fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
-    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| {
-        (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2))
-    });
+    let (mx, my) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + p.0 / n, b + p.1 / n));
+    let (sxy, sxx) = points.iter().fold((0.0, 0.0), |(a, b), p| (a + (p.0 - mx) * (p.1 - my), b + (p.0 - mx).powi(2)));
     (sxx > 0.0).then(|| sxy / sxx)
 }

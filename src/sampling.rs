@@ -40,8 +40,5 @@ fn min_distance(design: &[Vec<f64>]) -> f64 {
 
 /// Maps unit-cube coordinates onto `[lo, hi]` ranges.
 pub fn scale(unit: &[f64], ranges: &[(f64, f64)]) -> Vec<f64> {
-    unit.iter()
-        .zip(ranges)
-        .map(|(u, (lo, hi))| lo + u * (hi - lo))
-        .collect()
+    unit.iter().zip(ranges).map(|(u, (lo, hi))| lo + u * (hi - lo)).collect()
 }

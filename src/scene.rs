@@ -45,10 +45,7 @@ impl Scene {
     }
 
     pub fn min_radius_m(&self) -> f64 {
-        self.particles
-            .iter()
-            .map(|p| p.radius_m)
-            .fold(f64::INFINITY, f64::min)
+        self.particles.iter().map(|p| p.radius_m).fold(f64::INFINITY, f64::min)
     }
 
     pub fn mean_radius_m(&self) -> f64 {

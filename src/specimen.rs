@@ -8,13 +8,7 @@ use crate::config::{Material, PackingConfig, PackingKind};
 use crate::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
 
 /// A `width × height` block of bonded adhesive particles, lower-left corner at the origin.
-pub fn bonded_block(
-    material: &Material,
-    packing_cfg: &PackingConfig,
-    width_m: f64,
-    height_m: f64,
-    seed: u64,
-) -> Scene {
+pub fn bonded_block(material: &Material, packing_cfg: &PackingConfig, width_m: f64, height_m: f64, seed: u64) -> Scene {
     let rmin = material.rmin_mm * 1e-3;
     let packing = match packing_cfg.kind {
         PackingKind::Random => packing::expansive(&ExpansiveSpec {
@@ -36,37 +30,20 @@ pub fn bond_packing(packing: &Packing, material: &Material, gap_m: f64) -> Scene
         .position
         .iter()
         .zip(&packing.radius)
-        .map(|(p, &r)| SceneParticle {
-            position_m: [p.x, p.y],
-            radius_m: r,
-            density_kg_m3: material.density_kg_m3,
-        })
+        .map(|(p, &r)| SceneParticle { position_m: [p.x, p.y], radius_m: r, density_kg_m3: material.density_kg_m3 })
         .collect();
-    let bonds = packing
-        .touching_pairs(gap_m)
-        .into_iter()
-        .map(|[i, j]| SceneBond { i, j, material: 0 })
-        .collect();
+    let bonds = packing.touching_pairs(gap_m).into_iter().map(|[i, j]| SceneBond { i, j, material: 0 }).collect();
     let soft = material.soft_bond();
     Scene {
         particles,
         bonds,
         bond_materials: vec![soft],
-        contact: Some(ContactMaterial {
-            stiffness_from: soft,
-            friction: material.contact_friction,
-        }),
+        contact: Some(ContactMaterial { stiffness_from: soft, friction: material.contact_friction }),
         groups: BTreeMap::new(),
     }
 }
 
 /// Indices of the particles for which `keep` holds.
 pub fn select(scene: &Scene, keep: impl Fn(&SceneParticle) -> bool) -> Vec<u32> {
-    scene
-        .particles
-        .iter()
-        .enumerate()
-        .filter(|(_, p)| keep(p))
-        .map(|(i, _)| i as u32)
-        .collect()
+    scene.particles.iter().enumerate().filter(|(_, p)| keep(p)).map(|(i, _)| i as u32).collect()
 }

@@ -6,10 +6,15 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn gepdem(args: &[&str]) -> Output {
-    Command::new(common::gepdem_bin())
-        .args(args)
-        .output()
-        .expect("gepdem runs")
+    Command::new(common::gepdem_bin()).args(args).output().expect("gepdem runs")
+}
+
+/// `gepdem simulate ARGS --out DIR`.
+fn simulate(out: &tempfile::TempDir, args: &[&str]) -> Output {
+    let mut all = vec!["simulate"];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&["--out", out.path().to_str().unwrap()]);
+    gepdem(&all)
 }
 
 fn stderr(o: &Output) -> String {
@@ -19,12 +24,7 @@ fn stderr(o: &Output) -> String {
 /// Exit status 2, no panic, and a message containing every `needle`.
 fn assert_input_error(o: &Output, needles: &[&str]) {
     let err = stderr(o);
-    assert_eq!(
-        o.status.code(),
-        Some(2),
-        "exit status {:?}, stderr: {err}",
-        o.status.code()
-    );
+    assert_eq!(o.status.code(), Some(2), "exit status {:?}, stderr: {err}", o.status.code());
     assert!(!err.contains("panicked"), "panic: {err}");
     for n in needles {
         assert!(err.contains(n), "stderr lacks `{n}`: {err}");
@@ -44,69 +44,35 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 #[test]
 fn unknown_key_in_a_file_names_the_key_and_line() {
     let d = out_dir("unknown");
-    let file = write(
-        d.path(),
-        "p.toml",
-        "[material]\nsb_emod_mpa = 2.0\nsb_emodd_mpa = 3.0\n",
-    );
-    let o = gepdem(&[
-        "simulate",
-        "--params",
-        &file,
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
-    assert_input_error(
-        &o,
-        &[
-            "unknown key `material.sb_emodd_mpa`",
-            "p.toml:3",
-            "sb_emod_mpa",
-        ],
-    );
+    let file = write(d.path(), "p.toml", "[material]\nsb_emod_mpa = 2.0\nsb_emodd_mpa = 3.0\n");
+    let o = simulate(&d, &["--params", &file]);
+    assert_input_error(&o, &["unknown key `material.sb_emodd_mpa`", "p.toml:3", "sb_emod_mpa"]);
 }
 
 #[test]
 fn unknown_section_and_unknown_override_are_named() {
     let d = out_dir("section");
     let file = write(d.path(), "p.toml", "[materials]\nsb_emod_mpa = 2.0\n");
-    let o = gepdem(&[
-        "simulate",
-        "--params",
-        &file,
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--params", &file]);
     assert_input_error(&o, &["unknown key `materials`", "p.toml:1"]);
-    let o = gepdem(&[
-        "simulate",
-        "--set",
-        "sb_emodd_mpa=2",
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--set", "sb_emodd_mpa=2"]);
     assert_input_error(&o, &["sb_emodd_mpa", "--set sb_emodd_mpa=2"]);
 }
 
 #[test]
 fn out_of_range_parameters_are_refused_with_their_rule() {
     let d = out_dir("range");
-    let out = d.path().to_str().unwrap();
     for (set, needles) in [
         ("rmin_mm=-0.1", ["material.rmin_mm", "must be > 0"]),
         ("porosity=1.0", ["material.porosity", "[0, 1)"]),
         ("alpha_a=0.8", ["material.alpha_a", "≥ 1"]),
     ] {
-        let o = gepdem(&["simulate", "--set", set, "--out", out]);
+        let o = simulate(&d, &["--set", set]);
         assert_input_error(&o, &needles);
-        assert!(
-            stderr(&o).contains(&format!("--set {set}")),
-            "origin not named: {}",
-            stderr(&o)
-        );
+        assert!(stderr(&o).contains(&format!("--set {set}")), "origin not named: {}", stderr(&o));
     }
     let file = write(d.path(), "p.toml", "[material]\nporosity = 1.5\n");
-    let o = gepdem(&["simulate", "--params", &file, "--out", out]);
+    let o = simulate(&d, &["--params", &file]);
     assert_input_error(&o, &["material.porosity", "p.toml:2"]);
 }
 
@@ -114,13 +80,7 @@ fn out_of_range_parameters_are_refused_with_their_rule() {
 fn malformed_toml_reports_the_line() {
     let d = out_dir("malformed");
     let file = write(d.path(), "bad.toml", "[material]\nsb_emod_mpa = = 2\n");
-    let o = gepdem(&[
-        "simulate",
-        "--params",
-        &file,
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--params", &file]);
     assert_input_error(&o, &["malformed TOML", "bad.toml", "line 2"]);
 }
 
@@ -128,70 +88,38 @@ fn malformed_toml_reports_the_line() {
 fn wrong_value_type_names_the_key() {
     let d = out_dir("type");
     let file = write(d.path(), "t.toml", "[material]\nsb_kratio = \"three\"\n");
-    let o = gepdem(&[
-        "simulate",
-        "--params",
-        &file,
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--params", &file]);
     assert_input_error(&o, &["sb_kratio", "t.toml:2"]);
 }
 
 #[test]
 fn missing_parameter_file_is_named() {
     let d = out_dir("missing");
-    let o = gepdem(&[
-        "simulate",
-        "--params",
-        "/nonexistent/p.toml",
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--params", "/nonexistent/p.toml"]);
     assert_input_error(&o, &["/nonexistent/p.toml", "cannot read"]);
 }
 
 #[test]
 fn engines_not_built_say_what_to_install() {
     let d = out_dir("engine");
-    let o = gepdem(&[
-        "simulate",
-        "--engine",
-        "lammps",
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--engine", "lammps"]);
     assert_input_error(&o, &["liblammps-dev", "--features lammps"]);
-    let o = gepdem(&[
-        "simulate",
-        "--engine",
-        "pfc",
-        "--out",
-        d.path().to_str().unwrap(),
-    ]);
+    let o = simulate(&d, &["--engine", "pfc"]);
     assert_input_error(&o, &["unknown engine", "native"]);
 }
 
 #[test]
 fn timestep_above_critical_is_detected_and_no_result_is_written() {
     let d = out_dir("unstable");
-    let out = d.path().to_str().unwrap();
     // The default UT specimen's critical timestep is about 1e-5 s.
-    let o = gepdem(&["simulate", "--set", "timestep_s=2e-4", "--out", out]);
+    let o = simulate(&d, &["--set", "timestep_s=2e-4"]);
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("numerical instability") && err.contains("timestep_s"),
-        "{err}"
-    );
+    assert!(err.contains("numerical instability") && err.contains("timestep_s"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
-    assert!(
-        !d.path().join("result.json").exists(),
-        "a failed run must not leave result.json"
-    );
+    assert!(!d.path().join("result.json").exists(), "a failed run must not leave result.json");
     let failure: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(d.path().join("failure.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(d.path().join("failure.json")).unwrap()).unwrap();
     assert_eq!(failure["status"], "failed");
 }
 
@@ -206,26 +134,12 @@ fn result_without_timing(dir: &Path) -> serde_json::Value {
 fn results_are_identical_for_one_and_two_threads() {
     let (a, b) = (out_dir("t1"), out_dir("t2"));
     for (dir, threads) in [(&a, "1"), (&b, "2")] {
-        let o = gepdem(&[
-            "simulate",
-            "--seed",
-            "7",
-            "--threads",
-            threads,
-            "--out",
-            dir.path().to_str().unwrap(),
-        ]);
+        let o = simulate(dir, &["--seed", "7", "--threads", threads]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
-    let (ra, rb) = (
-        result_without_timing(a.path()),
-        result_without_timing(b.path()),
-    );
+    let (ra, rb) = (result_without_timing(a.path()), result_without_timing(b.path()));
     assert!(ra["properties"]["tensile_strength_mpa"].as_f64().unwrap() > 0.0);
-    assert_eq!(
-        ra, rb,
-        "result.json differs between --threads 1 and --threads 2"
-    );
+    assert_eq!(ra, rb, "result.json differs between --threads 1 and --threads 2");
     let curve = |d: &Path| std::fs::read_to_string(d.join("curve.csv")).unwrap();
     assert_eq!(curve(a.path()), curve(b.path()));
 }

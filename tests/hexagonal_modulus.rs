@@ -33,10 +33,7 @@ fn measured(emod_mpa: f64, rmul: f64, kratio: f64) -> (f64, f64) {
     let rows = ((p.ut.width_mm - 2.0 * r) / (r * 3f64.sqrt())).floor() + 1.0;
     let lattice_width_mm = rows * r * 3f64.sqrt();
     let poisson = outcome.properties["poisson_ratio"].expect("Poisson's ratio");
-    (
-        modulus_mpa * 1e6 * p.ut.width_mm / lattice_width_mm,
-        poisson,
-    )
+    (modulus_mpa * 1e6 * p.ut.width_mm / lattice_width_mm, poisson)
 }
 
 #[test]
@@ -51,10 +48,7 @@ fn hexagonal_packing_modulus_matches_the_lattice_formula_within_3_percent() {
              ν measured {poisson:.4}, lattice {nu:.4}",
             100.0 * (measured - expected) / expected
         );
-        assert!(
-            error < 0.03,
-            "E_m {emod}, m {rmul}, K {kratio}: {measured:e} vs {expected:e}"
-        );
+        assert!(error < 0.03, "E_m {emod}, m {rmul}, K {kratio}: {measured:e} vs {expected:e}");
         assert!((poisson - nu).abs() < 0.03, "ν {poisson} vs lattice {nu}");
     }
 }

@@ -36,14 +36,7 @@ impl CellGrid {
             nx = ((x1 - x0) / cell) as usize + 3;
             ny = ((y1 - y0) / cell) as usize + 3;
         }
-        let mut grid = CellGrid {
-            origin,
-            cell,
-            nx,
-            ny,
-            start: vec![0; nx * ny + 1],
-            members: vec![0; position.len()],
-        };
+        let mut grid = CellGrid { origin, cell, nx, ny, start: vec![0; nx * ny + 1], members: vec![0; position.len()] };
         let cells: Vec<usize> = position.iter().map(|p| grid.cell_of(*p)).collect();
         for &c in &cells {
             grid.start[c + 1] += 1;
@@ -78,9 +71,7 @@ impl CellGrid {
         let (x0, x1) = (ix.saturating_sub(1), (ix + 1).min(self.nx - 1));
         (y0..=y1).flat_map(move |cy| {
             let row = cy * self.nx;
-            self.members[self.start[row + x0] as usize..self.start[row + x1 + 1] as usize]
-                .iter()
-                .map(|&j| j as usize)
+            self.members[self.start[row + x0] as usize..self.start[row + x1 + 1] as usize].iter().map(|&j| j as usize)
         })
     }
 

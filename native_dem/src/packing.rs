@@ -23,11 +23,7 @@ impl Packing {
     pub fn touching_pairs(&self, gap_tolerance: f64) -> Vec<[u32; 2]> {
         let rmax = self.radius.iter().cloned().fold(0.0, f64::max);
         let grid = CellGrid::build(&self.position, 2.0 * rmax + gap_tolerance);
-        grid.pairs_within(
-            &self.position,
-            |i, j| self.radius[i] + self.radius[j] + gap_tolerance,
-            |_, _| true,
-        )
+        grid.pairs_within(&self.position, |i, j| self.radius[i] + self.radius[j] + gap_tolerance, |_, _| true)
     }
 }
 
@@ -51,11 +47,7 @@ pub fn expansive(spec: &ExpansiveSpec) -> Packing {
     let mut radius = Vec::new();
     let mut solid = 0.0;
     while solid < target {
-        let r = if spec.rmax_m > spec.rmin_m {
-            rng.random_range(spec.rmin_m..spec.rmax_m)
-        } else {
-            spec.rmin_m
-        };
+        let r = if spec.rmax_m > spec.rmin_m { rng.random_range(spec.rmin_m..spec.rmax_m) } else { spec.rmin_m };
         solid += dim::particle_volume(r);
         radius.push(r);
     }
@@ -93,19 +85,11 @@ fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
             *r = rf * scale;
         }
         let stale = at_build.is_empty()
-            || packing
-                .position
-                .iter()
-                .zip(&at_build)
-                .any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin);
+            || packing.position.iter().zip(&at_build).any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin);
         if stale || step <= GROW_STEPS && step % 50 == 0 {
             let grid = CellGrid::build(&packing.position, 2.0 * rmax + skin);
             let radius = &packing.radius;
-            pairs = grid.pairs_within(
-                &packing.position,
-                |i, j| radius[i] + radius[j] + skin,
-                |_, _| true,
-            );
+            pairs = grid.pairs_within(&packing.position, |i, j| radius[i] + radius[j] + skin, |_, _| true);
             at_build = packing.position.clone();
         }
         force.iter_mut().for_each(|f| *f = Vect::zeros());
@@ -145,10 +129,7 @@ pub fn hexagonal(width_m: f64, height_m: f64, r: f64) -> Packing {
         let offset = if row % 2 == 1 { r } else { 0.0 };
         let per_row = ((width_m - 2.0 * r - offset) / (2.0 * r)).floor() as usize + 1;
         for c in 0..per_row {
-            packing.position.push(Vect::new(
-                r + offset + 2.0 * r * c as f64,
-                r + row_pitch * row as f64,
-            ));
+            packing.position.push(Vect::new(r + offset + 2.0 * r * c as f64, r + row_pitch * row as f64));
             packing.radius.push(r);
         }
     }

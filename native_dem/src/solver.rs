@@ -112,11 +112,7 @@ pub struct Solver {
 impl Solver {
     pub fn new(particles: Particles, bonds: Bonds, settings: SolverSettings) -> Solver {
         let bond_incidence = Incidence::build(particles.len(), &bonds.pair);
-        let min_radius = particles
-            .radius
-            .iter()
-            .cloned()
-            .fold(f64::INFINITY, f64::min);
+        let min_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let max_radius = particles.radius.iter().cloned().fold(0.0, f64::max);
         let mut solver = Solver {
             bond_kicks: vec![Kick::default(); bonds.len()],
@@ -170,8 +166,7 @@ impl Solver {
         self.kick(dt);
         self.account_external_work(dt);
         self.step += 1;
-        if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0
-        {
+        if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0 {
             let kinetic = self.kinetic_energy();
             if kinetic > 2.0 * self.supplied_energy.max(0.0) + f64::MIN_POSITIVE {
                 return Err(StepError::EnergyGrowth {
@@ -201,10 +196,7 @@ impl Solver {
             if !p.prescribed[i] {
                 let moved = step.norm();
                 if !(moved.is_finite() && p.spin[i].is_finite()) {
-                    return Err(StepError::NonFinite {
-                        step: self.step,
-                        particle: i,
-                    });
+                    return Err(StepError::NonFinite { step: self.step, particle: i });
                 }
                 if moved > limit {
                     return Err(StepError::Unstable {
@@ -215,8 +207,8 @@ impl Solver {
                     });
                 }
             }
-            rebuild |= !self.is_free_flying[i]
-                && (p.position[i] - self.positions_at_rebuild[i]).norm_squared() > half_skin_sq;
+            rebuild |=
+                !self.is_free_flying[i] && (p.position[i] - self.positions_at_rebuild[i]).norm_squared() > half_skin_sq;
         }
         self.rebuild_due |= rebuild || self.free_flyer_within_reach();
         Ok(())
@@ -248,11 +240,8 @@ impl Solver {
         };
         self.free_flying.iter().enumerate().any(|(k, &f)| {
             let f = f as usize;
-            grid.near(p.position[f])
-                .any(|j| !self.is_free_flying[j] && within(f, j))
-                || self.free_flying[k + 1..]
-                    .iter()
-                    .any(|&g| within(f, g as usize))
+            grid.near(p.position[f]).any(|j| !self.is_free_flying[j] && within(f, j))
+                || self.free_flying[k + 1..].iter().any(|&g| within(f, g as usize))
         })
     }
 
@@ -282,15 +271,10 @@ impl Solver {
             incidence.of(i).iter().any(|&e| {
                 let k = (e >> 1) as usize;
                 let pair = bonds.pair[k];
-                (pair[0] as usize == j || pair[1] as usize == j)
-                    && !bonds.history[k].state.is_broken()
+                (pair[0] as usize == j || pair[1] as usize == j) && !bonds.history[k].state.is_broken()
             })
         };
-        let pairs = grid.pairs_within(
-            &p.position,
-            |i, j| p.radius[i] + p.radius[j] + skin,
-            |i, j| !bonded(i, j),
-        );
+        let pairs = grid.pairs_within(&p.position, |i, j| p.radius[i] + p.radius[j] + skin, |i, j| !bonded(i, j));
         let old = std::mem::take(&mut self.contacts);
         let mut contacts = Contacts::default();
         let mut o = 0;
@@ -298,15 +282,9 @@ impl Solver {
             while o < old.pair.len() && old.pair[o] < pair {
                 o += 1;
             }
-            let carried = if o < old.pair.len() && old.pair[o] == pair {
-                old.shear_disp[o]
-            } else {
-                0.0
-            };
+            let carried = if o < old.pair.len() && old.pair[o] == pair { old.shear_disp[o] } else { 0.0 };
             let (i, j) = (pair[0] as usize, pair[1] as usize);
-            contacts
-                .law
-                .push(self.settings.contact.between(p.radius[i], p.radius[j]));
+            contacts.law.push(self.settings.contact.between(p.radius[i], p.radius[j]));
             contacts.pair.push(pair);
             contacts.shear_disp.push(carried);
         }
@@ -320,24 +298,13 @@ impl Solver {
         self.positions_at_rebuild = p.position.clone();
         let mut engaged = vec![false; p.len()];
         for pair in self.contacts.pair.iter().chain(
-            self.bonds
-                .pair
-                .iter()
-                .zip(&self.bonds.history)
-                .filter(|(_, h)| !h.state.is_broken())
-                .map(|(pair, _)| pair),
+            self.bonds.pair.iter().zip(&self.bonds.history).filter(|(_, h)| !h.state.is_broken()).map(|(pair, _)| pair),
         ) {
             engaged[pair[0] as usize] = true;
             engaged[pair[1] as usize] = true;
         }
-        self.is_free_flying = engaged
-            .iter()
-            .zip(&p.prescribed)
-            .map(|(&e, &fixed)| !e && !fixed)
-            .collect();
-        self.free_flying = (0..p.len() as u32)
-            .filter(|&i| self.is_free_flying[i as usize])
-            .collect();
+        self.is_free_flying = engaged.iter().zip(&p.prescribed).map(|(&e, &fixed)| !e && !fixed).collect();
+        self.free_flying = (0..p.len() as u32).filter(|&i| self.is_free_flying[i as usize]).collect();
         self.grid = Some(grid);
     }
 
@@ -349,33 +316,12 @@ impl Solver {
 
     fn bond_law(&mut self, dt: f64) {
         let p = &self.particles;
-        let Bonds {
-            pair,
-            law,
-            history,
-            response,
-            dashpot,
-        } = &mut self.bonds;
-        let one = |k: usize,
-                   kick: &mut Kick,
-                   hist: &mut _,
-                   resp: &mut BondResponse,
-                   change: &mut Option<BondState>| {
-            let [i, j] = pair[k];
-            let (i, j) = (i as usize, j as usize);
+        let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
+        let one = |k: usize, kick: &mut Kick, hist: &mut _, resp: &mut BondResponse, change: &mut Option<BondState>| {
             let bond = &law[k];
-            let (n, t, distance) = frame(p.position[i], p.position[j]);
-            let lever_i = bond.lever_i * distance;
-            let lever_j = distance - lever_i;
-            let relative = p.velocity[j] - p.velocity[i];
-            let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
-            *change = bond.update(
-                hist,
-                distance,
-                slip * dt,
-                (p.spin[j] - p.spin[i]) * dt,
-                resp,
-            );
+            let PairKinematics { n, t, distance, lever_i, lever_j, relative, slip, spin } =
+                PairKinematics::of(p, pair[k], bond.lever_i);
+            *change = bond.update(hist, distance, slip * dt, spin * dt, resp);
             if hist.state.is_broken() {
                 *kick = Kick::default();
                 return;
@@ -413,39 +359,20 @@ impl Solver {
                 if state.is_broken() {
                     self.rebuild_due = true;
                 }
-                self.events.push(BondEvent {
-                    step: self.step,
-                    bond: k,
-                    state,
-                });
+                self.events.push(BondEvent { step: self.step, bond: k, state });
             }
         }
     }
 
     fn contact_law(&mut self, dt: f64) {
         let p = &self.particles;
-        let Contacts {
-            pair,
-            law,
-            shear_disp,
-            overlap,
-            normal_force,
-            stored_energy,
-        } = &mut self.contacts;
-        let one = |k: usize,
-                   ((((kick, s), o), f), e): (
-            (((&mut Kick, &mut f64), &mut f64), &mut f64),
-            &mut f64,
-        )| {
-            let [i, j] = pair[k];
-            let (i, j) = (i as usize, j as usize);
-            let (n, t, distance) = frame(p.position[i], p.position[j]);
+        let Contacts { pair, law, shear_disp, overlap, normal_force, stored_energy } = &mut self.contacts;
+        let one = |k: usize, ((((kick, s), o), f), e): ((((&mut Kick, &mut f64), &mut f64), &mut f64), &mut f64)| {
             let law = &law[k];
-            let lever_i = law.lever_i * distance;
-            let lever_j = distance - lever_i;
-            let relative = p.velocity[j] - p.velocity[i];
-            let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
-            let r = law.update(p.radius[i] + p.radius[j] - distance, s, slip * dt);
+            let [i, j] = pair[k];
+            let PairKinematics { n, t, distance, lever_i, lever_j, slip, .. } =
+                PairKinematics::of(p, pair[k], law.lever_i);
+            let r = law.update(p.radius[i as usize] + p.radius[j as usize] - distance, s, slip * dt);
             *o = r.overlap;
             *f = r.normal_force;
             *e = r.stored_energy;
@@ -456,16 +383,8 @@ impl Solver {
             };
         };
         if pair.len() < PARALLEL_MIN {
-            let work = self
-                .contact_kicks
-                .iter_mut()
-                .zip(shear_disp.iter_mut())
-                .zip(overlap.iter_mut());
-            for (k, item) in work
-                .zip(normal_force.iter_mut())
-                .zip(stored_energy.iter_mut())
-                .enumerate()
-            {
+            let work = self.contact_kicks.iter_mut().zip(shear_disp.iter_mut()).zip(overlap.iter_mut());
+            for (k, item) in work.zip(normal_force.iter_mut()).zip(stored_energy.iter_mut()).enumerate() {
                 one(k, item);
             }
         } else {
@@ -490,10 +409,7 @@ impl Solver {
         let one = |i: usize, force: &mut Vect, torque: &mut f64| {
             let mut f = Vect::zeros();
             let mut t = 0.0;
-            for (incidence, kicks) in [
-                (bond_incidence, bond_kicks),
-                (contact_incidence, contact_kicks),
-            ] {
+            for (incidence, kicks) in [(bond_incidence, bond_kicks), (contact_incidence, contact_kicks)] {
                 for &e in incidence.of(i) {
                     let kick = &kicks[(e >> 1) as usize];
                     if e & 1 == 1 {
@@ -540,33 +456,48 @@ impl Solver {
         let p = &self.particles;
         (0..p.len())
             .filter(|&i| !p.prescribed[i])
-            .map(|i| {
-                0.5 * (p.mass[i] * p.velocity[i].norm_squared()
-                    + p.inertia[i] * p.spin[i] * p.spin[i])
-            })
+            .map(|i| 0.5 * (p.mass[i] * p.velocity[i].norm_squared() + p.inertia[i] * p.spin[i] * p.spin[i]))
             .sum()
     }
 
     /// Elastic energy stored in bonds and contacts (J).
     pub fn strain_energy(&self) -> f64 {
         let b = &self.bonds;
-        let bonds: f64 = b
-            .history
-            .iter()
-            .zip(&b.response)
-            .map(|(h, r)| SoftBond::stored_energy(h, r))
-            .sum();
+        let bonds: f64 = b.history.iter().zip(&b.response).map(|(h, r)| SoftBond::stored_energy(h, r)).sum();
         bonds + self.contacts.stored_energy.iter().sum::<f64>()
     }
 }
 
-/// Unit normal from i to j, its tangent and the centre distance.
-#[inline(always)]
-fn frame(xi: Vect, xj: Vect) -> (Vect, Vect, f64) {
-    let d = xj - xi;
-    let distance = d.norm();
-    let n = d / distance;
-    (n, dim::perp(n), distance)
+/// Relative motion of a pair (j relative to i) at the point dividing the
+/// centre distance in the fraction `lever_fraction` from i.
+struct PairKinematics {
+    /// Unit normal from i to j and its tangent.
+    n: Vect,
+    t: Vect,
+    distance: f64,
+    lever_i: f64,
+    lever_j: f64,
+    relative: Vect,
+    /// Tangential velocity at the contact point (m/s).
+    slip: f64,
+    /// ω_j − ω_i (rad/s).
+    spin: f64,
+}
+
+impl PairKinematics {
+    #[inline(always)]
+    fn of(p: &Particles, [i, j]: [u32; 2], lever_fraction: f64) -> PairKinematics {
+        let (i, j) = (i as usize, j as usize);
+        let d = p.position[j] - p.position[i];
+        let distance = d.norm();
+        let n = d / distance;
+        let t = dim::perp(n);
+        let lever_i = lever_fraction * distance;
+        let lever_j = distance - lever_i;
+        let relative = p.velocity[j] - p.velocity[i];
+        let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
+        PairKinematics { n, t, distance, lever_i, lever_j, relative, slip, spin: p.spin[j] - p.spin[i] }
+    }
 }
 
 #[inline(always)]

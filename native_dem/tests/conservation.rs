@@ -1,22 +1,14 @@
 //! Whole-step checks: a bonded pair without damping conserves energy and
 //! angular momentum; momentum is conserved whatever the interactions.
 
+mod common;
+
 use native_dem::dim::{self, Vect};
 use native_dem::laws::{BondHistory, BondResponse, BreakRule, SoftBond, SoftBondParams};
 use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
 
 fn params() -> SoftBondParams {
-    SoftBondParams {
-        emod_pa: 1.0e6,
-        kratio: 3.6,
-        rmul: 1.8,
-        ref_strength_pa: 2.1e6,
-        beta: 0.25,
-        friction_angle_rad: 30f64.to_radians(),
-        softening_factor: 100.0,
-        cut: 0.9,
-        break_rule: BreakRule::Gamma,
-    }
+    common::table4(BreakRule::Gamma)
 }
 
 fn bonded_pair(dt_fraction_of_period: f64) -> Solver {
@@ -44,10 +36,7 @@ fn bonded_pair(dt_fraction_of_period: f64) -> Solver {
         timestep_s: dt_fraction_of_period * period,
         local_damping: 0.0,
         skin_m: 0.3e-4,
-        contact: ContactModel {
-            bond: params(),
-            friction: 0.5,
-        },
+        contact: ContactModel { bond: params(), friction: 0.5 },
         max_step_fraction_of_radius: 1.0,
         energy_check_every: 0,
     };
@@ -56,9 +45,7 @@ fn bonded_pair(dt_fraction_of_period: f64) -> Solver {
 
 fn angular_momentum(s: &Solver) -> f64 {
     let p = &s.particles;
-    (0..p.len())
-        .map(|i| p.mass[i] * dim::cross(p.position[i], p.velocity[i]) + p.inertia[i] * p.spin[i])
-        .sum()
+    (0..p.len()).map(|i| p.mass[i] * dim::cross(p.position[i], p.velocity[i]) + p.inertia[i] * p.spin[i]).sum()
 }
 
 fn momentum(s: &Solver) -> Vect {
@@ -78,10 +65,7 @@ fn undamped_bonded_pair_conserves_energy_over_1e5_steps() {
             worst = worst.max(((e - e0) / e0).abs());
         }
     }
-    assert!(
-        s.strain_energy() > 0.0
-            && s.bonds.history[0].max_edge_stretch < s.bonds.law[0].onset_stretch
-    );
+    assert!(s.strain_energy() > 0.0 && s.bonds.history[0].max_edge_stretch < s.bonds.law[0].onset_stretch);
     assert!(worst < 1e-6, "relative energy error {worst:e}");
 }
 
@@ -99,10 +83,7 @@ fn energy_error_shrinks_with_the_square_of_the_timestep() {
         worst
     };
     let ratio = error_at(4e-3) / error_at(2e-3);
-    assert!(
-        (3.0..5.0).contains(&ratio),
-        "halving Δt divided the error by {ratio}, not ≈4"
-    );
+    assert!((3.0..5.0).contains(&ratio), "halving Δt divided the error by {ratio}, not ≈4");
 }
 
 #[test]
@@ -115,11 +96,7 @@ fn bonded_pair_conserves_momentum_and_angular_momentum() {
     let scale = s.particles.mass[0] * 0.03;
     assert!((momentum(&s) - p0).norm() < 1e-12 * scale);
     let l_scale = l0.abs().max(scale * 1e-4);
-    assert!(
-        ((angular_momentum(&s) - l0) / l_scale).abs() < 1e-9,
-        "ΔL/L = {:e}",
-        (angular_momentum(&s) - l0) / l_scale
-    );
+    assert!(((angular_momentum(&s) - l0) / l_scale).abs() < 1e-9, "ΔL/L = {:e}", (angular_momentum(&s) - l0) / l_scale);
 }
 
 #[test]
@@ -134,8 +111,6 @@ fn timestep_above_critical_is_reported_as_an_instability() {
     );
     s.settings.timestep_s = 3.0 * critical;
     s.settings.energy_check_every = 10;
-    let err = (0..10_000)
-        .find_map(|_| s.step().err())
-        .expect("blow-up detected");
+    let err = (0..10_000).find_map(|_| s.step().err()).expect("blow-up detected");
     assert!(err.to_string().contains("numerical instability"), "{err}");
 }

@@ -1,19 +1,11 @@
 //! The soft-bond law, bond by bond, against its defining equations.
 
+mod common;
+
 use native_dem::laws::{BondHistory, BondResponse, BondState, BreakRule, SoftBond, SoftBondParams};
 
 fn params(rule: BreakRule) -> SoftBondParams {
-    SoftBondParams {
-        emod_pa: 1.0e6,
-        kratio: 3.6,
-        rmul: 1.8,
-        ref_strength_pa: 2.1e6,
-        beta: 0.25,
-        friction_angle_rad: 30f64.to_radians(),
-        softening_factor: 100.0,
-        cut: 0.9,
-        break_rule: rule,
-    }
+    common::table4(rule)
 }
 
 const RI: f64 = 1.0e-4;
@@ -54,19 +46,11 @@ fn derived_constants_follow_the_paper() {
 #[test]
 fn elastic_normal_force_is_kn_a_times_stretch_in_tension_and_compression() {
     let b = bond(BreakRule::Gamma);
-    for u in [
-        -0.3 * b.onset_stretch,
-        0.2 * b.onset_stretch,
-        0.99 * b.onset_stretch,
-    ] {
+    for u in [-0.3 * b.onset_stretch, 0.2 * b.onset_stretch, 0.99 * b.onset_stretch] {
         let mut h = BondHistory::default();
         let r = stretch_to(&b, &mut h, 0.0, u, 10);
         assert_eq!(h.state, BondState::Intact);
-        assert!(
-            close(r.normal_force, b.kn * b.area * u, 1e-12),
-            "u = {u}: {}",
-            r.normal_force
-        );
+        assert!(close(r.normal_force, b.kn * b.area * u, 1e-12), "u = {u}: {}", r.normal_force);
         assert!(close(r.edge_stress, b.kn * u, 1e-12));
         assert_eq!(r.shear_force, 0.0);
         assert_eq!(r.moment, 0.0);
@@ -97,11 +81,7 @@ fn softened_bond_unloads_along_its_secant_and_reloads_to_the_envelope() {
     let u = 2.0 * b.onset_stretch;
     let f = stretch_to(&b, &mut h, 0.0, u, 40).normal_force;
     let half = stretch_to(&b, &mut h, u, 0.5 * u, 40).normal_force;
-    assert!(
-        close(half, 0.5 * f, 1e-12),
-        "secant unloading: {half} vs {}",
-        0.5 * f
-    );
+    assert!(close(half, 0.5 * f, 1e-12), "secant unloading: {half} vs {}", 0.5 * f);
     let back = stretch_to(&b, &mut h, 0.5 * u, u, 40).normal_force;
     assert!(close(back, f, 1e-12));
 }
@@ -131,14 +111,8 @@ fn reading_a_breaks_once_softened_to_gamma_sigma_t() {
     let b = bond(BreakRule::Gamma);
     let (u, strength_left) = breaking_stretch(BreakRule::Gamma);
     let expected = b.onset_stretch * (1.0 + 100.0 * (1.0 - 0.9));
-    assert!(
-        close(u, expected, 1e-3),
-        "broke at {u}, expected {expected}"
-    );
-    assert!(
-        close(strength_left, 0.9, 1e-3),
-        "last strength {strength_left} σ_t"
-    );
+    assert!(close(u, expected, 1e-3), "broke at {u}, expected {expected}");
+    assert!(close(strength_left, 0.9, 1e-3), "last strength {strength_left} σ_t");
 }
 
 #[test]
@@ -146,14 +120,8 @@ fn reading_b_breaks_once_softened_to_one_minus_gamma_sigma_t() {
     let b = bond(BreakRule::OneMinusGamma);
     let (u, strength_left) = breaking_stretch(BreakRule::OneMinusGamma);
     let expected = b.onset_stretch * (1.0 + 100.0 * 0.9);
-    assert!(
-        close(u, expected, 1e-3),
-        "broke at {u}, expected {expected}"
-    );
-    assert!(
-        close(strength_left, 0.1, 1e-2),
-        "last strength {strength_left} σ_t"
-    );
+    assert!(close(u, expected, 1e-3), "broke at {u}, expected {expected}");
+    assert!(close(strength_left, 0.1, 1e-2), "last strength {strength_left} σ_t");
 }
 
 #[test]
@@ -164,13 +132,7 @@ fn brittle_bond_breaks_at_the_tensile_strength() {
     let mut h = BondHistory::default();
     stretch_to(&b, &mut h, 0.0, 0.999 * b.onset_stretch, 10);
     assert_eq!(h.state, BondState::Intact);
-    stretch_to(
-        &b,
-        &mut h,
-        0.999 * b.onset_stretch,
-        1.001 * b.onset_stretch,
-        2,
-    );
+    stretch_to(&b, &mut h, 0.999 * b.onset_stretch, 1.001 * b.onset_stretch, 2);
     assert_eq!(h.state, BondState::BrokenTension);
 }
 
@@ -198,10 +160,7 @@ fn shear_strength_is_cohesion_minus_sigma_tan_phi() {
         let (tau, state) = shear_failure_stress(&b, sigma);
         assert_eq!(state, BondState::BrokenShear);
         let expected = b.cohesion - sigma * tan;
-        assert!(
-            close(tau, expected, 1e-4),
-            "σ = {sigma}: τ_f = {tau}, expected {expected}"
-        );
+        assert!(close(tau, expected, 1e-4), "σ = {sigma}: τ_f = {tau}, expected {expected}");
     }
 }
 
@@ -241,7 +200,6 @@ fn stored_energy_matches_the_work_of_a_linear_spring() {
     let mut r = BondResponse::default();
     let (u, s, th) = (0.3 * b.onset_stretch, 2e-8, 1e-3);
     b.update(&mut h, b.rest_length_m + u, s, th, &mut r);
-    let expected =
-        0.5 * (b.kn * b.area * u * u + b.ks * b.area * s * s + b.kn * b.inertia * th * th);
+    let expected = 0.5 * (b.kn * b.area * u * u + b.ks * b.area * s * s + b.kn * b.inertia * th * th);
     assert!(close(SoftBond::stored_energy(&h, &r), expected, 1e-12));
 }

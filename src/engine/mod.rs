@@ -25,10 +25,7 @@ pub struct InitialStretch {
 
 impl InitialStretch {
     pub fn velocity_at(&self, x: [f64; 2]) -> [f64; 2] {
-        [
-            self.rate_1_s[0] * (x[0] - self.origin_m[0]),
-            self.rate_1_s[1] * (x[1] - self.origin_m[1]),
-        ]
+        [self.rate_1_s[0] * (x[0] - self.origin_m[0]), self.rate_1_s[1] * (x[1] - self.origin_m[1])]
     }
 }
 
@@ -38,6 +35,8 @@ pub struct Protocol {
     pub timestep_s: f64,
     /// Mass multiplier (density scaling) for quasi-static runs.
     pub mass_scale: f64,
+    /// Per particle, a further multiplier of the rotational inertia (see `native_dem::timestep`).
+    pub inertia_scale: Vec<f64>,
     pub local_damping: f64,
     pub bond_damping_ratio: f64,
     /// Neighbour-list skin (m).
@@ -177,8 +176,5 @@ pub fn create(name: &str, options: &EngineOptions) -> anyhow::Result<Box<dyn Eng
     if let Some((_, hint)) = NOT_BUILT.iter().find(|(n, _)| *n == name) {
         anyhow::bail!("--engine {name}: {hint}");
     }
-    anyhow::bail!(
-        "--engine {name}: unknown engine; available: {}",
-        names().join(", ")
-    )
+    anyhow::bail!("--engine {name}: unknown engine; available: {}", names().join(", "))
 }

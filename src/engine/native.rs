@@ -4,10 +4,7 @@ use native_dem::dim::{self, Vect};
 use native_dem::laws::{BondHistory, BondResponse, BondState, SoftBond};
 use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
 
-use super::{
-    BondCounts, Control, Engine, EngineError, EngineOptions, Frame, Observer, Protocol, RunSummary,
-    Sample,
-};
+use super::{BondCounts, Control, Engine, EngineError, EngineOptions, Frame, Observer, Protocol, RunSummary, Sample};
 use crate::scene::Scene;
 
 pub struct NativeEngine {
@@ -19,9 +16,7 @@ pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
     if let Some(n) = options.threads {
         builder = builder.num_threads(n);
     }
-    Ok(Box::new(NativeEngine {
-        pool: builder.build()?,
-    }))
+    Ok(Box::new(NativeEngine { pool: builder.build()? }))
 }
 
 /// Blow-ups are caught by the energy balance. A fragment thrown clear when a
@@ -31,18 +26,22 @@ const BLOW_UP_FRACTION_OF_RADIUS: f64 = 5.0;
 const ENERGY_CHECK_EVERY_STEPS: u64 = 50;
 
 pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, EngineError> {
-    let failed = |message: String| EngineError::Failed {
-        engine: "native".into(),
-        message,
-    };
+    let failed = |message: String| EngineError::Failed { engine: "native".into(), message };
     let mut particles = Particles::default();
     for p in &scene.particles {
         let mass = dim::particle_mass(p.density_kg_m3, p.radius_m) * protocol.mass_scale;
-        particles.push(
-            Vect::new(p.position_m[0], p.position_m[1]),
-            p.radius_m,
-            mass,
-        );
+        particles.push(Vect::new(p.position_m[0], p.position_m[1]), p.radius_m, mass);
+    }
+    if protocol.inertia_scale.len() == particles.len() {
+        for (inertia, scale) in particles.inertia.iter_mut().zip(&protocol.inertia_scale) {
+            *inertia *= scale;
+        }
+    } else if !protocol.inertia_scale.is_empty() {
+        return Err(failed(format!(
+            "the protocol scales {} rotational inertias for {} particles",
+            protocol.inertia_scale.len(),
+            particles.len()
+        )));
     }
     let mut bonds = Bonds::default();
     for b in &scene.bonds {
@@ -50,20 +49,12 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         let params = scene
             .bond_materials
             .get(b.material as usize)
-            .ok_or_else(|| {
-                failed(format!(
-                    "bond {}-{} refers to missing bond material {}",
-                    b.i, b.j, b.material
-                ))
-            })?;
+            .ok_or_else(|| failed(format!("bond {}-{} refers to missing bond material {}", b.i, b.j, b.material)))?;
         let distance = (particles.position[j] - particles.position[i]).norm();
         let law = SoftBond::new(params, particles.radius[i], particles.radius[j], distance);
-        let reduced_mass =
-            particles.mass[i] * particles.mass[j] / (particles.mass[i] + particles.mass[j]);
+        let reduced_mass = particles.mass[i] * particles.mass[j] / (particles.mass[i] + particles.mass[j]);
         bonds.pair.push([b.i, b.j]);
-        bonds.dashpot.push(
-            2.0 * protocol.bond_damping_ratio * (reduced_mass * law.normal_stiffness()).sqrt(),
-        );
+        bonds.dashpot.push(2.0 * protocol.bond_damping_ratio * (reduced_mass * law.normal_stiffness()).sqrt());
         bonds.law.push(law);
         bonds.history.push(BondHistory::default());
         bonds.response.push(BondResponse::default());
@@ -80,17 +71,12 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         }
     }
     impose_motions(&mut particles, scene, protocol);
-    let contact = scene
-        .contact
-        .ok_or_else(|| failed("the scene has no contact material".into()))?;
+    let contact = scene.contact.ok_or_else(|| failed("the scene has no contact material".into()))?;
     let settings = SolverSettings {
         timestep_s: protocol.timestep_s,
         local_damping: protocol.local_damping,
         skin_m: protocol.skin_m,
-        contact: ContactModel {
-            bond: contact.stiffness_from,
-            friction: contact.friction,
-        },
+        contact: ContactModel { bond: contact.stiffness_from, friction: contact.friction },
         max_step_fraction_of_radius: BLOW_UP_FRACTION_OF_RADIUS,
         energy_check_every: ENERGY_CHECK_EVERY_STEPS,
     };
@@ -162,11 +148,7 @@ pub fn frame_of(solver: &Solver, scene: &Scene, time_s: f64) -> Frame {
         velocity_m_s: p.velocity.iter().map(|v| [v.x, v.y]).collect(),
         force_n: p.force.iter().map(|v| [v.x, v.y]).collect(),
         group: scene.group_codes(),
-        damage: bonded
-            .iter()
-            .zip(&broken)
-            .map(|(&n, &k)| if n == 0 { 0.0 } else { k as f64 / n as f64 })
-            .collect(),
+        damage: bonded.iter().zip(&broken).map(|(&n, &k)| if n == 0 { 0.0 } else { k as f64 / n as f64 }).collect(),
         bond_pair: b.pair.clone(),
         bond_state: b
             .history
@@ -204,22 +186,15 @@ impl Engine for NativeEngine {
                 neighbour_rebuilds: 0,
             };
             if protocol.frame_every_steps.is_some() {
-                observer
-                    .frame(&frame_of(&solver, scene, 0.0))
-                    .map_err(EngineError::Observer)?;
+                observer.frame(&frame_of(&solver, scene, 0.0)).map_err(EngineError::Observer)?;
             }
             let sample_every = protocol.sample_every_steps.max(1);
             for step in 1..=protocol.max_steps {
-                solver.step().map_err(|e| EngineError::Unstable {
-                    engine: "native".into(),
-                    message: e.to_string(),
-                })?;
+                solver.step().map_err(|e| EngineError::Unstable { engine: "native".into(), message: e.to_string() })?;
                 let time_s = step as f64 * protocol.timestep_s;
                 if let Some(every) = protocol.frame_every_steps {
                     if step % every.max(1) == 0 {
-                        observer
-                            .frame(&frame_of(&solver, scene, time_s))
-                            .map_err(EngineError::Observer)?;
+                        observer.frame(&frame_of(&solver, scene, time_s)).map_err(EngineError::Observer)?;
                     }
                 }
                 if step % sample_every == 0 {
@@ -230,9 +205,7 @@ impl Engine for NativeEngine {
                         };
                         first.get_or_insert(event.step);
                     }
-                    if let Control::Stop =
-                        observer.sample(&sample_of(&solver, scene, protocol, time_s))
-                    {
+                    if let Control::Stop = observer.sample(&sample_of(&solver, scene, protocol, time_s)) {
                         break;
                     }
                 }

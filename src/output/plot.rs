@@ -28,32 +28,12 @@ const PALETTE: [RGBColor; 6] = [
 
 pub fn line_plot_svg(path: &Path, plot: &LinePlot) -> anyhow::Result<()> {
     let finite = |v: f64| v.is_finite();
-    let xs = plot
-        .series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.0))
-        .filter(|v| finite(*v));
-    let ys = plot
-        .series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .filter(|v| finite(*v));
-    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let (x0, x1) = if x0.is_finite() && x1 > x0 {
-        (x0.min(0.0), x1 * 1.05)
-    } else {
-        (0.0, 1.0)
-    };
-    let (y0, y1) = if y0.is_finite() && y1 > y0 {
-        (y0.min(0.0), y1 * 1.08)
-    } else {
-        (0.0, 1.0)
-    };
+    let xs = plot.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).filter(|v| finite(*v));
+    let ys = plot.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|v| finite(*v));
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (x0, x1) = if x0.is_finite() && x1 > x0 { (x0.min(0.0), x1 * 1.05) } else { (0.0, 1.0) };
+    let (y0, y1) = if y0.is_finite() && y1 > y0 { (y0.min(0.0), y1 * 1.08) } else { (0.0, 1.0) };
     let root = SVGBackend::new(path, (800, 560)).into_drawing_area();
     let draw = || -> Result<(), Box<dyn std::error::Error + '_>> {
         root.fill(&WHITE)?;
@@ -63,31 +43,19 @@ pub fn line_plot_svg(path: &Path, plot: &LinePlot) -> anyhow::Result<()> {
             .x_label_area_size(48)
             .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)?;
-        chart
-            .configure_mesh()
-            .x_desc(plot.x_label)
-            .y_desc(plot.y_label)
-            .draw()?;
+        chart.configure_mesh().x_desc(plot.x_label).y_desc(plot.y_label).draw()?;
         for (k, s) in plot.series.iter().enumerate() {
             let color = PALETTE[k % PALETTE.len()];
-            let points = s
-                .points
-                .iter()
-                .cloned()
-                .filter(|p| finite(p.0) && finite(p.1));
+            let points = s.points.iter().cloned().filter(|p| finite(p.0) && finite(p.1));
             let drawn = chart.draw_series(LineSeries::new(points, color.stroke_width(2)))?;
             if !s.label.is_empty() {
-                drawn.label(s.label.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                });
+                drawn
+                    .label(s.label.clone())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
             }
         }
         if plot.series.iter().any(|s| !s.label.is_empty()) {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
         }
         root.present()?;
         Ok(())

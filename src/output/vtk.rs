@@ -4,9 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use vtkio::model::{
-    Attribute, Attributes, ByteOrder, DataSet, PolyDataPiece, Version, VertexNumbers, Vtk,
-};
+use vtkio::model::{Attribute, Attributes, ByteOrder, DataSet, PolyDataPiece, Version, VertexNumbers, Vtk};
 
 use crate::engine::Frame;
 
@@ -18,21 +16,14 @@ pub struct FrameWriter {
 impl FrameWriter {
     pub fn new(dir: &Path) -> anyhow::Result<FrameWriter> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-        Ok(FrameWriter {
-            dir: dir.to_path_buf(),
-            written: Vec::new(),
-        })
+        Ok(FrameWriter { dir: dir.to_path_buf(), written: Vec::new() })
     }
 
     pub fn write(&mut self, frame: &Frame) -> anyhow::Result<()> {
         let k = self.written.len();
         let particles = format!("particles_{k:05}.vtp");
         let bonds = format!("bonds_{k:05}.vtp");
-        export(
-            particle_piece(frame),
-            &self.dir.join(&particles),
-            "gepdem particles",
-        )?;
+        export(particle_piece(frame), &self.dir.join(&particles), "gepdem particles")?;
         export(bond_piece(frame), &self.dir.join(&bonds), "gepdem bonds")?;
         self.written.push((frame.time_s, particles, bonds));
         self.write_collections()
@@ -46,9 +37,7 @@ impl FrameWriter {
             );
             for (t, p, b) in &self.written {
                 let file = if pick == 0 { p } else { b };
-                s.push_str(&format!(
-                    "    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n"
-                ));
+                s.push_str(&format!("    <DataSet timestep=\"{t:.9e}\" group=\"\" part=\"0\" file=\"{file}\"/>\n"));
             }
             s.push_str("  </Collection>\n</VTKFile>\n");
             super::write_atomic(&self.dir.join(name), s.as_bytes())?;
@@ -65,8 +54,7 @@ fn export(piece: PolyDataPiece, path: &Path, title: &str) -> anyhow::Result<()> 
         data: DataSet::inline(piece),
         file_path: None,
     };
-    vtk.export(path)
-        .map_err(|e| anyhow::anyhow!("cannot write VTK file {}: {e}", path.display()))
+    vtk.export(path).map_err(|e| anyhow::anyhow!("cannot write VTK file {}: {e}", path.display()))
 }
 
 fn xyz(v: &[[f64; 2]]) -> Vec<f64> {
@@ -77,10 +65,7 @@ fn particle_piece(frame: &Frame) -> PolyDataPiece {
     let n = frame.position_m.len() as u64;
     PolyDataPiece {
         points: xyz(&frame.position_m).into(),
-        verts: Some(VertexNumbers::XML {
-            connectivity: (0..n).collect(),
-            offsets: (1..=n).collect(),
-        }),
+        verts: Some(VertexNumbers::XML { connectivity: (0..n).collect(), offsets: (1..=n).collect() }),
         lines: None,
         polys: None,
         strips: None,
@@ -103,11 +88,7 @@ fn bond_piece(frame: &Frame) -> PolyDataPiece {
         points: xyz(&frame.position_m).into(),
         verts: None,
         lines: Some(VertexNumbers::XML {
-            connectivity: frame
-                .bond_pair
-                .iter()
-                .flat_map(|p| [p[0] as u64, p[1] as u64])
-                .collect(),
+            connectivity: frame.bond_pair.iter().flat_map(|p| [p[0] as u64, p[1] as u64]).collect(),
             offsets: (1..=m).map(|k| 2 * k).collect(),
         }),
         polys: None,
@@ -115,15 +96,9 @@ fn bond_piece(frame: &Frame) -> PolyDataPiece {
         data: Attributes {
             point: vec![],
             cell: vec![
-                Attribute::scalars("state", 1).with_data(
-                    frame
-                        .bond_state
-                        .iter()
-                        .map(|&s| s as i32)
-                        .collect::<Vec<i32>>(),
-                ),
-                Attribute::scalars("normal_stress_pa", 1)
-                    .with_data(frame.bond_normal_stress_pa.clone()),
+                Attribute::scalars("state", 1)
+                    .with_data(frame.bond_state.iter().map(|&s| s as i32).collect::<Vec<i32>>()),
+                Attribute::scalars("normal_stress_pa", 1).with_data(frame.bond_normal_stress_pa.clone()),
             ],
         },
     }

@@ -82,8 +82,7 @@ pub enum TestError {
 
 pub trait VirtualTest {
     fn name(&self) -> &'static str;
-    fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext)
-        -> Result<TestOutcome, TestError>;
+    fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError>;
 }
 
 type Factory = fn() -> Box<dyn VirtualTest>;
@@ -100,10 +99,5 @@ pub fn create(name: &str) -> anyhow::Result<Box<dyn VirtualTest>> {
         .iter()
         .find(|(n, _)| *n == name)
         .map(|(_, f)| f())
-        .ok_or_else(|| {
-            anyhow::anyhow!(
-                "--test {name}: unknown virtual test; available: {}",
-                names().join(", ")
-            )
-        })
+        .ok_or_else(|| anyhow::anyhow!("--test {name}: unknown virtual test; available: {}", names().join(", ")))
 }

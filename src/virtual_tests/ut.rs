@@ -6,9 +6,7 @@ use std::collections::BTreeMap;
 
 use native_dem::dim;
 
-use super::{
-    Curve, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest,
-};
+use super::{Curve, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample};
 use crate::properties;
@@ -36,9 +34,7 @@ pub fn build_scene(parameters: &Parameters, seed: u64) -> Result<Scene, TestErro
     let (length, width) = (ut.length_mm * 1e-3, ut.width_mm * 1e-3);
     let mut scene = specimen::bonded_block(m, &parameters.packing, length, width, seed);
     if scene.particles.is_empty() || scene.bonds.is_empty() {
-        return Err(TestError::Setup(
-            "the UT packing produced no bonded particles".into(),
-        ));
+        return Err(TestError::Setup("the UT packing produced no bonded particles".into()));
     }
     let dmax = 2.0 * m.rmin_mm * 1e-3 * m.alpha_a;
     let rmean = scene.mean_radius_m();
@@ -48,44 +44,22 @@ pub fn build_scene(parameters: &Parameters, seed: u64) -> Result<Scene, TestErro
     let centre = 0.5 * (xmin + xmax);
     let gauge = 0.5 * ut.gauge_length_mm * 1e-3;
     let groups = [
-        (
-            GRIP_LEFT,
-            specimen::select(&scene, |p| p.position_m[0] < xmin + grip),
-        ),
-        (
-            GRIP_RIGHT,
-            specimen::select(&scene, |p| p.position_m[0] > xmax - grip),
-        ),
-        (
-            GAUGE_LEFT,
-            specimen::select(&scene, |p| {
-                (p.position_m[0] - (centre - gauge)).abs() < rmean
-            }),
-        ),
-        (
-            GAUGE_RIGHT,
-            specimen::select(&scene, |p| {
-                (p.position_m[0] - (centre + gauge)).abs() < rmean
-            }),
-        ),
+        (GRIP_LEFT, specimen::select(&scene, |p| p.position_m[0] < xmin + grip)),
+        (GRIP_RIGHT, specimen::select(&scene, |p| p.position_m[0] > xmax - grip)),
+        (GAUGE_LEFT, specimen::select(&scene, |p| (p.position_m[0] - (centre - gauge)).abs() < rmean)),
+        (GAUGE_RIGHT, specimen::select(&scene, |p| (p.position_m[0] - (centre + gauge)).abs() < rmean)),
         (
             EDGE_TOP,
-            specimen::select(&scene, |p| {
-                p.position_m[1] > ymax - dmax && (p.position_m[0] - centre).abs() < gauge
-            }),
+            specimen::select(&scene, |p| p.position_m[1] > ymax - dmax && (p.position_m[0] - centre).abs() < gauge),
         ),
         (
             EDGE_BOTTOM,
-            specimen::select(&scene, |p| {
-                p.position_m[1] < ymin + dmax && (p.position_m[0] - centre).abs() < gauge
-            }),
+            specimen::select(&scene, |p| p.position_m[1] < ymin + dmax && (p.position_m[0] - centre).abs() < gauge),
         ),
     ];
     for (name, members) in groups {
         if members.is_empty() {
-            return Err(TestError::Setup(format!(
-                "UT group `{name}` is empty: the specimen is too coarse"
-            )));
+            return Err(TestError::Setup(format!("UT group `{name}` is empty: the specimen is too coarse")));
         }
         scene.groups.insert(name.to_string(), members);
     }
@@ -103,23 +77,12 @@ fn mean_position(scene: &Scene, group: &str) -> [f64; 2] {
 }
 
 fn extent(scene: &Scene, axis: usize) -> (f64, f64) {
-    scene
-        .particles
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-            (
-                lo.min(p.position_m[axis] - p.radius_m),
-                hi.max(p.position_m[axis] + p.radius_m),
-            )
-        })
+    scene.particles.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+        (lo.min(p.position_m[axis] - p.radius_m), hi.max(p.position_m[axis] + p.radius_m))
+    })
 }
 
-pub fn protocol(
-    parameters: &Parameters,
-    scene: &Scene,
-    stepping: &Stepping,
-    frames: Option<u32>,
-) -> Protocol {
+pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, frames: Option<u32>) -> Protocol {
     let ut = &parameters.ut;
     let length = ut.length_mm * 1e-3;
     let speed = ut.grip_speed_m_s;
@@ -132,36 +95,21 @@ pub fn protocol(
     Protocol {
         timestep_s: stepping.timestep_s,
         mass_scale: stepping.mass_scale,
+        inertia_scale: stepping.inertia_scale.clone(),
         local_damping: parameters.solver.local_damping,
         bond_damping_ratio: parameters.solver.bond_damping_ratio,
         skin_m: parameters.solver.skin_fraction * scene.min_radius_m(),
         motions: vec![
-            GroupMotion {
-                group: GRIP_LEFT.into(),
-                velocity_m_s: [-0.5 * speed, 0.0],
-            },
-            GroupMotion {
-                group: GRIP_RIGHT.into(),
-                velocity_m_s: [0.5 * speed, 0.0],
-            },
+            GroupMotion { group: GRIP_LEFT.into(), velocity_m_s: [-0.5 * speed, 0.0] },
+            GroupMotion { group: GRIP_RIGHT.into(), velocity_m_s: [0.5 * speed, 0.0] },
         ],
         initial_stretch: Some(InitialStretch {
             origin_m: [0.5 * (left_end + right_end), 0.0],
             rate_1_s: [speed / (right_end - left_end), 0.0],
         }),
-        probes: [
-            GRIP_LEFT,
-            GRIP_RIGHT,
-            GAUGE_LEFT,
-            GAUGE_RIGHT,
-            EDGE_TOP,
-            EDGE_BOTTOM,
-        ]
-        .map(String::from)
-        .to_vec(),
+        probes: [GRIP_LEFT, GRIP_RIGHT, GAUGE_LEFT, GAUGE_RIGHT, EDGE_TOP, EDGE_BOTTOM].map(String::from).to_vec(),
         sample_every_steps: ((ut.sample_strain * steps_per_strain).round() as u64).max(1),
-        frame_every_steps: frames
-            .map(|n| ((ut.max_strain * steps_per_strain / n.max(1) as f64).round() as u64).max(1)),
+        frame_every_steps: frames.map(|n| ((ut.max_strain * steps_per_strain / n.max(1) as f64).round() as u64).max(1)),
         max_steps,
     }
 }
@@ -192,9 +140,6 @@ struct Extensometer {
     rows: Vec<Vec<f64>>,
     peak_stress: f64,
     peak_strain: f64,
-    energy_ratio_max_pre_peak: f64,
-    energy_ratio_sum: f64,
-    energy_ratio_count: usize,
     progress: Vec<(f64, String)>,
 }
 
@@ -212,15 +157,6 @@ impl Observer for Extensometer {
             self.peak_stress = stress_mpa;
             self.peak_strain = strain;
         }
-        // Near ε = 0 the strain energy is still ~0 and the ratio says nothing.
-        if s.strain_energy_j > 0.0 && strain > QUASI_STATIC_FROM_STRAIN {
-            let ratio = s.kinetic_energy_j / s.strain_energy_j;
-            if strain <= self.peak_strain {
-                self.energy_ratio_max_pre_peak = self.energy_ratio_max_pre_peak.max(ratio);
-            }
-            self.energy_ratio_sum += ratio;
-            self.energy_ratio_count += 1;
-        }
         self.rows.push(vec![
             s.time_s,
             grip_mm,
@@ -236,10 +172,7 @@ impl Observer for Extensometer {
         ]);
         self.progress.push((
             strain.max(grip_mm * 1e-3 / x0) / self.max_strain,
-            format!(
-                "strain {strain:.3}, stress {stress_mpa:.3} MPa, peak {:.3} MPa",
-                self.peak_stress
-            ),
+            format!("strain {strain:.3}, stress {stress_mpa:.3} MPa, peak {:.3} MPa", self.peak_stress),
         ));
         // Not tied to the gauge strain: a tear outside the gauge makes it recover.
         let failed = self.peak_stress > 0.0 && stress_mpa < self.stop_fraction * self.peak_stress;
@@ -262,10 +195,7 @@ impl Observer for Relay<'_, '_> {
     fn sample(&mut self, s: &Sample) -> Control {
         let c = self.inner.sample(s);
         if let Some((fraction, message)) = self.inner.progress.pop() {
-            (self.ctx.on_progress)(Progress {
-                fraction: fraction.clamp(0.0, 1.0),
-                message,
-            });
+            (self.ctx.on_progress)(Progress { fraction: fraction.clamp(0.0, 1.0), message });
         }
         c
     }
@@ -279,11 +209,7 @@ impl VirtualTest for UniaxialTension {
         "ut"
     }
 
-    fn run(
-        &self,
-        engine: &mut dyn Engine,
-        ctx: &mut TestContext,
-    ) -> Result<TestOutcome, TestError> {
+    fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
         let scene = build_scene(&parameters, ctx.seed)?;
         let stepping = timestep::choose(&scene, &parameters.solver, parameters.ut.grip_speed_m_s);
@@ -300,49 +226,23 @@ impl VirtualTest for UniaxialTension {
             rows: Vec::new(),
             peak_stress: 0.0,
             peak_strain: 0.0,
-            energy_ratio_max_pre_peak: 0.0,
-            energy_ratio_sum: 0.0,
-            energy_ratio_count: 0,
             progress: Vec::new(),
         };
-        let mut relay = Relay {
-            inner: observer,
-            ctx,
-        };
+        let mut relay = Relay { inner: observer, ctx };
         let run = engine.run(&scene, &protocol, &mut relay)?;
         let ext = relay.inner;
-        let curve = Curve {
-            headers: CURVE_HEADERS.map(String::from).to_vec(),
-            rows: ext.rows,
-        };
+        let curve = Curve { headers: CURVE_HEADERS.map(String::from).to_vec(), rows: ext.rows };
         let strain = curve.column("eng_strain").unwrap_or_default();
         let stress = curve.column("eng_stress_mpa").unwrap_or_default();
         let bulk = properties::bulk(&strain, &stress);
         let mut props = BTreeMap::new();
-        props.insert(
-            "tensile_strength_mpa".to_string(),
-            bulk.map(|b| b.tensile_strength_mpa),
-        );
+        props.insert("tensile_strength_mpa".to_string(), bulk.map(|b| b.tensile_strength_mpa));
         props.insert("peak_strain".to_string(), bulk.map(|b| b.peak_strain));
-        props.insert(
-            "secant_modulus_mpa".to_string(),
-            bulk.and_then(|b| b.secant_modulus_mpa),
-        );
-        props.insert(
-            "initial_modulus_mpa".to_string(),
-            bulk.and_then(|b| b.initial_modulus_mpa),
-        );
-        props.insert(
-            "energy_to_failure_mj_m3".to_string(),
-            bulk.map(|b| b.energy_to_failure_mj_m3),
-        );
+        props.insert("secant_modulus_mpa".to_string(), bulk.and_then(|b| b.secant_modulus_mpa));
+        props.insert("initial_modulus_mpa".to_string(), bulk.and_then(|b| b.initial_modulus_mpa));
+        props.insert("energy_to_failure_mj_m3".to_string(), bulk.map(|b| b.energy_to_failure_mj_m3));
         let lateral = curve.column("lateral_strain").unwrap_or_default();
-        let pre_peak = bulk.map_or(0, |b| {
-            strain
-                .iter()
-                .position(|&e| e == b.peak_strain)
-                .map_or(0, |k| k + 1)
-        });
+        let pre_peak = bulk.map_or(0, |b| strain.iter().position(|&e| e == b.peak_strain).map_or(0, |k| k + 1));
         let poisson = properties::interpolate_first_crossing(
             &strain[..pre_peak],
             &lateral[..pre_peak],
@@ -355,18 +255,23 @@ impl VirtualTest for UniaxialTension {
         let final_strain = strain.last().copied();
         props.insert(
             "failure_in_gauge".to_string(),
-            bulk.zip(final_strain)
-                .map(|(b, e)| if e >= b.peak_strain { 1.0 } else { 0.0 }),
+            bulk.zip(final_strain).map(|(b, e)| if e >= b.peak_strain { 1.0 } else { 0.0 }),
         );
+        // Near ε = 0 the strain energy is still ~0 and the ratio says nothing;
+        // "pre-peak" is by time, since a tear outside the gauge unloads it.
+        let kinetic = curve.column("kinetic_energy_j").unwrap_or_default();
+        let stored = curve.column("strain_energy_j").unwrap_or_default();
+        let energy_ratios: Vec<f64> = (0..strain.len())
+            .map(|k| if strain[k] > QUASI_STATIC_FROM_STRAIN && stored[k] > 0.0 { kinetic[k] / stored[k] } else { 0.0 })
+            .collect();
         let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
         Ok(TestOutcome {
             test: "ut",
             properties: props,
             curve,
             quasi_static: QuasiStatic {
-                max_kinetic_to_strain_energy_pre_peak: ext.energy_ratio_max_pre_peak,
-                mean_kinetic_to_strain_energy: ext.energy_ratio_sum
-                    / ext.energy_ratio_count.max(1) as f64,
+                max_kinetic_to_strain_energy_pre_peak: energy_ratios.iter().take(pre_peak).cloned().fold(0.0, f64::max),
+                mean_kinetic_to_strain_energy: energy_ratios.iter().sum::<f64>() / energy_ratios.len().max(1) as f64,
                 mass_scale: stepping.mass_scale,
                 loading_mach: parameters.ut.grip_speed_m_s / wave,
             },

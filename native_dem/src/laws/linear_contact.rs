@@ -27,12 +27,7 @@ pub struct ContactResponse {
 impl LinearContact {
     /// `overlap` = r_i + r_j − distance (m); `shear_disp` is the contact's
     /// accumulated tangential displacement, updated in place (and capped on slip).
-    pub fn update(
-        &self,
-        overlap: f64,
-        shear_disp: &mut f64,
-        shear_increment: f64,
-    ) -> ContactResponse {
+    pub fn update(&self, overlap: f64, shear_disp: &mut f64, shear_increment: f64) -> ContactResponse {
         if overlap <= 0.0 {
             *shear_disp = 0.0;
             return ContactResponse::default();
@@ -48,8 +43,7 @@ impl LinearContact {
         ContactResponse {
             normal_force,
             shear_force,
-            stored_energy: 0.5
-                * (normal_force * overlap + shear_force * shear_force / self.shear_stiffness),
+            stored_energy: 0.5 * (normal_force * overlap + shear_force * shear_force / self.shear_stiffness),
             overlap,
         }
     }

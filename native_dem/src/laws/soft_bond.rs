@@ -105,12 +105,7 @@ pub struct BondHistory {
 
 impl Default for BondHistory {
     fn default() -> Self {
-        BondHistory {
-            shear_disp: 0.0,
-            rotation: 0.0,
-            max_edge_stretch: 0.0,
-            state: BondState::Intact,
-        }
+        BondHistory { shear_disp: 0.0, rotation: 0.0, max_edge_stretch: 0.0, state: BondState::Intact }
     }
 }
 
@@ -148,8 +143,7 @@ impl SoftBond {
         let break_strength = break_fraction * tensile_strength;
         // The strength falls by k_u = k_n/ζ per unit stretch, so it reaches the break
         // level after (σ_t − σ_break)/k_u = ζ·(σ_t − σ_break)/k_n of extra stretch.
-        let break_stretch =
-            onset_stretch + params.softening_factor * (tensile_strength - break_strength) / kn;
+        let break_stretch = onset_stretch + params.softening_factor * (tensile_strength - break_strength) / kn;
         SoftBond {
             rest_length_m: distance,
             kn,
@@ -259,14 +253,7 @@ impl SoftBond {
             *response = BondResponse::default();
             return Some(history.state);
         }
-        *response = BondResponse {
-            normal_force,
-            shear_force,
-            moment,
-            edge_stress,
-            shear_stress,
-            stretch,
-        };
+        *response = BondResponse { normal_force, shear_force, moment, edge_stress, shear_stress, stretch };
         (history.state != previous).then_some(history.state)
     }
 }
