@@ -13,6 +13,8 @@ use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
 /// fork/join costs more than the work.
 const PARALLEL_MIN: usize = 2048;
 
+const MAX_ROTATION_PER_STEP_RAD: f64 = 0.5;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
     pub timestep_s: f64,
@@ -46,6 +48,13 @@ pub enum StepError {
         step_displacement_m: f64,
         limit_m: f64,
     },
+    /// A disc turning this far in one step: the rotation has blown up, even if
+    /// the bonds it tears dissipate the energy before the balance notices.
+    Spinning {
+        step: u64,
+        particle: usize,
+        rotation_rad: f64,
+    },
     /// Kinetic energy outgrew every source of energy.
     EnergyGrowth {
         step: u64,
@@ -70,6 +79,11 @@ impl std::fmt::Display for StepError {
                 f,
                 "numerical instability at step {step}: kinetic energy {kinetic_j:.3e} J exceeds twice the \
                  {supplied_j:.3e} J ever supplied; the timestep is probably above the critical timestep"
+            ),
+            StepError::Spinning { step, particle, rotation_rad } => write!(
+                f,
+                "numerical instability at step {step}: particle {particle} turned {rotation_rad:.3} rad in one step; \
+                 the timestep is probably above the critical timestep"
             ),
             StepError::NonFinite { step, particle } => {
                 write!(f, "numerical instability at step {step}: particle {particle} has a non-finite position or velocity")
@@ -197,6 +211,13 @@ impl Solver {
                 let moved = step.norm();
                 if !(moved.is_finite() && p.spin[i].is_finite()) {
                     return Err(StepError::NonFinite { step: self.step, particle: i });
+                }
+                if p.spin[i].abs() * dt > MAX_ROTATION_PER_STEP_RAD {
+                    return Err(StepError::Spinning {
+                        step: self.step,
+                        particle: i,
+                        rotation_rad: p.spin[i].abs() * dt,
+                    });
                 }
                 if moved > limit {
                     return Err(StepError::Unstable {

@@ -99,18 +99,83 @@ fn bonded_pair_conserves_momentum_and_angular_momentum() {
     assert!(((angular_momentum(&s) - l0) / l_scale).abs() < 1e-9, "ΔL/L = {:e}", (angular_momentum(&s) - l0) / l_scale);
 }
 
+fn stability(s: &Solver) -> native_dem::timestep::Stability {
+    let n = s.particles.len();
+    native_dem::timestep::stability(
+        &s.particles.mass,
+        &s.particles.inertia,
+        &s.particles.radius,
+        &s.bonds.pair,
+        &s.bonds.law,
+        &vec![(0.0, 0.0); n],
+    )
+}
+
 #[test]
 fn timestep_above_critical_is_reported_as_an_instability() {
     let mut s = bonded_pair(0.0);
-    let critical = native_dem::timestep::critical_timestep(
-        &s.particles.mass,
-        &s.particles.inertia,
-        &s.bonds.pair,
-        &s.bonds.law,
-        &[0.0, 0.0],
-    );
-    s.settings.timestep_s = 3.0 * critical;
+    s.settings.timestep_s = 3.0 * stability(&s).critical_timestep_s;
     s.settings.energy_check_every = 10;
     let err = (0..10_000).find_map(|_| s.step().err()).expect("blow-up detected");
     assert!(err.to_string().contains("numerical instability"), "{err}");
+}
+
+/// A disc held between two fixed discs by bonds pulled to near their breaking
+/// length, spinning at 1 rad/s: the bonds' shear springs now act on long
+/// levers. Returns the largest spin seen over 2·10⁴ steps at 0.8 of the
+/// translational critical timestep, and whether both bonds survived.
+fn stretched_spinning_disc(scale_inertia: bool) -> (f64, bool) {
+    let mut params = params();
+    params.kratio = 1.0;
+    let (r, rho) = (1.0e-4, 1400.0);
+    let law = SoftBond::new(&params, r, r, 2.0 * r);
+    let pitch = 2.0 * r + 0.9 * law.break_stretch;
+    let mut p = Particles::default();
+    for k in 0..3 {
+        p.push(Vect::new(pitch * k as f64, 0.0), r, dim::particle_mass(rho, r));
+    }
+    p.prescribed[0] = true;
+    p.prescribed[2] = true;
+    p.spin[1] = 1.0;
+    // Bonded at 2r, and given the history of having been pulled to the pitch.
+    let history = BondHistory { max_edge_stretch: 0.9 * law.break_stretch, ..BondHistory::default() };
+    let bonds = Bonds {
+        pair: vec![[0, 1], [1, 2]],
+        law: vec![law; 2],
+        history: vec![history; 2],
+        response: vec![BondResponse::default(); 2],
+        dashpot: vec![0.0; 2],
+    };
+    let settings = SolverSettings {
+        timestep_s: 0.0,
+        local_damping: 0.0,
+        skin_m: 0.3e-4,
+        contact: ContactModel { bond: params, friction: 0.5 },
+        max_step_fraction_of_radius: 5.0,
+        energy_check_every: 0,
+    };
+    let mut s = Solver::new(p, bonds, settings);
+    let st = stability(&s);
+    if scale_inertia {
+        for (i, f) in s.particles.inertia.iter_mut().zip(&st.inertia_scale) {
+            *i *= f;
+        }
+    }
+    s.settings.timestep_s = 0.8 * st.critical_timestep_s;
+    let mut max_spin: f64 = 0.0;
+    for _ in 0..20_000 {
+        if s.step().is_err() {
+            return (f64::INFINITY, false);
+        }
+        max_spin = max_spin.max(s.particles.spin[1].abs());
+    }
+    (max_spin, s.bonds.history.iter().all(|h| !h.state.is_broken()))
+}
+
+#[test]
+fn inertia_scaling_keeps_long_stretched_bonds_stable() {
+    let (spin, intact) = stretched_spinning_disc(true);
+    assert!(intact && spin <= 1.0 + 1e-6, "scaled: max spin {spin} rad/s, bonds intact {intact}");
+    let (spin, intact) = stretched_spinning_disc(false);
+    assert!(!intact || spin > 100.0, "unscaled: max spin {spin} rad/s should have blown up");
 }
