@@ -176,20 +176,20 @@ fn write_outcome(
         .plot
         .series
         .iter()
-        .map(|(x, y)| plot::Series {
-            label: format!("{y} vs {x}"),
+        .map(|s| plot::Series {
+            label: s.label.clone(),
             points: o
                 .curve
-                .column(x)
+                .column(&s.x)
                 .unwrap_or_default()
                 .into_iter()
-                .zip(o.curve.column(y).unwrap_or_default())
+                .zip(o.curve.column(&s.y).unwrap_or_default())
                 .collect(),
         })
         .collect();
     plot::line_plot_svg(
-        &args.out.join("stress_strain.svg"),
-        &plot::LinePlot { title: &o.plot.title, x_label: "strain (-)", y_label: "stress (MPa)", series },
+        &args.out.join(&o.plot.file),
+        &plot::LinePlot { title: &o.plot.title, x_label: &o.plot.x_label, y_label: &o.plot.y_label, series },
     )?;
     let record = json!({
         "status": "ok",

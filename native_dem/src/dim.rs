@@ -16,8 +16,6 @@ pub type Spin = f64;
 /// Out-of-plane thickness of every disc and bond (m).
 pub const THICKNESS_M: f64 = 1.0;
 
-pub const DIM: usize = 2;
-
 /// Unit tangent obtained by rotating `n` a quarter turn anticlockwise.
 #[inline(always)]
 pub fn perp(n: Vect) -> Vect {
@@ -52,7 +50,3 @@ pub fn bond_section(rbar: f64) -> (f64, f64) {
     let inertia = 2.0 * rbar.powi(3) * THICKNESS_M / 3.0;
     (area, inertia)
 }
-
-/// Rotation in the plane of the tangential component `s` carried in the local
-/// frame: in 2-D a scalar in the (n, perp(n)) frame turns with the frame for free.
-pub type ShearComponent = f64;

@@ -36,11 +36,22 @@ pub struct QuasiStatic {
     pub loading_mach: f64,
 }
 
-/// Which two columns a plot of the test shows.
+/// One curve of a plot: legend label, x column, y column.
+#[derive(Clone, Debug, Serialize)]
+pub struct PlotSeries {
+    pub label: String,
+    pub x: String,
+    pub y: String,
+}
+
+/// What the test's plot shows, with unit-bearing axis labels.
 #[derive(Clone, Debug, Serialize)]
 pub struct PlotSpec {
     pub title: String,
-    pub series: Vec<(String, String)>,
+    pub file: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<PlotSeries>,
 }
 
 #[derive(Clone, Debug, Serialize)]

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use native_dem::dim;
 
-use super::{Curve, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
+use super::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample};
 use crate::properties;
@@ -280,10 +280,17 @@ impl VirtualTest for UniaxialTension {
             bonds: scene.bonds.len(),
             run,
             plot: PlotSpec {
-                title: "Uniaxial tension".into(),
+                title: format!("Uniaxial tension, {} particles", scene.particles.len()),
+                file: "stress_strain.svg".into(),
+                x_label: "strain (-)".into(),
+                y_label: "stress (MPa)".into(),
                 series: vec![
-                    ("eng_strain".into(), "eng_stress_mpa".into()),
-                    ("true_strain".into(), "true_stress_mpa".into()),
+                    PlotSeries { label: "engineering".into(), x: "eng_strain".into(), y: "eng_stress_mpa".into() },
+                    PlotSeries {
+                        label: "true: ln(1+ε), F/(w·t)".into(),
+                        x: "true_strain".into(),
+                        y: "true_stress_mpa".into(),
+                    },
                 ],
             },
         })
