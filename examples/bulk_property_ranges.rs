@@ -34,6 +34,9 @@ const TABLE_2: [(&str, f64, f64); 7] = [
 const PAPER: [(&str, f64, f64); 3] =
     [("tensile_strength_mpa", 0.3, 11.4), ("peak_strain", 0.1, 5.6), ("secant_modulus_mpa", 0.4, 13.9)];
 
+/// Reported beside them; the paper says only that several specimens passed 4.0.
+const EXTRA: &str = "grip_strain_at_failure";
+
 struct Run {
     rule: &'static str,
     sample: usize,
@@ -80,7 +83,7 @@ fn main() -> anyhow::Result<()> {
         let wall_s = t0.elapsed().as_secs_f64();
         let (props, in_gauge, curve) = match &outcome {
             Ok(o) => (
-                PAPER.iter().map(|(p, _, _)| o.properties[*p]).collect(),
+                PAPER.iter().map(|(p, _, _)| o.properties[*p]).chain([o.properties[EXTRA]]).collect(),
                 o.properties["failure_in_gauge"],
                 o.curve
                     .column("eng_strain")
@@ -91,7 +94,7 @@ fn main() -> anyhow::Result<()> {
             ),
             Err(e) => {
                 eprintln!("{rule} sample {k}: {e}");
-                (vec![None; 3], None, vec![])
+                (vec![None; 4], None, vec![])
             }
         };
         let mut d = done.lock().unwrap();
@@ -129,7 +132,7 @@ fn main() -> anyhow::Result<()> {
     for (key, _, _) in TABLE_2 {
         csv.push_str(&format!(",{key}"));
     }
-    csv.push_str(",tensile_strength_mpa,peak_strain,secant_modulus_mpa,failure_in_gauge,wall_time_s\n");
+    csv.push_str(",tensile_strength_mpa,peak_strain,secant_modulus_mpa,grip_strain_at_failure,failure_in_gauge,wall_time_s\n");
     for r in &runs {
         csv.push_str(&format!("{},{}", r.rule, r.sample));
         for v in &r.values {
@@ -159,6 +162,31 @@ fn main() -> anyhow::Result<()> {
         };
         md.push_str(&format!("| {name} | {lo} – {hi} | {} | {} |\n", range("gamma"), range("one_minus_gamma")));
     }
+    let closeness = |rule: &str| -> f64 {
+        PAPER
+            .iter()
+            .enumerate()
+            .map(|(k, (_, lo, hi))| {
+                let v: Vec<f64> = runs.iter().filter(|r| r.rule == rule).filter_map(|r| r.props[k]).collect();
+                let (a, b) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+                (a / lo).ln().abs() + (b / hi).ln().abs()
+            })
+            .sum()
+    };
+    let strain_at_failure = |rule: &str| {
+        let v: Vec<f64> = runs.iter().filter(|r| r.rule == rule).filter_map(|r| r.props[3]).collect();
+        let max = v.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        format!("max {max:.2}, {} of {} runs above 4.0", v.iter().filter(|&&x| x > 4.0).count(), v.len())
+    };
+    md.push_str(&format!(
+        "| grip strain at failure | several specimens above 4.0 | {} | {} |\n\n\
+         Distance from the paper's ranges, Σ over the three properties of |ln(ours/paper)| at both ends: \
+         (a) {:.3}, (b) {:.3}.\n",
+        strain_at_failure("gamma"),
+        strain_at_failure("one_minus_gamma"),
+        closeness("gamma"),
+        closeness("one_minus_gamma")
+    ));
     let tears_outside = |rule: &str| runs.iter().filter(|r| r.rule == rule && r.in_gauge == Some(0.0)).count();
     md.push_str(&format!(
         "\nRuns torn outside the extensometer gauge (their ε_p is unreliable, as the paper notes in §3.2): \

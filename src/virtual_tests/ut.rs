@@ -257,6 +257,17 @@ impl VirtualTest for UniaxialTension {
             "failure_in_gauge".to_string(),
             bulk.zip(final_strain).map(|(b, e)| if e >= b.peak_strain { 1.0 } else { 0.0 }),
         );
+        // Where the specimen tore, seen by the grips (the gauge unloads when the
+        // tear lies outside it); `None` if it never fell below the stop fraction.
+        let grip_distance_m = ext.initial.2;
+        let grip = curve.column("grip_displacement_mm").unwrap_or_default();
+        let torn = bulk.zip(stress.last()).is_some_and(|(b, &last)| {
+            last < parameters.ut.stop_fraction_of_peak * b.tensile_strength_mpa
+        });
+        props.insert(
+            "grip_strain_at_failure".to_string(),
+            grip.last().filter(|_| torn).map(|mm| mm * 1e-3 / grip_distance_m),
+        );
         // Near ε = 0 the strain energy is still ~0 and the ratio says nothing;
         // "pre-peak" is by time, since a tear outside the gauge unloads it.
         let kinetic = curve.column("kinetic_energy_j").unwrap_or_default();
