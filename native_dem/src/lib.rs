@@ -10,6 +10,7 @@
 //! Units are SI throughout (m, kg, s, N, Pa).
 
 pub mod dim;
+pub mod ffi;
 pub mod laws;
 pub mod neighbors;
 pub mod packing;

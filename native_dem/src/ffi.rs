@@ -1,0 +1,55 @@
+//! The soft-bond and contact laws over a C ABI, so that the LAMMPS and
+//! LIGGGHTS styles evaluate exactly this crate's code: one source of truth.
+//! The C declarations are in `src/engine/lammps/gepdem_law.h`.
+
+use crate::laws::{BondHistory, BondResponse, ContactResponse, LinearContact, SoftBond, SoftBondParams};
+
+/// Builds the constants of a bond between discs of radii `ri`, `rj` bonded at `distance`.
+///
+/// # Safety
+/// `params` and `out` must be valid pointers.
+#[no_mangle]
+pub unsafe extern "C" fn gepdem_soft_bond_new(
+    params: *const SoftBondParams,
+    ri: f64,
+    rj: f64,
+    distance: f64,
+    out: *mut SoftBond,
+) {
+    *out = SoftBond::new(&*params, ri, rj, distance);
+}
+
+/// Advances one bond by one step; returns the new state (as `BondState`'s
+/// discriminant) if it changed this step, else −1.
+///
+/// # Safety
+/// All pointers must be valid.
+#[no_mangle]
+pub unsafe extern "C" fn gepdem_soft_bond_update(
+    bond: *const SoftBond,
+    history: *mut BondHistory,
+    distance: f64,
+    shear_increment: f64,
+    rotation_increment: f64,
+    response: *mut BondResponse,
+) -> i32 {
+    match (*bond).update(&mut *history, distance, shear_increment, rotation_increment, &mut *response) {
+        Some(state) => state as i32,
+        None => -1,
+    }
+}
+
+/// The frictional contact of two discs whose bond is gone, or never was.
+///
+/// # Safety
+/// All pointers must be valid.
+#[no_mangle]
+pub unsafe extern "C" fn gepdem_linear_contact_update(
+    contact: *const LinearContact,
+    overlap: f64,
+    shear_disp: *mut f64,
+    shear_increment: f64,
+    response: *mut ContactResponse,
+) {
+    *response = (*contact).update(overlap, &mut *shear_disp, shear_increment);
+}

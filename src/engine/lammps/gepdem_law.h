@@ -1,0 +1,42 @@
+// C view of native_dem's laws (native_dem/src/laws, exported by native_dem/src/ffi.rs).
+// Layouts mirror the #[repr(C)] Rust structs field by field.
+#pragma once
+
+extern "C" {
+
+struct GepdemSoftBondParams {
+  double emod_pa, kratio, rmul, ref_strength_pa, beta, friction_angle_rad, softening_factor, cut;
+  int break_rule;    // 0: breaks at γ·σ_t, 1: at (1−γ)·σ_t
+};
+
+struct GepdemSoftBond {
+  double rest_length_m, kn, ks, rbar, area, inertia, tensile_strength, cohesion, tan_friction;
+  double onset_stretch, break_stretch, break_strength, lever_i;
+};
+
+enum { GEPDEM_INTACT = 0, GEPDEM_SOFTENING = 1, GEPDEM_BROKEN_TENSION = 2, GEPDEM_BROKEN_SHEAR = 3 };
+
+struct GepdemBondHistory {
+  double shear_disp, rotation, max_edge_stretch;
+  int state;
+};
+
+struct GepdemBondResponse {
+  double normal_force, shear_force, moment, edge_stress, shear_stress, stretch;
+};
+
+struct GepdemLinearContact {
+  double normal_stiffness, shear_stiffness, friction, lever_i;
+};
+
+struct GepdemContactResponse {
+  double normal_force, shear_force, stored_energy, overlap;
+};
+
+void gepdem_soft_bond_new(const GepdemSoftBondParams *params, double ri, double rj, double distance,
+                          GepdemSoftBond *out);
+int gepdem_soft_bond_update(const GepdemSoftBond *bond, GepdemBondHistory *history, double distance,
+                            double shear_increment, double rotation_increment, GepdemBondResponse *response);
+void gepdem_linear_contact_update(const GepdemLinearContact *contact, double overlap, double *shear_disp,
+                                  double shear_increment, GepdemContactResponse *response);
+}

@@ -1,0 +1,248 @@
+// LAMMPS styles of gepdem, registered at run time (no PLUGIN package in
+// Debian's LAMMPS 29Sep2021): `bond_style gepdem/soft` evaluates native_dem's
+// soft-bond law through its C ABI, and `fix gepdem/damping` applies the same
+// Cundall local damping and rotational-inertia scaling as the native solver.
+// Each style is one class; gepdem_register_styles() puts them in LAMMPS's maps.
+
+#define OMPI_SKIP_MPICXX 1
+#include "fmt_compat.h"
+
+#include "atom.h"
+#include "bond.h"
+#include "comm.h"
+#include "domain.h"
+#include "error.h"
+#include "fix.h"
+#include "force.h"
+#include "lammps.h"
+#include "memory.h"
+#include "modify.h"
+#include "update.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "gepdem_law.h"
+
+using namespace LAMMPS_NS;
+
+static_assert(sizeof(GepdemSoftBondParams) == 72, "SoftBondParams layout");
+static_assert(sizeof(GepdemSoftBond) == 104, "SoftBond layout");
+static_assert(sizeof(GepdemBondHistory) == 32, "BondHistory layout");
+static_assert(sizeof(GepdemBondResponse) == 48, "BondResponse layout");
+static_assert(sizeof(GepdemLinearContact) == 32, "LinearContact layout");
+
+namespace {
+
+// Per-atom arrays (fix property/atom) that carry each bond's history with its
+// owning atom across neighbour rebuilds and MPI migration. Slot m belongs to
+// the m-th bond in atom->bond_atom[i].
+const char *HISTORY = "gepdem_bond_history";    // 4 columns per bond slot
+const char *REST = "gepdem_bond_rest";          // 1 column per bond slot; 0 = not yet bonded
+const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
+
+double **custom_array(Atom *atom, Error *error, const char *name, int min_cols)
+{
+  int flag = 0, cols = 0;
+  int index = atom->find_custom(name, flag, cols);
+  if (index < 0 || flag != 1 || cols < min_cols)
+    error->all(FLERR, std::string("gepdem: per-atom array d2_") + name + " with " + std::to_string(min_cols) +
+                          " columns is missing; define it with fix property/atom");
+  return atom->darray[index];
+}
+
+double *custom_vector(Atom *atom, Error *error, const char *name)
+{
+  int flag = 0, cols = 0;
+  int index = atom->find_custom(name, flag, cols);
+  if (index < 0 || flag != 1 || cols != 0)
+    error->all(FLERR, std::string("gepdem: per-atom vector d_") + name + " is missing; define it with fix property/atom");
+  return atom->dvector[index];
+}
+
+double sign0(double x) { return (x > 0.0) - (x < 0.0); }
+
+class BondGepdemSoft : public Bond {
+ public:
+  explicit BondGepdemSoft(LAMMPS *lmp) : Bond(lmp) { writedata = 0; }
+  ~BondGepdemSoft() override
+  {
+    if (allocated) memory->destroy(setflag);
+  }
+
+  // bond_style gepdem/soft contact_emod_pa contact_kratio contact_rmul friction
+  void settings(int narg, char **arg) override
+  {
+    if (narg != 4) error->all(FLERR, "bond_style gepdem/soft expects: contact_emod_pa contact_kratio contact_rmul friction");
+    contact_params = GepdemSoftBondParams{};
+    contact_params.emod_pa = std::atof(arg[0]);
+    contact_params.kratio = std::atof(arg[1]);
+    contact_params.rmul = std::atof(arg[2]);
+    contact_params.ref_strength_pa = 1.0;
+    contact_params.beta = 1.0;
+    contact_params.cut = 1.0;
+    friction = std::atof(arg[3]);
+  }
+
+  // bond_coeff T emod_pa kratio rmul ref_strength_pa beta friction_angle_rad softening_factor cut break_rule
+  void coeff(int narg, char **arg) override
+  {
+    if (narg != 10) error->all(FLERR, "bond_coeff for gepdem/soft expects a type and 9 soft-bond parameters");
+    if (!allocated) allocate();
+    int type = std::atoi(arg[0]);
+    if (type < 1 || type > atom->nbondtypes) error->all(FLERR, "gepdem/soft: bond type out of range");
+    GepdemSoftBondParams &p = params[type];
+    p.emod_pa = std::atof(arg[1]);
+    p.kratio = std::atof(arg[2]);
+    p.rmul = std::atof(arg[3]);
+    p.ref_strength_pa = std::atof(arg[4]);
+    p.beta = std::atof(arg[5]);
+    p.friction_angle_rad = std::atof(arg[6]);
+    p.softening_factor = std::atof(arg[7]);
+    p.cut = std::atof(arg[8]);
+    p.break_rule = std::atoi(arg[9]);
+    setflag[type] = 1;
+  }
+
+  void init_style() override
+  {
+    if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
+      error->all(FLERR, "bond_style gepdem/soft needs atom_style sphere (radius, omega, torque)");
+    if (force->newton_bond == 0) error->all(FLERR, "bond_style gepdem/soft needs newton_bond on");
+  }
+
+  double equilibrium_distance(int) override { return 0.0; }
+  void write_restart(FILE *) override {}
+  void read_restart(FILE *) override {}
+  double single(int, double, int, int, double &) override { return 0.0; }
+
+  void compute(int eflag, int vflag) override
+  {
+    ev_init(eflag, vflag);
+    const int per_atom = atom->bond_per_atom;
+    double **history = custom_array(atom, error, HISTORY, 4 * per_atom);
+    double **rest = custom_array(atom, error, REST, per_atom);
+    double **x = atom->x, **v = atom->v, **f = atom->f, **omega = atom->omega, **torque = atom->torque;
+    double *radius = atom->radius;
+    const double dt = update->dt;
+    // On the setup pass the increments are zero, as in the native solver's first force evaluation.
+    const double step_dt = update->setupflag ? 0.0 : dt;
+    for (int i = 0; i < atom->nlocal; i++) {
+      for (int m = 0; m < atom->num_bond[i]; m++) {
+        int type = atom->bond_type[i][m];
+        if (type <= 0) continue;
+        int j = atom->map(atom->bond_atom[i][m]);
+        if (j < 0) error->one(FLERR, "gepdem/soft: bond partner missing; raise comm_modify cutoff above the longest bond");
+        j = domain->closest_image(i, j);
+        double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
+        double distance = std::sqrt(dx * dx + dy * dy);
+        if (rest[i][m] == 0.0) rest[i][m] = distance;
+        GepdemSoftBond bond;
+        gepdem_soft_bond_new(&params[type], radius[i], radius[j], rest[i][m], &bond);
+        double *h = &history[i][4 * m];
+        GepdemBondHistory hist{h[0], h[1], h[2], (int) h[3]};
+        double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
+        double lever_i = bond.lever_i * distance, lever_j = distance - lever_i;
+        double rvx = v[j][0] - v[i][0], rvy = v[j][1] - v[i][1];
+        double slip = rvx * tx + rvy * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
+        double fjx = 0.0, fjy = 0.0, ti = 0.0, tj = 0.0, e = 0.0;
+        if (hist.state <= GEPDEM_SOFTENING) {
+          GepdemBondResponse r;
+          gepdem_soft_bond_update(&bond, &hist, distance, slip * step_dt, (omega[j][2] - omega[i][2]) * step_dt, &r);
+          if (hist.state <= GEPDEM_SOFTENING) {
+            fjx = -nx * r.normal_force + tx * r.shear_force;
+            fjy = -ny * r.normal_force + ty * r.shear_force;
+            ti = -lever_i * r.shear_force - r.moment;
+            tj = -lever_j * r.shear_force + r.moment;
+            e = 0.5 * (r.normal_force * r.stretch - r.shear_force * hist.shear_disp - r.moment * hist.rotation);
+          } else {
+            hist.shear_disp = 0.0;    // the contact that replaces it starts without history
+          }
+        } else {
+          // A broken bond leaves its pair to the frictional contact law.
+          GepdemSoftBond twin;
+          gepdem_soft_bond_new(&contact_params, radius[i], radius[j], radius[i] + radius[j], &twin);
+          GepdemLinearContact c{twin.kn * twin.area, twin.ks * twin.area, friction, twin.lever_i};
+          lever_i = c.lever_i * distance;
+          lever_j = distance - lever_i;
+          slip = rvx * tx + rvy * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
+          GepdemContactResponse r;
+          gepdem_linear_contact_update(&c, radius[i] + radius[j] - distance, &hist.shear_disp, slip * step_dt, &r);
+          fjx = nx * r.normal_force + tx * r.shear_force;
+          fjy = ny * r.normal_force + ty * r.shear_force;
+          ti = -lever_i * r.shear_force;
+          tj = -lever_j * r.shear_force;
+          e = r.stored_energy;
+        }
+        h[0] = hist.shear_disp;
+        h[1] = hist.rotation;
+        h[2] = hist.max_edge_stretch;
+        h[3] = hist.state;
+        f[j][0] += fjx;
+        f[j][1] += fjy;
+        f[i][0] -= fjx;
+        f[i][1] -= fjy;
+        torque[i][2] += ti;
+        torque[j][2] += tj;
+        if (eflag) energy += e;
+      }
+    }
+  }
+
+ private:
+  std::vector<GepdemSoftBondParams> params;
+  GepdemSoftBondParams contact_params{};
+  double friction = 0.0;
+
+  void allocate()
+  {
+    allocated = 1;
+    int n = atom->nbondtypes;
+    params.assign(n + 1, GepdemSoftBondParams{});
+    memory->create(setflag, n + 1, "bond:setflag");
+    for (int k = 1; k <= n; k++) setflag[k] = 0;
+  }
+};
+
+// fix ID group gepdem/damping alpha
+// Cundall local damping on the group's forces and torques, then the torque
+// divided by the per-atom rotational-inertia factor d_gepdem_inertia_scale.
+class FixGepdemDamping : public Fix {
+ public:
+  FixGepdemDamping(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
+  {
+    if (narg != 4) error->all(FLERR, "fix gepdem/damping expects one argument: the local damping coefficient");
+    alpha = std::atof(arg[3]);
+  }
+  int setmask() override { return FixConst::POST_FORCE; }
+  void setup(int vflag) override { post_force(vflag); }
+  void post_force(int) override
+  {
+    double *scale = custom_vector(atom, error, INERTIA);
+    double **f = atom->f, **v = atom->v, **torque = atom->torque, **omega = atom->omega;
+    for (int i = 0; i < atom->nlocal; i++) {
+      if (!(atom->mask[i] & groupbit)) continue;
+      for (int d = 0; d < 2; d++) f[i][d] -= alpha * std::fabs(f[i][d]) * sign0(v[i][d]);
+      torque[i][2] -= alpha * std::fabs(torque[i][2]) * sign0(omega[i][2]);
+      torque[i][2] /= scale[i];
+    }
+  }
+
+ private:
+  double alpha;
+};
+
+Bond *create_soft_bond(LAMMPS *lmp) { return new BondGepdemSoft(lmp); }
+Fix *create_damping(LAMMPS *lmp, int narg, char **arg) { return new FixGepdemDamping(lmp, narg, arg); }
+
+}    // namespace
+
+extern "C" void gepdem_register_styles(void *handle)
+{
+  auto *lmp = static_cast<LAMMPS *>(handle);
+  (*lmp->force->bond_map)["gepdem/soft"] = &create_soft_bond;
+  (*lmp->modify->fix_map)["gepdem/damping"] = &create_damping;
+}
