@@ -46,7 +46,7 @@ fn main() {
             100.0 * rate / threads as f64 / GOAL_PER_CORE
         );
     }
-    let mut engine = engine::create("native", &EngineOptions { threads: None }).unwrap();
+    let mut engine = engine::create("native", &EngineOptions { threads: None, workdir: None }).unwrap();
     let test = virtual_tests::create("ut").unwrap();
     let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
     let on_progress = |_| {};

@@ -67,7 +67,7 @@ fn main() -> anyhow::Result<()> {
         let mut set: Vec<String> = TABLE_2.iter().zip(&values).map(|((key, _, _), v)| format!("{key}={v}")).collect();
         set.push(format!("sb_break={rule}"));
         let loaded = config::load(None, &set).expect("Table 2 values are in range");
-        let mut engine = engine::create("native", &EngineOptions { threads: Some(1) }).unwrap();
+        let mut engine = engine::create("native", &EngineOptions { threads: Some(1), workdir: None }).unwrap();
         let test = virtual_tests::create("ut").unwrap();
         let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
         let on_progress = |_| {};
@@ -132,7 +132,9 @@ fn main() -> anyhow::Result<()> {
     for (key, _, _) in TABLE_2 {
         csv.push_str(&format!(",{key}"));
     }
-    csv.push_str(",tensile_strength_mpa,peak_strain,secant_modulus_mpa,grip_strain_at_failure,failure_in_gauge,wall_time_s\n");
+    csv.push_str(
+        ",tensile_strength_mpa,peak_strain,secant_modulus_mpa,grip_strain_at_failure,failure_in_gauge,wall_time_s\n",
+    );
     for r in &runs {
         csv.push_str(&format!("{},{}", r.rule, r.sample));
         for v in &r.values {

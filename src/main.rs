@@ -36,6 +36,13 @@ enum Command {
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
     },
+    /// Rerun a LAMMPS input that gepdem saved, with gepdem's LAMMPS styles loaded.
+    #[cfg(feature = "lammps")]
+    LammpsRun { script: PathBuf },
+    /// Internal: the LAMMPS worker process started by `--engine lammps`.
+    #[cfg(feature = "lammps")]
+    #[command(hide = true)]
+    LammpsWorker { job: PathBuf },
 }
 
 #[derive(clap::Args)]
@@ -79,6 +86,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Simulate(args) => simulate(args),
+        #[cfg(feature = "lammps")]
+        Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
+        #[cfg(feature = "lammps")]
+        Command::LammpsWorker { job } => gepdem::engine::lammps::run_worker(&job).map_err(Failure::Run),
         Command::Params { params, set } => {
             config::load(params.as_deref(), &set).map_err(|e| Failure::Input(e.into())).and_then(|l| {
                 print!("{}", toml::to_string(&l.parameters).map_err(|e| Failure::Run(e.into()))?);
@@ -101,7 +112,9 @@ fn main() -> ExitCode {
 
 fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     let loaded = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
-    let mut engine = engine::create(&args.engine, &EngineOptions { threads: args.threads }).map_err(Failure::Input)?;
+    let mut engine =
+        engine::create(&args.engine, &EngineOptions { threads: args.threads, workdir: Some(args.out.join("engine")) })
+            .map_err(Failure::Input)?;
     let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))

@@ -2,6 +2,8 @@
 //! runs a [`Scene`] under a [`Protocol`] and reports to an [`Observer`].
 //! Calibration and diagnosis only ever see this module.
 
+#[cfg(feature = "lammps")]
+pub mod lammps;
 pub mod native;
 
 use serde::{Deserialize, Serialize};
@@ -32,6 +34,8 @@ impl InitialStretch {
 /// How to run a scene: identical numbers for every engine.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Protocol {
+    /// The virtual test this protocol belongs to (selects the LAMMPS input template).
+    pub test: String,
     pub timestep_s: f64,
     /// Mass multiplier (density scaling) for quasi-static runs.
     pub mass_scale: f64,
@@ -50,7 +54,7 @@ pub struct Protocol {
     pub max_steps: u64,
 }
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BondCounts {
     pub intact: usize,
     pub softening: usize,
@@ -59,7 +63,7 @@ pub struct BondCounts {
 }
 
 /// What an engine reports every `sample_every_steps`.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     pub step: u64,
     pub time_s: f64,
@@ -81,7 +85,7 @@ pub enum BondView {
 }
 
 /// The whole specimen at one instant, for VTK.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Frame {
     pub step: u64,
     pub time_s: f64,
@@ -113,7 +117,7 @@ pub trait Observer: Send {
     }
 }
 
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunSummary {
     pub steps: u64,
     pub simulated_time_s: f64,
@@ -144,12 +148,17 @@ pub trait Engine {
 
 pub struct EngineOptions {
     pub threads: Option<usize>,
+    /// Where an external engine keeps its input files and log (a temporary directory if `None`).
+    pub workdir: Option<std::path::PathBuf>,
 }
 
 type Factory = fn(&EngineOptions) -> anyhow::Result<Box<dyn Engine>>;
 
 /// Engines by name, as `--engine NAME` selects them. A new engine is one file plus one line here.
+#[cfg(not(feature = "lammps"))]
 const REGISTRY: &[(&str, Factory)] = &[("native", native::create)];
+#[cfg(feature = "lammps")]
+const REGISTRY: &[(&str, Factory)] = &[("native", native::create), ("lammps", lammps::create)];
 
 /// Engines that exist in the design but need a feature build, with the hint to give.
 const NOT_BUILT: &[(&str, &str)] = &[

@@ -93,6 +93,7 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
     let left_end = mean_position(scene, GRIP_LEFT)[0];
     let right_end = mean_position(scene, GRIP_RIGHT)[0];
     Protocol {
+        test: "ut".into(),
         timestep_s: stepping.timestep_s,
         mass_scale: stepping.mass_scale,
         inertia_scale: stepping.inertia_scale.clone(),
@@ -261,9 +262,9 @@ impl VirtualTest for UniaxialTension {
         // tear lies outside it); `None` if it never fell below the stop fraction.
         let grip_distance_m = ext.initial.2;
         let grip = curve.column("grip_displacement_mm").unwrap_or_default();
-        let torn = bulk.zip(stress.last()).is_some_and(|(b, &last)| {
-            last < parameters.ut.stop_fraction_of_peak * b.tensile_strength_mpa
-        });
+        let torn = bulk
+            .zip(stress.last())
+            .is_some_and(|(b, &last)| last < parameters.ut.stop_fraction_of_peak * b.tensile_strength_mpa);
         props.insert(
             "grip_strain_at_failure".to_string(),
             grip.last().filter(|_| torn).map(|mm| mm * 1e-3 / grip_distance_m),

@@ -40,7 +40,7 @@ namespace {
 // Per-atom arrays (fix property/atom) that carry each bond's history with its
 // owning atom across neighbour rebuilds and MPI migration. Slot m belongs to
 // the m-th bond in atom->bond_atom[i].
-const char *HISTORY = "gepdem_bond_history";    // 4 columns per bond slot
+const char *HISTORY = "gepdem_bond_history";    // HISTORY_COLUMNS per bond slot
 const char *REST = "gepdem_bond_rest";          // 1 column per bond slot; 0 = not yet bonded
 const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
 
@@ -63,6 +63,8 @@ double *custom_vector(Atom *atom, Error *error, const char *name)
   return atom->dvector[index];
 }
 
+const int HISTORY_COLUMNS = 5;    // shear_disp, rotation, max_edge_stretch, state, edge_stress
+
 double sign0(double x) { return (x > 0.0) - (x < 0.0); }
 
 class BondGepdemSoft : public Bond {
@@ -76,7 +78,7 @@ class BondGepdemSoft : public Bond {
   // bond_style gepdem/soft contact_emod_pa contact_kratio contact_rmul friction
   void settings(int narg, char **arg) override
   {
-    if (narg != 4) error->all(FLERR, "bond_style gepdem/soft expects: contact_emod_pa contact_kratio contact_rmul friction");
+    if (narg != 4) error->all(FLERR, std::string("bond_style gepdem/soft expects: contact_emod_pa contact_kratio contact_rmul friction"));
     contact_params = GepdemSoftBondParams{};
     contact_params.emod_pa = std::atof(arg[0]);
     contact_params.kratio = std::atof(arg[1]);
@@ -90,10 +92,10 @@ class BondGepdemSoft : public Bond {
   // bond_coeff T emod_pa kratio rmul ref_strength_pa beta friction_angle_rad softening_factor cut break_rule
   void coeff(int narg, char **arg) override
   {
-    if (narg != 10) error->all(FLERR, "bond_coeff for gepdem/soft expects a type and 9 soft-bond parameters");
+    if (narg != 10) error->all(FLERR, std::string("bond_coeff for gepdem/soft expects a type and 9 soft-bond parameters"));
     if (!allocated) allocate();
     int type = std::atoi(arg[0]);
-    if (type < 1 || type > atom->nbondtypes) error->all(FLERR, "gepdem/soft: bond type out of range");
+    if (type < 1 || type > atom->nbondtypes) error->all(FLERR, std::string("gepdem/soft: bond type out of range"));
     GepdemSoftBondParams &p = params[type];
     p.emod_pa = std::atof(arg[1]);
     p.kratio = std::atof(arg[2]);
@@ -110,8 +112,8 @@ class BondGepdemSoft : public Bond {
   void init_style() override
   {
     if (!atom->radius_flag || !atom->omega_flag || !atom->torque_flag)
-      error->all(FLERR, "bond_style gepdem/soft needs atom_style sphere (radius, omega, torque)");
-    if (force->newton_bond == 0) error->all(FLERR, "bond_style gepdem/soft needs newton_bond on");
+      error->all(FLERR, std::string("bond_style gepdem/soft needs atom_style sphere (radius, omega, torque)"));
+    if (force->newton_bond == 0) error->all(FLERR, std::string("bond_style gepdem/soft needs newton_bond on"));
   }
 
   double equilibrium_distance(int) override { return 0.0; }
@@ -123,7 +125,7 @@ class BondGepdemSoft : public Bond {
   {
     ev_init(eflag, vflag);
     const int per_atom = atom->bond_per_atom;
-    double **history = custom_array(atom, error, HISTORY, 4 * per_atom);
+    double **history = custom_array(atom, error, HISTORY, HISTORY_COLUMNS * per_atom);
     double **rest = custom_array(atom, error, REST, per_atom);
     double **x = atom->x, **v = atom->v, **f = atom->f, **omega = atom->omega, **torque = atom->torque;
     double *radius = atom->radius;
@@ -135,20 +137,20 @@ class BondGepdemSoft : public Bond {
         int type = atom->bond_type[i][m];
         if (type <= 0) continue;
         int j = atom->map(atom->bond_atom[i][m]);
-        if (j < 0) error->one(FLERR, "gepdem/soft: bond partner missing; raise comm_modify cutoff above the longest bond");
+        if (j < 0) error->one(FLERR, std::string("gepdem/soft: bond partner missing; raise comm_modify cutoff above the longest bond"));
         j = domain->closest_image(i, j);
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
         double distance = std::sqrt(dx * dx + dy * dy);
         if (rest[i][m] == 0.0) rest[i][m] = distance;
         GepdemSoftBond bond;
         gepdem_soft_bond_new(&params[type], radius[i], radius[j], rest[i][m], &bond);
-        double *h = &history[i][4 * m];
+        double *h = &history[i][HISTORY_COLUMNS * m];
         GepdemBondHistory hist{h[0], h[1], h[2], (int) h[3]};
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
         double lever_i = bond.lever_i * distance, lever_j = distance - lever_i;
         double rvx = v[j][0] - v[i][0], rvy = v[j][1] - v[i][1];
         double slip = rvx * tx + rvy * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
-        double fjx = 0.0, fjy = 0.0, ti = 0.0, tj = 0.0, e = 0.0;
+        double fjx = 0.0, fjy = 0.0, ti = 0.0, tj = 0.0, e = 0.0, edge = 0.0;
         if (hist.state <= GEPDEM_SOFTENING) {
           GepdemBondResponse r;
           gepdem_soft_bond_update(&bond, &hist, distance, slip * step_dt, (omega[j][2] - omega[i][2]) * step_dt, &r);
@@ -158,6 +160,7 @@ class BondGepdemSoft : public Bond {
             ti = -lever_i * r.shear_force - r.moment;
             tj = -lever_j * r.shear_force + r.moment;
             e = 0.5 * (r.normal_force * r.stretch - r.shear_force * hist.shear_disp - r.moment * hist.rotation);
+            edge = r.edge_stress;
           } else {
             hist.shear_disp = 0.0;    // the contact that replaces it starts without history
           }
@@ -181,6 +184,7 @@ class BondGepdemSoft : public Bond {
         h[1] = hist.rotation;
         h[2] = hist.max_edge_stretch;
         h[3] = hist.state;
+        h[4] = edge;
         f[j][0] += fjx;
         f[j][1] += fjy;
         f[i][0] -= fjx;
@@ -214,7 +218,7 @@ class FixGepdemDamping : public Fix {
  public:
   FixGepdemDamping(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
   {
-    if (narg != 4) error->all(FLERR, "fix gepdem/damping expects one argument: the local damping coefficient");
+    if (narg != 4) error->all(FLERR, std::string("fix gepdem/damping expects one argument: the local damping coefficient"));
     alpha = std::atof(arg[3]);
   }
   int setmask() override { return FixConst::POST_FORCE; }
@@ -246,3 +250,22 @@ extern "C" void gepdem_register_styles(void *handle)
   (*lmp->force->bond_map)["gepdem/soft"] = &create_soft_bond;
   (*lmp->modify->fix_map)["gepdem/damping"] = &create_damping;
 }
+
+// Per-atom custom storage for the worker (serial: local index = creation order).
+extern "C" double *gepdem_custom_vector(void *handle, const char *name)
+{
+  auto *lmp = static_cast<LAMMPS *>(handle);
+  int flag = 0, cols = 0;
+  int index = lmp->atom->find_custom(name, flag, cols);
+  return (index < 0 || flag != 1 || cols != 0) ? nullptr : lmp->atom->dvector[index];
+}
+
+extern "C" double **gepdem_custom_array(void *handle, const char *name, int *cols)
+{
+  auto *lmp = static_cast<LAMMPS *>(handle);
+  int flag = 0;
+  int index = lmp->atom->find_custom(name, flag, *cols);
+  return (index < 0 || flag != 1) ? nullptr : lmp->atom->darray[index];
+}
+
+extern "C" int gepdem_local_atoms(void *handle) { return static_cast<LAMMPS *>(handle)->atom->nlocal; }
