@@ -34,6 +34,7 @@ pub struct SolverSettings {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BondEvent {
+    /// The step during which the bond changed state (0: at set-up).
     pub step: u64,
     pub bond: usize,
     pub state: BondState,
@@ -380,7 +381,8 @@ impl Solver {
                 if state.is_broken() {
                     self.rebuild_due = true;
                 }
-                self.events.push(BondEvent { step: self.step, bond: k, state });
+                // Labelled with the step being completed: the state holds from its end on.
+                self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: k, state });
             }
         }
     }

@@ -17,6 +17,8 @@
 #include "lammps.h"
 #include "memory.h"
 #include "modify.h"
+#include "neigh_list.h"
+#include "pair.h"
 #include "update.h"
 
 #include <cmath>
@@ -43,6 +45,10 @@ namespace {
 const char *HISTORY = "gepdem_bond_history";    // HISTORY_COLUMNS per bond slot
 const char *REST = "gepdem_bond_rest";          // 1 column per bond slot; 0 = not yet bonded
 const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
+// Shear history of contacts between never-bonded pairs: per atom, CONTACT_SLOTS
+// (partner tag, shear displacement) pairs, kept at the partner with the lower tag.
+const char *CONTACTS = "gepdem_contact_history";
+const int CONTACT_SLOTS = 12;
 
 double **custom_array(Atom *atom, Error *error, const char *name, int min_cols)
 {
@@ -239,7 +245,121 @@ class FixGepdemDamping : public Fix {
   double alpha;
 };
 
+// pair_style gepdem/contact cutoff_m emod_pa kratio rmul friction ; pair_coeff * *
+// The linear frictional contact of native_dem for pairs that were never
+// bonded (special_bonds lj 0 keeps bonded pairs out of its neighbour list;
+// a bond that breaks hands its pair to the bond style's contact). Serial:
+// the history lives at the lower-tag atom, which must be local.
+class PairGepdemContact : public Pair {
+ public:
+  explicit PairGepdemContact(LAMMPS *lmp) : Pair(lmp) { writedata = 0; }
+  ~PairGepdemContact() override
+  {
+    if (allocated) {
+      memory->destroy(setflag);
+      memory->destroy(cutsq);
+    }
+  }
+
+  void settings(int narg, char **arg) override
+  {
+    if (narg != 5) error->all(FLERR, std::string("pair_style gepdem/contact expects: cutoff_m emod_pa kratio rmul friction"));
+    cutoff = std::atof(arg[0]);
+    params = GepdemSoftBondParams{};
+    params.emod_pa = std::atof(arg[1]);
+    params.kratio = std::atof(arg[2]);
+    params.rmul = std::atof(arg[3]);
+    params.ref_strength_pa = 1.0;
+    params.beta = 1.0;
+    params.cut = 1.0;
+    friction = std::atof(arg[4]);
+  }
+
+  void coeff(int, char **) override
+  {
+    if (!allocated) allocate();
+    for (int i = 1; i <= atom->ntypes; i++)
+      for (int j = i; j <= atom->ntypes; j++) setflag[i][j] = 1;
+  }
+
+  double init_one(int, int) override { return cutoff; }
+
+  void compute(int eflag, int vflag) override
+  {
+    ev_init(eflag, vflag);
+    if (comm->nprocs > 1) error->all(FLERR, std::string("pair_style gepdem/contact is serial for now"));
+    double **history = custom_array(atom, error, CONTACTS, 2 * CONTACT_SLOTS);
+    double **x = atom->x, **v = atom->v, **f = atom->f, **omega = atom->omega, **torque = atom->torque;
+    double *radius = atom->radius;
+    tagint *tag = atom->tag;
+    const double step_dt = update->setupflag ? 0.0 : update->dt;
+    for (int ii = 0; ii < list->inum; ii++) {
+      int a = list->ilist[ii];
+      for (int jj = 0; jj < list->numneigh[a]; jj++) {
+        int b = list->firstneigh[a][jj] & NEIGHMASK;
+        // The native solver orders every pair by index, i before j: do the same by tag.
+        int i = tag[a] < tag[b] ? a : b, j = tag[a] < tag[b] ? b : a;
+        j = domain->closest_image(i, j);
+        double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
+        double distance = std::sqrt(dx * dx + dy * dy);
+        double overlap = radius[i] + radius[j] - distance;
+        double *slot = find_slot(history[i], tag[j], overlap > 0.0);
+        if (!slot) continue;
+        GepdemSoftBond twin;
+        gepdem_soft_bond_new(&params, radius[i], radius[j], radius[i] + radius[j], &twin);
+        GepdemLinearContact c{twin.kn * twin.area, twin.ks * twin.area, friction, twin.lever_i};
+        double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
+        double lever_i = c.lever_i * distance, lever_j = distance - lever_i;
+        double slip = (v[j][0] - v[i][0]) * tx + (v[j][1] - v[i][1]) * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
+        GepdemContactResponse r;
+        gepdem_linear_contact_update(&c, overlap, &slot[1], slip * step_dt, &r);
+        if (overlap <= 0.0) slot[0] = 0.0;    // free the slot: the contact has ended
+        double fjx = nx * r.normal_force + tx * r.shear_force, fjy = ny * r.normal_force + ty * r.shear_force;
+        f[j][0] += fjx;
+        f[j][1] += fjy;
+        f[i][0] -= fjx;
+        f[i][1] -= fjy;
+        torque[i][2] += -lever_i * r.shear_force;
+        torque[j][2] += -lever_j * r.shear_force;
+        if (eflag) eng_vdwl += r.stored_energy;
+      }
+    }
+  }
+
+ private:
+  double cutoff = 0.0, friction = 0.0;
+  GepdemSoftBondParams params{};
+
+  // The (tag, shear) slot of partner `partner` at this atom; a free one if the
+  // pair is touching and has none yet; nullptr if it is neither.
+  double *find_slot(double *row, tagint partner, bool touching)
+  {
+    double *free_slot = nullptr;
+    for (int s = 0; s < CONTACT_SLOTS; s++) {
+      double *slot = &row[2 * s];
+      if (slot[0] == (double) partner) return slot;
+      if (slot[0] == 0.0 && !free_slot) free_slot = slot;
+    }
+    if (!touching) return nullptr;
+    if (!free_slot) error->one(FLERR, std::string("gepdem/contact: more than 12 contacts on one particle"));
+    free_slot[0] = (double) partner;
+    free_slot[1] = 0.0;
+    return free_slot;
+  }
+
+  void allocate()
+  {
+    allocated = 1;
+    int n = atom->ntypes;
+    memory->create(setflag, n + 1, n + 1, "pair:setflag");
+    memory->create(cutsq, n + 1, n + 1, "pair:cutsq");
+    for (int i = 1; i <= n; i++)
+      for (int j = i; j <= n; j++) setflag[i][j] = 0;
+  }
+};
+
 Bond *create_soft_bond(LAMMPS *lmp) { return new BondGepdemSoft(lmp); }
+Pair *create_contact(LAMMPS *lmp) { return new PairGepdemContact(lmp); }
 Fix *create_damping(LAMMPS *lmp, int narg, char **arg) { return new FixGepdemDamping(lmp, narg, arg); }
 
 }    // namespace
@@ -249,6 +369,7 @@ extern "C" void gepdem_register_styles(void *handle)
   auto *lmp = static_cast<LAMMPS *>(handle);
   (*lmp->force->bond_map)["gepdem/soft"] = &create_soft_bond;
   (*lmp->modify->fix_map)["gepdem/damping"] = &create_damping;
+  (*lmp->force->pair_map)["gepdem/contact"] = &create_contact;
 }
 
 // Per-atom custom storage for the worker (serial: local index = creation order).

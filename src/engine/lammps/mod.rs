@@ -8,8 +8,9 @@
 //! JSON lines on stdout and reads "continue"/"stop" on stdin. When it dies,
 //! the parent reports LAMMPS's own ERROR line from its log.
 //!
-//! Status: serial only. Pairs that were never bonded have no contact law on
-//! this engine yet (pairs whose bond broke do); see the issue notes.
+//! Status: serial only (the contact history of never-bonded pairs is kept at
+//! the lower-tag atom, which must be local). Bond events are seen at sample
+//! steps, so `first_*_step` is exact only with `sample_every_steps = 1`.
 
 mod worker;
 
@@ -84,7 +85,11 @@ impl Engine for LammpsEngine {
         let job = Job { scene: scene.clone(), protocol: protocol.clone(), workdir: workdir.clone() };
         std::fs::write(&job_path, serde_json::to_vec(&job).map_err(|e| failed(e.to_string()))?)
             .map_err(|e| failed(format!("cannot write {}: {e}", job_path.display())))?;
-        let exe = std::env::current_exe().map_err(|e| failed(format!("cannot find the gepdem binary: {e}")))?;
+        // The worker is this binary, unless GEPDEM_BIN names it (a test harness is not gepdem).
+        let exe = match std::env::var_os("GEPDEM_BIN") {
+            Some(bin) => PathBuf::from(bin),
+            None => std::env::current_exe().map_err(|e| failed(format!("cannot find the gepdem binary: {e}")))?,
+        };
         let mut child = Command::new(exe)
             .arg("lammps-worker")
             .arg(&job_path)
@@ -98,6 +103,9 @@ impl Engine for LammpsEngine {
         let mut summary = None;
         for line in from_worker.lines() {
             let Ok(line) = line else { break };
+            if line.trim().is_empty() {
+                continue;
+            }
             let message: Message =
                 serde_json::from_str(&line).map_err(|e| failed(format!("unreadable worker message ({e}): {line}")))?;
             match message {

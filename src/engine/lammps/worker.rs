@@ -240,6 +240,8 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         ("history_columns", (HISTORY_COLUMNS * per_atom).to_string()),
         ("bonds_per_atom", per_atom.to_string()),
         ("data_file", data.file_name().unwrap().to_string_lossy().into_owned()),
+        ("contact_cutoff_m", format!("{:.17e}", 2.0 * scene.particles.iter().map(|q| q.radius_m).fold(0.0, f64::max))),
+        ("skin_m", format!("{:.17e}", protocol.skin_m)),
         ("contact_emod_pa", format!("{:.17e}", contact.stiffness_from.emod_pa)),
         ("contact_kratio", format!("{:.17e}", contact.stiffness_from.kratio)),
         ("contact_rmul", format!("{:.17e}", contact.stiffness_from.rmul)),
@@ -360,7 +362,7 @@ pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
             last_frame = step;
         }
         if next_sample == step {
-            let s = sample(scene, protocol, &views, &slots, step, time, lmp.thermo("ebond"));
+            let s = sample(scene, protocol, &views, &slots, step, time, lmp.thermo("ebond") + lmp.thermo("epair"));
             for (k, &slot) in slots.iter().enumerate() {
                 let state = views.bond(slot, 3) as i32;
                 let _ = k;

@@ -1,0 +1,172 @@
+//! Native against LAMMPS on small bonded systems, before and through bond
+//! failure (issue 3). Built only with `--features lammps`.
+#![cfg(feature = "lammps")]
+
+use std::collections::BTreeMap;
+
+use gepdem::engine::{
+    self, Control, EngineOptions, Frame, GroupMotion, InitialStretch, Observer, Protocol, RunSummary, Sample,
+};
+use gepdem::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
+use native_dem::laws::{BreakRule, SoftBondParams};
+
+fn table4() -> SoftBondParams {
+    SoftBondParams {
+        emod_pa: 1.0e6,
+        kratio: 3.6,
+        rmul: 1.8,
+        ref_strength_pa: 2.1e6,
+        beta: 0.25,
+        friction_angle_rad: 30f64.to_radians(),
+        softening_factor: 100.0,
+        cut: 0.9,
+        break_rule: BreakRule::Gamma,
+    }
+}
+
+fn scene(points: &[([f64; 2], f64)], bonds: &[[u32; 2]], groups: &[(&str, Vec<u32>)]) -> Scene {
+    let p = table4();
+    Scene {
+        particles: points
+            .iter()
+            .map(|&(position_m, radius_m)| SceneParticle { position_m, radius_m, density_kg_m3: 1400.0 })
+            .collect(),
+        bonds: bonds.iter().map(|&[i, j]| SceneBond { i, j, material: 0 }).collect(),
+        bond_materials: vec![p],
+        contact: Some(ContactMaterial { stiffness_from: p, friction: 0.5 }),
+        groups: groups.iter().map(|(n, m)| (n.to_string(), m.clone())).collect::<BTreeMap<_, _>>(),
+    }
+}
+
+/// Records every frame and sample.
+#[derive(Default)]
+struct Recorder {
+    frames: Vec<Frame>,
+    samples: Vec<Sample>,
+}
+
+impl Observer for Recorder {
+    fn sample(&mut self, s: &Sample) -> Control {
+        self.samples.push(s.clone());
+        Control::Continue
+    }
+    fn frame(&mut self, f: &Frame) -> anyhow::Result<()> {
+        self.frames.push(f.clone());
+        Ok(())
+    }
+}
+
+fn run(name: &str, scene: &Scene, protocol: &Protocol) -> (Recorder, RunSummary) {
+    // The LAMMPS worker is the gepdem binary, not this test harness.
+    std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
+    let dir = tempfile::tempdir().unwrap();
+    let mut e =
+        engine::create(name, &EngineOptions { threads: Some(1), workdir: Some(dir.path().join("engine")) }).unwrap();
+    let mut rec = Recorder::default();
+    let summary = e.run(scene, protocol, &mut rec).unwrap_or_else(|err| panic!("{name}: {err}"));
+    (rec, summary)
+}
+
+fn protocol(
+    scene: &Scene,
+    timestep_s: f64,
+    steps: u64,
+    motions: Vec<GroupMotion>,
+    stretch: Option<InitialStretch>,
+) -> Protocol {
+    Protocol {
+        test: "ut".into(),
+        timestep_s,
+        mass_scale: 1.0,
+        inertia_scale: vec![1.0; scene.particles.len()],
+        local_damping: 0.7,
+        bond_damping_ratio: 0.0,
+        skin_m: 3e-5,
+        motions,
+        initial_stretch: stretch,
+        probes: vec![],
+        sample_every_steps: 1,
+        frame_every_steps: Some(1000),
+        max_steps: steps,
+    }
+}
+
+fn worst_position_difference(a: &Recorder, b: &Recorder, scale: f64) -> f64 {
+    assert_eq!(a.frames.len(), b.frames.len(), "frame counts differ");
+    let mut worst: f64 = 0.0;
+    for (fa, fb) in a.frames.iter().zip(&b.frames) {
+        assert_eq!(fa.step, fb.step);
+        for (pa, pb) in fa.position_m.iter().zip(&fb.position_m) {
+            worst = worst.max(((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt() / scale);
+        }
+    }
+    worst
+}
+
+/// Ten discs on a distorted triangular patch, every neighbour bonded, set moving
+/// by a stretching and shearing velocity field: normal, shear and bending all work.
+fn ten_disc_cluster() -> Scene {
+    let r = 1.0e-4;
+    let mut points = Vec::new();
+    for row in 0..3 {
+        let n = if row == 1 { 3 } else { 4 };
+        for c in 0..n {
+            let x = 2.0 * r * c as f64 + if row == 1 { r } else { 0.0 };
+            let wiggle = 1.0 + 0.07 * (((row * 5 + c) % 3) as f64 - 1.0);
+            points.push(([x, row as f64 * r * 3f64.sqrt()], r * wiggle));
+        }
+    }
+    let mut bonds = Vec::new();
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            let (a, b): (&([f64; 2], f64), &([f64; 2], f64)) = (&points[i], &points[j]);
+            let d = ((a.0[0] - b.0[0]).powi(2) + (a.0[1] - b.0[1]).powi(2)).sqrt();
+            if d < 1.1 * (a.1 + b.1) {
+                bonds.push([i as u32, j as u32]);
+            }
+        }
+    }
+    scene(&points, &bonds, &[])
+}
+
+#[test]
+fn two_and_ten_disc_systems_follow_the_same_trajectories_before_any_bond_breaks() {
+    let pair = scene(&[([0.0, 0.0], 1.0e-4), ([1.6e-4, 1.5e-4], 1.3e-4)], &[[0, 1]], &[]);
+    let cluster = ten_disc_cluster();
+    for (name, s) in [("pair", pair), ("cluster", cluster)] {
+        let field = InitialStretch { origin_m: [0.0, 0.0], rate_1_s: [40.0, -25.0] };
+        let p = protocol(&s, 2.0e-7, 10_000, vec![], Some(field));
+        let (native, ns) = run("native", &s, &p);
+        let (lammps, ls) = run("lammps", &s, &p);
+        assert!(ns.first_break_step.is_none() && ls.first_break_step.is_none(), "{name}: a bond broke");
+        let worst = worst_position_difference(&native, &lammps, 1.0e-4);
+        println!("{name}: worst position difference over 10⁴ steps = {worst:.2e} × r");
+        assert!(worst < 1e-9, "{name}: positions differ by {worst:e} of a radius");
+    }
+}
+
+#[test]
+fn softening_and_breakage_happen_on_the_same_step_on_both_engines() {
+    // One bond pulled apart: disc 0 held, disc 1 dragged at 0.05 m/s until the bond snaps.
+    let s =
+        scene(&[([0.0, 0.0], 1.0e-4), ([2.0e-4, 0.0], 1.0e-4)], &[[0, 1]], &[("held", vec![0]), ("pulled", vec![1])]);
+    let motions = vec![
+        GroupMotion { group: "held".into(), velocity_m_s: [0.0, 0.0] },
+        GroupMotion { group: "pulled".into(), velocity_m_s: [0.05, 0.01] },
+    ];
+    let mut p = protocol(&s, 1.0e-6, 60_000, motions, None);
+    p.frame_every_steps = Some(5000);
+    let (native, ns) = run("native", &s, &p);
+    let (lammps, ls) = run("lammps", &s, &p);
+    println!(
+        "native: softening at {:?}, break at {:?}; lammps: {:?}, {:?}",
+        ns.first_softening_step, ns.first_break_step, ls.first_softening_step, ls.first_break_step
+    );
+    assert!(ns.first_softening_step.is_some() && ns.first_break_step.is_some(), "the bond should soften and break");
+    assert_eq!(ns.first_softening_step, ls.first_softening_step);
+    assert_eq!(ns.first_break_step, ls.first_break_step);
+    let states = |r: &Recorder| {
+        r.samples.iter().map(|s| (s.bonds.softening, s.bonds.broken_tension + s.bonds.broken_shear)).collect::<Vec<_>>()
+    };
+    assert_eq!(states(&native), states(&lammps), "bond state histories differ");
+}
