@@ -1,11 +1,16 @@
 #!/usr/bin/env bash
-# The README's test command: installs what the tests need on a fresh Debian
-# machine, then builds and runs every test. Run as root (or with sudo available).
+# The README's test command. On a fresh Debian 12 machine it installs what the
+# tests need (python3-vtk9 to read the VTK output back; LAMMPS, Open MPI,
+# libclang and fmt for the LAMMPS engine), then builds and runs every test:
+# once with the default features (native engine only), once with `lammps`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 need_apt=()
 /usr/bin/python3 -c "import vtk" 2>/dev/null || need_apt+=(python3-vtk9)
+for pkg in liblammps-dev lammps libclang-dev libfmt-dev openmpi-bin libopenmpi-dev pkg-config; do
+    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need_apt+=("$pkg")
+done
 if [ ${#need_apt[@]} -gt 0 ]; then
     SUDO=""
     [ "$(id -u)" -eq 0 ] || SUDO="sudo"
@@ -16,3 +21,4 @@ fi
 
 cargo build --release --all-targets
 cargo test --release --workspace
+cargo test --release --workspace --features lammps

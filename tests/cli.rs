@@ -102,8 +102,13 @@ fn missing_parameter_file_is_named() {
 #[test]
 fn engines_not_built_say_what_to_install() {
     let d = out_dir("engine");
-    let o = simulate(&d, &["--engine", "lammps"]);
-    assert_input_error(&o, &["liblammps-dev", "--features lammps"]);
+    let o = simulate(&d, &["--engine", "liggghts"]);
+    assert_input_error(&o, &["libliggghts-dev", "--features liggghts"]);
+    #[cfg(not(feature = "lammps"))]
+    {
+        let o = simulate(&d, &["--engine", "lammps"]);
+        assert_input_error(&o, &["liblammps-dev", "--features lammps"]);
+    }
     let o = simulate(&d, &["--engine", "pfc"]);
     assert_input_error(&o, &["unknown engine", "native"]);
 }

@@ -242,6 +242,8 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         ("data_file", data.file_name().unwrap().to_string_lossy().into_owned()),
         ("contact_cutoff_m", format!("{:.17e}", 2.0 * scene.particles.iter().map(|q| q.radius_m).fold(0.0, f64::max))),
         ("skin_m", format!("{:.17e}", protocol.skin_m)),
+        // Binning refuses boxes much smaller than the cutoff; tiny scenes use the O(N²) search.
+        ("neighbor_style", if scene.particles.len() < 500 { "nsq" } else { "bin" }.to_string()),
         ("contact_emod_pa", format!("{:.17e}", contact.stiffness_from.emod_pa)),
         ("contact_kratio", format!("{:.17e}", contact.stiffness_from.kratio)),
         ("contact_rmul", format!("{:.17e}", contact.stiffness_from.rmul)),
