@@ -46,24 +46,39 @@ fn main() {
             100.0 * rate / threads as f64 / GOAL_PER_CORE
         );
     }
-    let mut engine = engine::create("native", &EngineOptions { threads: None, workdir: None }).unwrap();
+    let (wall, steps) = ut_run("native", None, &parameters);
+    println!(
+        "  one UT run to failure ({cores} threads): {wall:.2} s, {steps} steps, {:.3e} particle-steps/s overall \
+         (goal ≤ {GOAL_RUN_S} s: {})",
+        n as f64 * steps as f64 / wall,
+        if wall <= GOAL_RUN_S { "met" } else { "not met" }
+    );
+    #[cfg(feature = "lammps")]
+    {
+        let (native_1, _) = ut_run("native", Some(1), &parameters);
+        let (lammps, steps) = ut_run("lammps", None, &parameters);
+        println!(
+            "  same UT run on LAMMPS (serial, gepdem styles): {lammps:.2} s, {:.3e} particle-steps/s; \
+             native on 1 thread {native_1:.2} s: native/LAMMPS = {:.2}× (goal ≥ 1.5×)",
+            n as f64 * steps as f64 / lammps,
+            lammps / native_1
+        );
+    }
+}
+
+/// Wall time and steps of one UT run to failure on `engine_name`.
+fn ut_run(engine_name: &str, threads: Option<usize>, parameters: &config::Parameters) -> (f64, u64) {
+    if cfg!(feature = "lammps") {
+        // The LAMMPS worker is the gepdem binary next to this benchmark (target/release/gepdem).
+        let bin = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("gepdem");
+        std::env::set_var("GEPDEM_BIN", bin);
+    }
+    let mut engine = engine::create(engine_name, &EngineOptions { threads, workdir: None }).unwrap();
     let test = virtual_tests::create("ut").unwrap();
     let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
     let on_progress = |_| {};
-    let mut ctx = TestContext {
-        parameters: &parameters,
-        seed: 1,
-        frames: None,
-        on_frame: &mut on_frame,
-        on_progress: &on_progress,
-    };
+    let mut ctx = TestContext { parameters, seed: 1, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
     let t = Instant::now();
     let outcome = test.run(engine.as_mut(), &mut ctx).expect("UT run");
-    let wall = t.elapsed().as_secs_f64();
-    println!(
-        "  one UT run to failure ({cores} threads): {wall:.2} s, {} steps, {:.3e} particle-steps/s overall (goal ≤ {GOAL_RUN_S} s: {})",
-        outcome.run.steps,
-        n as f64 * outcome.run.steps as f64 / wall,
-        if wall <= GOAL_RUN_S { "met" } else { "not met" }
-    );
+    (t.elapsed().as_secs_f64(), outcome.run.steps)
 }
