@@ -182,6 +182,7 @@ fn a_lammps_error_is_reported_with_lammps_own_message_and_the_caller_survives() 
     let mut e =
         engine::create("lammps", &EngineOptions { threads: None, workdir: Some(dir.path().to_path_buf()) }).unwrap();
     let err = e.run(&s, &p, &mut Recorder::default()).expect_err("LAMMPS must fail").to_string();
+    println!("{err}");
     assert!(err.contains("ERROR") && err.contains("neighbor"), "{err}");
     assert!(dir.path().join("ut.in").exists(), "the filled-in input is kept for the user");
 }
