@@ -8,20 +8,11 @@ use gepdem::engine::{
     self, Control, EngineOptions, Frame, GroupMotion, InitialStretch, Observer, Protocol, RunSummary, Sample,
 };
 use gepdem::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
-use native_dem::laws::{BreakRule, SoftBondParams};
+use native_dem::laws::SoftBondParams;
 
+/// The paper's Table 4 soft bond, as the embedded defaults carry it.
 fn table4() -> SoftBondParams {
-    SoftBondParams {
-        emod_pa: 1.0e6,
-        kratio: 3.6,
-        rmul: 1.8,
-        ref_strength_pa: 2.1e6,
-        beta: 0.25,
-        friction_angle_rad: 30f64.to_radians(),
-        softening_factor: 100.0,
-        cut: 0.9,
-        break_rule: BreakRule::Gamma,
-    }
+    gepdem::config::defaults().material.soft_bond()
 }
 
 fn scene(points: &[([f64; 2], f64)], bonds: &[[u32; 2]], groups: &[(&str, Vec<u32>)]) -> Scene {

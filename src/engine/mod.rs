@@ -117,7 +117,7 @@ pub trait Observer: Send {
     }
 }
 
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct RunSummary {
     pub steps: u64,
     pub simulated_time_s: f64,

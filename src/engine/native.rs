@@ -178,13 +178,7 @@ impl Engine for NativeEngine {
         // pay two context switches per parallel stage.
         self.pool.install(|| {
             let mut solver = build_solver(scene, protocol)?;
-            let mut summary = RunSummary {
-                steps: 0,
-                simulated_time_s: 0.0,
-                first_softening_step: None,
-                first_break_step: None,
-                neighbour_rebuilds: 0,
-            };
+            let mut summary = RunSummary::default();
             if protocol.frame_every_steps.is_some() {
                 observer.frame(&frame_of(&solver, scene, 0.0)).map_err(EngineError::Observer)?;
             }

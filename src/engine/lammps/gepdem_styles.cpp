@@ -73,6 +73,25 @@ const int HISTORY_COLUMNS = 5;    // shear_disp, rotation, max_edge_stretch, sta
 
 double sign0(double x) { return (x > 0.0) - (x < 0.0); }
 
+// Contact stiffness is a soft bond's: `emod_pa kratio rmul` as style arguments.
+GepdemSoftBondParams contact_stiffness(char **arg)
+{
+  GepdemSoftBondParams p{};
+  p.emod_pa = std::atof(arg[0]);
+  p.kratio = std::atof(arg[1]);
+  p.rmul = std::atof(arg[2]);
+  p.ref_strength_pa = p.beta = p.cut = 1.0;
+  return p;
+}
+
+// The native ContactModel::between: the force stiffnesses of a bond between the two discs.
+GepdemLinearContact contact_between(const GepdemSoftBondParams &p, double friction, double ri, double rj)
+{
+  GepdemSoftBond twin;
+  gepdem_soft_bond_new(&p, ri, rj, ri + rj, &twin);
+  return GepdemLinearContact{twin.kn * twin.area, twin.ks * twin.area, friction, twin.lever_i};
+}
+
 class BondGepdemSoft : public Bond {
  public:
   explicit BondGepdemSoft(LAMMPS *lmp) : Bond(lmp) { writedata = 0; }
@@ -85,13 +104,7 @@ class BondGepdemSoft : public Bond {
   void settings(int narg, char **arg) override
   {
     if (narg != 4) error->all(FLERR, std::string("bond_style gepdem/soft expects: contact_emod_pa contact_kratio contact_rmul friction"));
-    contact_params = GepdemSoftBondParams{};
-    contact_params.emod_pa = std::atof(arg[0]);
-    contact_params.kratio = std::atof(arg[1]);
-    contact_params.rmul = std::atof(arg[2]);
-    contact_params.ref_strength_pa = 1.0;
-    contact_params.beta = 1.0;
-    contact_params.cut = 1.0;
+    contact_params = contact_stiffness(arg);
     friction = std::atof(arg[3]);
   }
 
@@ -172,9 +185,7 @@ class BondGepdemSoft : public Bond {
           }
         } else {
           // A broken bond leaves its pair to the frictional contact law.
-          GepdemSoftBond twin;
-          gepdem_soft_bond_new(&contact_params, radius[i], radius[j], radius[i] + radius[j], &twin);
-          GepdemLinearContact c{twin.kn * twin.area, twin.ks * twin.area, friction, twin.lever_i};
+          GepdemLinearContact c = contact_between(contact_params, friction, radius[i], radius[j]);
           lever_i = c.lever_i * distance;
           lever_j = distance - lever_i;
           slip = rvx * tx + rvy * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
@@ -265,13 +276,7 @@ class PairGepdemContact : public Pair {
   {
     if (narg != 5) error->all(FLERR, std::string("pair_style gepdem/contact expects: cutoff_m emod_pa kratio rmul friction"));
     cutoff = std::atof(arg[0]);
-    params = GepdemSoftBondParams{};
-    params.emod_pa = std::atof(arg[1]);
-    params.kratio = std::atof(arg[2]);
-    params.rmul = std::atof(arg[3]);
-    params.ref_strength_pa = 1.0;
-    params.beta = 1.0;
-    params.cut = 1.0;
+    params = contact_stiffness(&arg[1]);
     friction = std::atof(arg[4]);
   }
 
@@ -305,9 +310,7 @@ class PairGepdemContact : public Pair {
         double overlap = radius[i] + radius[j] - distance;
         double *slot = find_slot(history[i], tag[j], overlap > 0.0);
         if (!slot) continue;
-        GepdemSoftBond twin;
-        gepdem_soft_bond_new(&params, radius[i], radius[j], radius[i] + radius[j], &twin);
-        GepdemLinearContact c{twin.kn * twin.area, twin.ks * twin.area, friction, twin.lever_i};
+        GepdemLinearContact c = contact_between(params, friction, radius[i], radius[j]);
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
         double lever_i = c.lever_i * distance, lever_j = distance - lever_i;
         double slip = (v[j][0] - v[i][0]) * tx + (v[j][1] - v[i][1]) * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);

@@ -340,13 +340,7 @@ pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
     };
     let dt = protocol.timestep_s;
     let sample_every = protocol.sample_every_steps.max(1);
-    let mut summary = RunSummary {
-        steps: 0,
-        simulated_time_s: 0.0,
-        first_softening_step: None,
-        first_break_step: None,
-        neighbour_rebuilds: 0,
-    };
+    let mut summary = RunSummary::default();
     if protocol.frame_every_steps.is_some() {
         send(&Message::Frame(frame(scene, &views, &slots, 0, 0.0)))?;
     }
