@@ -311,8 +311,6 @@ impl Solver {
             contacts.shear_disp.push(carried);
         }
         let n = contacts.pair.len();
-        contacts.overlap = vec![0.0; n];
-        contacts.normal_force = vec![0.0; n];
         contacts.stored_energy = vec![0.0; n];
         self.contact_incidence = Incidence::build(p.len(), &contacts.pair);
         self.contact_kicks = vec![Kick::default(); n];
@@ -389,15 +387,13 @@ impl Solver {
 
     fn contact_law(&mut self, dt: f64) {
         let p = &self.particles;
-        let Contacts { pair, law, shear_disp, overlap, normal_force, stored_energy } = &mut self.contacts;
-        let one = |k: usize, ((((kick, s), o), f), e): ((((&mut Kick, &mut f64), &mut f64), &mut f64), &mut f64)| {
+        let Contacts { pair, law, shear_disp, stored_energy } = &mut self.contacts;
+        let one = |k: usize, ((kick, s), e): ((&mut Kick, &mut f64), &mut f64)| {
             let law = &law[k];
             let [i, j] = pair[k];
             let PairKinematics { n, t, distance, lever_i, lever_j, slip, .. } =
                 PairKinematics::of(p, pair[k], law.lever_i);
             let r = law.update(p.radius[i as usize] + p.radius[j as usize] - distance, s, slip * dt);
-            *o = r.overlap;
-            *f = r.normal_force;
             *e = r.stored_energy;
             *kick = Kick {
                 on_j: n * r.normal_force + t * r.shear_force,
@@ -406,16 +402,14 @@ impl Solver {
             };
         };
         if pair.len() < PARALLEL_MIN {
-            let work = self.contact_kicks.iter_mut().zip(shear_disp.iter_mut()).zip(overlap.iter_mut());
-            for (k, item) in work.zip(normal_force.iter_mut()).zip(stored_energy.iter_mut()).enumerate() {
+            let work = self.contact_kicks.iter_mut().zip(shear_disp.iter_mut()).zip(stored_energy.iter_mut());
+            for (k, item) in work.enumerate() {
                 one(k, item);
             }
         } else {
             self.contact_kicks
                 .par_iter_mut()
                 .zip(shear_disp.par_iter_mut())
-                .zip(overlap.par_iter_mut())
-                .zip(normal_force.par_iter_mut())
                 .zip(stored_energy.par_iter_mut())
                 .enumerate()
                 .with_min_len(512)

@@ -93,8 +93,6 @@ pub struct Contacts {
     pub pair: Vec<[u32; 2]>,
     pub law: Vec<LinearContact>,
     pub shear_disp: Vec<f64>,
-    pub overlap: Vec<f64>,
-    pub normal_force: Vec<f64>,
     pub stored_energy: Vec<f64>,
 }
 
