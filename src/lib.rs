@@ -9,6 +9,7 @@
 //! * [`output`]: JSON, CSV, SVG and VTK writers (the only module that does I/O besides the CLI).
 
 pub mod config;
+pub mod crosscheck;
 pub mod engine;
 pub mod output;
 pub mod properties;

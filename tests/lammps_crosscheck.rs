@@ -177,3 +177,39 @@ fn a_lammps_error_is_reported_with_lammps_own_message_and_the_caller_survives() 
     assert!(err.contains("ERROR") && err.contains("neighbor"), "{err}");
     assert!(dir.path().join("ut.in").exists(), "the filled-in input is kept for the user");
 }
+
+#[test]
+fn crosscheck_command_writes_its_table_and_fails_beyond_tolerance() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let run = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_gepdem"))
+            .args(["crosscheck", "--test", "ut", "--engines", "native,lammps", "--out", out])
+            .args([
+                "--set",
+                "length_mm=6",
+                "--set",
+                "width_mm=2",
+                "--set",
+                "gauge_length_mm=3",
+                "--set",
+                "max_strain=0.3",
+            ])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let ok = run(&[]);
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    let record: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("crosscheck.json")).unwrap()).unwrap();
+    assert_eq!(record["all_within_tolerance"], true);
+    assert_eq!(record["differences"].as_array().unwrap().len(), 5);
+    assert!(dir.path().join("crosscheck.svg").exists());
+    // No two engines sum forces in the same order: a zero tolerance must trip.
+    let strict = run(&["--tolerance", "secant_modulus_mpa=0"]);
+    assert_eq!(strict.status.code(), Some(1), "{}", String::from_utf8_lossy(&strict.stderr));
+    let bad = run(&["--tolerance", "stiffness=0.1"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("bad --tolerance `stiffness=0.1`"));
+}

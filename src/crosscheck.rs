@@ -1,0 +1,60 @@
+//! Comparing engines on the same virtual experiment: per-property relative
+//! differences against the first engine, and whether each is within tolerance.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::virtual_tests::TestOutcome;
+
+/// Default relative tolerances (issue 3); energy to failure is not specified there.
+pub const DEFAULT_TOLERANCES: [(&str, f64); 5] = [
+    ("initial_modulus_mpa", 0.01),
+    ("secant_modulus_mpa", 0.01),
+    ("tensile_strength_mpa", 0.03),
+    ("peak_strain", 0.05),
+    ("energy_to_failure_mj_m3", 0.05),
+];
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Difference {
+    pub property: String,
+    pub engine: String,
+    pub reference: Option<f64>,
+    pub value: Option<f64>,
+    /// (value − reference)/reference; `None` if either is missing.
+    pub relative: Option<f64>,
+    pub tolerance: f64,
+    pub within: bool,
+}
+
+/// Differences of `other` from `reference` for every property with a tolerance.
+pub fn compare(
+    reference: &TestOutcome,
+    engine: &str,
+    other: &TestOutcome,
+    tolerances: &BTreeMap<String, f64>,
+) -> Vec<Difference> {
+    tolerances
+        .iter()
+        .map(|(property, &tolerance)| {
+            let a = reference.properties.get(property).copied().flatten();
+            let b = other.properties.get(property).copied().flatten();
+            let relative = a.zip(b).map(|(a, b)| (b - a) / a);
+            // Both engines failing to reach a property is agreement; one reaching it is not.
+            let within = match (a, b) {
+                (None, None) => true,
+                _ => relative.is_some_and(|r| r.abs() <= tolerance),
+            };
+            Difference {
+                property: property.clone(),
+                engine: engine.to_string(),
+                reference: a,
+                value: b,
+                relative,
+                tolerance,
+                within,
+            }
+        })
+        .collect()
+}
