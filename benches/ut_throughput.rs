@@ -73,7 +73,7 @@ fn ut_run(engine_name: &str, threads: Option<usize>, parameters: &config::Parame
         let bin = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("gepdem");
         std::env::set_var("GEPDEM_BIN", bin);
     }
-    let mut engine = engine::create(engine_name, &EngineOptions { threads, workdir: None }).unwrap();
+    let mut engine = engine::create(engine_name, &EngineOptions { threads, workdir: None, mpi_ranks: None }).unwrap();
     let test = virtual_tests::create("ut").unwrap();
     let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
     let on_progress = |_| {};

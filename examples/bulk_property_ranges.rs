@@ -67,7 +67,8 @@ fn main() -> anyhow::Result<()> {
         let mut set: Vec<String> = TABLE_2.iter().zip(&values).map(|((key, _, _), v)| format!("{key}={v}")).collect();
         set.push(format!("sb_break={rule}"));
         let loaded = config::load(None, &set).expect("Table 2 values are in range");
-        let mut engine = engine::create("native", &EngineOptions { threads: Some(1), workdir: None }).unwrap();
+        let mut engine =
+            engine::create("native", &EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None }).unwrap();
         let test = virtual_tests::create("ut").unwrap();
         let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
         let on_progress = |_| {};

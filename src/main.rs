@@ -96,6 +96,9 @@ struct SimulateArgs {
     /// Worker threads for the native engine (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// MPI ranks for the LAMMPS engine: runs its worker under `mpirun -np N`.
+    #[arg(long)]
+    mpi: Option<u32>,
 }
 
 /// Exit status 2: the input was wrong; 1: the run itself failed.
@@ -135,9 +138,11 @@ fn main() -> ExitCode {
 
 fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     let loaded = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
-    let mut engine =
-        engine::create(&args.engine, &EngineOptions { threads: args.threads, workdir: Some(args.out.join("engine")) })
-            .map_err(Failure::Input)?;
+    let mut engine = engine::create(
+        &args.engine,
+        &EngineOptions { threads: args.threads, workdir: Some(args.out.join("engine")), mpi_ranks: args.mpi },
+    )
+    .map_err(Failure::Input)?;
     let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))
@@ -290,7 +295,7 @@ fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
         .map_err(Failure::Input)?;
     let mut outcomes = Vec::new();
     for name in &engines {
-        let options = EngineOptions { threads: None, workdir: Some(args.out.join(name)) };
+        let options = EngineOptions { threads: None, workdir: Some(args.out.join(name)), mpi_ranks: None };
         let mut engine = engine::create(name, &options).map_err(Failure::Input)?;
         let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
         let mut on_frame = |_: &gepdem::engine::Frame| Ok(());

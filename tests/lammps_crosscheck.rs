@@ -51,8 +51,11 @@ fn run(name: &str, scene: &Scene, protocol: &Protocol) -> (Recorder, RunSummary)
     // The LAMMPS worker is the gepdem binary, not this test harness.
     std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
     let dir = tempfile::tempdir().unwrap();
-    let mut e =
-        engine::create(name, &EngineOptions { threads: Some(1), workdir: Some(dir.path().join("engine")) }).unwrap();
+    let mut e = engine::create(
+        name,
+        &EngineOptions { threads: Some(1), workdir: Some(dir.path().join("engine")), mpi_ranks: None },
+    )
+    .unwrap();
     let mut rec = Recorder::default();
     let summary = e.run(scene, protocol, &mut rec).unwrap_or_else(|err| panic!("{name}: {err}"));
     (rec, summary)
@@ -170,8 +173,11 @@ fn a_lammps_error_is_reported_with_lammps_own_message_and_the_caller_survives() 
     let mut p = protocol(&s, 1.0e-7, 10, vec![], None);
     p.skin_m = -1.0;
     let dir = tempfile::tempdir().unwrap();
-    let mut e =
-        engine::create("lammps", &EngineOptions { threads: None, workdir: Some(dir.path().to_path_buf()) }).unwrap();
+    let mut e = engine::create(
+        "lammps",
+        &EngineOptions { threads: None, workdir: Some(dir.path().to_path_buf()), mpi_ranks: None },
+    )
+    .unwrap();
     let err = e.run(&s, &p, &mut Recorder::default()).expect_err("LAMMPS must fail").to_string();
     println!("{err}");
     assert!(err.contains("ERROR") && err.contains("neighbor"), "{err}");
@@ -212,4 +218,60 @@ fn crosscheck_command_writes_its_table_and_fails_beyond_tolerance() {
     let bad = run(&["--tolerance", "stiffness=0.1"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("bad --tolerance `stiffness=0.1`"));
+}
+
+/// A bonded cluster that travels across the middle of a box pinned by two
+/// fixed anchors, so that under `mpirun -np 2` its atoms (and the bond
+/// history they carry) migrate from one rank to the other while the bonds
+/// soften. Its trajectory must match the native engine's.
+#[test]
+fn bond_history_survives_migration_between_two_mpi_ranks() {
+    let mut cluster = ten_disc_cluster();
+    let weak = SoftBondParams { ref_strength_pa: 2.0e4, ..table4() };
+    cluster.bond_materials = vec![weak];
+    for p in &mut cluster.particles {
+        p.position_m[0] += 1.5e-4;
+    }
+    let n = cluster.particles.len() as u32;
+    let y = cluster.particles[0].position_m[1];
+    for x in [0.0, 1.2e-3] {
+        cluster.particles.push(SceneParticle { position_m: [x, y], radius_m: 1.0e-4, density_kg_m3: 1400.0 });
+    }
+    cluster.groups.insert("anchors".into(), vec![n, n + 1]);
+    let field = InitialStretch { origin_m: [-2.0e-2, 0.0], rate_1_s: [10.0, -5.0] };
+    let motions = vec![GroupMotion { group: "anchors".into(), velocity_m_s: [0.0, 0.0] }];
+    let mut p = protocol(&cluster, 2.0e-7, 10_000, motions, Some(field));
+    p.sample_every_steps = 100;
+    // Local damping opposes every velocity component, so it would stop the translation.
+    p.local_damping = 0.0;
+    let (native, ns) = run("native", &cluster, &p);
+    let dir = tempfile::tempdir().unwrap();
+    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks: Some(2) };
+    let mut e = engine::create("lammps", &options).unwrap();
+    let mut lammps = Recorder::default();
+    e.run(&cluster, &p, &mut lammps).unwrap();
+    let log = std::fs::read_to_string(dir.path().join("engine/log.lammps")).unwrap();
+    assert!(log.contains("on 2 procs"), "LAMMPS did not run on two ranks");
+    // LAMMPS splits the (shrink-wrapped) box in two along x: the cluster must
+    // start left of the middle and end right of it.
+    let centre_x = |f: &Frame| f.position_m[..n as usize].iter().map(|p| p[0]).sum::<f64>() / n as f64;
+    let box_middle = |f: &Frame| {
+        let (lo, hi) =
+            f.position_m.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+        0.5 * (lo + hi)
+    };
+    let (first, last) = (&native.frames[0], native.frames.last().unwrap());
+    let (start, end) = (centre_x(first), centre_x(last));
+    assert!(
+        start < box_middle(first) && end > box_middle(last),
+        "the cluster must cross the middle of the box: {start} → {end}"
+    );
+    assert!(ns.first_softening_step.is_some(), "the bonds should soften on the way");
+    let softening = |r: &Recorder| r.samples.iter().map(|s| s.bonds.softening).collect::<Vec<_>>();
+    assert_eq!(softening(&native), softening(&lammps), "softening histories differ");
+    let worst = worst_position_difference(&native, &lammps, 1.0e-4);
+    println!(
+        "migrating cluster on 2 ranks: worst position difference {worst:.2e} × r, centre {start:.2e} → {end:.2e} m"
+    );
+    assert!(worst < 1e-9, "positions differ by {worst:e} of a radius");
 }

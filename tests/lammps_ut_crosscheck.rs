@@ -11,7 +11,7 @@ fn run(engine_name: &str, set: &[String], seed: u64) -> TestOutcome {
     std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
     let parameters = config::load(None, set).unwrap().parameters;
     let dir = tempfile::tempdir().unwrap();
-    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")) };
+    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks: None };
     let mut e = engine::create(engine_name, &options).unwrap();
     let test = virtual_tests::create("ut").unwrap();
     let mut on_frame = |_: &engine::Frame| Ok(());

@@ -150,6 +150,8 @@ pub struct EngineOptions {
     pub threads: Option<usize>,
     /// Where an external engine keeps its input files and log (a temporary directory if `None`).
     pub workdir: Option<std::path::PathBuf>,
+    /// MPI ranks for an engine that can use them (LAMMPS); `None` runs serially.
+    pub mpi_ranks: Option<u32>,
 }
 
 type Factory = fn(&EngineOptions) -> anyhow::Result<Box<dyn Engine>>;

@@ -12,7 +12,8 @@ pub fn parameters(overrides: &[&str]) -> Parameters {
 
 /// Runs a virtual test on the native engine, no frames, no progress.
 pub fn run(test: &str, parameters: &Parameters, seed: u64) -> TestOutcome {
-    let mut engine = engine::create("native", &EngineOptions { threads: None, workdir: None }).unwrap();
+    let mut engine =
+        engine::create("native", &EngineOptions { threads: None, workdir: None, mpi_ranks: None }).unwrap();
     let test = virtual_tests::create(test).unwrap();
     let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
     let on_progress = |_| {};

@@ -46,9 +46,12 @@ const char *HISTORY = "gepdem_bond_history";    // HISTORY_COLUMNS per bond slot
 const char *REST = "gepdem_bond_rest";          // 1 column per bond slot; 0 = not yet bonded
 const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
 // Shear history of contacts between never-bonded pairs: per atom, CONTACT_SLOTS
-// (partner tag, shear displacement) pairs, kept at the partner with the lower tag.
+// slots of (partner tag, shear displacement, step last updated). A pair's
+// history lives at the atom of the pair that the computing rank owns; when
+// the pair moves to the partner's rank it is picked up from the ghost copy.
 const char *CONTACTS = "gepdem_contact_history";
 const int CONTACT_SLOTS = 12;
+const int CONTACT_COLUMNS = 3;
 
 double **custom_array(Atom *atom, Error *error, const char *name, int min_cols)
 {
@@ -155,15 +158,19 @@ class BondGepdemSoft : public Bond {
       for (int m = 0; m < atom->num_bond[i]; m++) {
         int type = atom->bond_type[i][m];
         if (type <= 0) continue;
+        double *h = &history[i][HISTORY_COLUMNS * m];
         int j = atom->map(atom->bond_atom[i][m]);
-        if (j < 0) error->one(FLERR, std::string("gepdem/soft: bond partner missing; raise comm_modify cutoff above the longest bond"));
+        if (j < 0) {
+          // A broken bond's pair may drift far apart; an intact bond's may not.
+          if ((int) h[3] >= GEPDEM_BROKEN_TENSION) continue;
+          error->one(FLERR, std::string("gepdem/soft: partner of an intact bond missing; raise comm_modify cutoff above the longest bond"));
+        }
         j = domain->closest_image(i, j);
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
         double distance = std::sqrt(dx * dx + dy * dy);
         if (rest[i][m] == 0.0) rest[i][m] = distance;
         GepdemSoftBond bond;
         gepdem_soft_bond_new(&params[type], radius[i], radius[j], rest[i][m], &bond);
-        double *h = &history[i][HISTORY_COLUMNS * m];
         GepdemBondHistory hist{h[0], h[1], h[2], (int) h[3]};
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
         double lever_i = bond.lever_i * distance, lever_j = distance - lever_i;
@@ -292,23 +299,26 @@ class PairGepdemContact : public Pair {
   void compute(int eflag, int vflag) override
   {
     ev_init(eflag, vflag);
-    if (comm->nprocs > 1) error->all(FLERR, std::string("pair_style gepdem/contact is serial for now"));
-    double **history = custom_array(atom, error, CONTACTS, 2 * CONTACT_SLOTS);
+    double **history = custom_array(atom, error, CONTACTS, CONTACT_COLUMNS * CONTACT_SLOTS);
     double **x = atom->x, **v = atom->v, **f = atom->f, **omega = atom->omega, **torque = atom->torque;
     double *radius = atom->radius;
     tagint *tag = atom->tag;
+    const double now = (double) update->ntimestep;
     const double step_dt = update->setupflag ? 0.0 : update->dt;
+    // Slots not updated on the last step belong to pairs now computed elsewhere, or gone.
+    for (int a = 0; a < atom->nlocal; a++)
+      for (int s = 0; s < CONTACT_SLOTS; s++)
+        if (history[a][CONTACT_COLUMNS * s + 2] < now - 1.0) history[a][CONTACT_COLUMNS * s] = 0.0;
     for (int ii = 0; ii < list->inum; ii++) {
       int a = list->ilist[ii];
       for (int jj = 0; jj < list->numneigh[a]; jj++) {
-        int b = list->firstneigh[a][jj] & NEIGHMASK;
+        int b = domain->closest_image(a, list->firstneigh[a][jj] & NEIGHMASK);
         // The native solver orders every pair by index, i before j: do the same by tag.
         int i = tag[a] < tag[b] ? a : b, j = tag[a] < tag[b] ? b : a;
-        j = domain->closest_image(i, j);
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
         double distance = std::sqrt(dx * dx + dy * dy);
         double overlap = radius[i] + radius[j] - distance;
-        double *slot = find_slot(history[i], tag[j], overlap > 0.0);
+        double *slot = find_slot(history, a, b, now, overlap > 0.0);
         if (!slot) continue;
         GepdemLinearContact c = contact_between(params, friction, radius[i], radius[j]);
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
@@ -316,6 +326,7 @@ class PairGepdemContact : public Pair {
         double slip = (v[j][0] - v[i][0]) * tx + (v[j][1] - v[i][1]) * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
         GepdemContactResponse r;
         gepdem_linear_contact_update(&c, overlap, &slot[1], slip * step_dt, &r);
+        slot[2] = now;
         if (overlap <= 0.0) slot[0] = 0.0;    // free the slot: the contact has ended
         double fjx = nx * r.normal_force + tx * r.shear_force, fjy = ny * r.normal_force + ty * r.shear_force;
         f[j][0] += fjx;
@@ -333,20 +344,32 @@ class PairGepdemContact : public Pair {
   double cutoff = 0.0, friction = 0.0;
   GepdemSoftBondParams params{};
 
-  // The (tag, shear) slot of partner `partner` at this atom; a free one if the
-  // pair is touching and has none yet; nullptr if it is neither.
-  double *find_slot(double *row, tagint partner, bool touching)
+  double *slot_of(double *row, tagint partner, double fresh_from)
   {
-    double *free_slot = nullptr;
     for (int s = 0; s < CONTACT_SLOTS; s++) {
-      double *slot = &row[2 * s];
-      if (slot[0] == (double) partner) return slot;
-      if (slot[0] == 0.0 && !free_slot) free_slot = slot;
+      double *slot = &row[CONTACT_COLUMNS * s];
+      if (slot[0] == (double) partner && slot[2] >= fresh_from) return slot;
     }
-    if (!touching) return nullptr;
+    return nullptr;
+  }
+
+  // The history slot of pair (a, b) at a, the atom this rank owns. If a has
+  // none, b's (possibly a ghost copy, current as of the last exchange) is
+  // taken over. A new slot is opened only for a touching pair.
+  double *find_slot(double **history, int a, int b, double now, bool touching)
+  {
+    tagint *tag = atom->tag;
+    if (double *own = slot_of(history[a], tag[b], now - 1.0)) return own;
+    double *inherited = slot_of(history[b], tag[a], now - 1.0);
+    if (!touching && !inherited) return nullptr;
+    double *free_slot = nullptr;
+    for (int s = 0; s < CONTACT_SLOTS && !free_slot; s++)
+      if (history[a][CONTACT_COLUMNS * s] == 0.0) free_slot = &history[a][CONTACT_COLUMNS * s];
     if (!free_slot) error->one(FLERR, std::string("gepdem/contact: more than 12 contacts on one particle"));
-    free_slot[0] = (double) partner;
-    free_slot[1] = 0.0;
+    free_slot[0] = (double) tag[b];
+    free_slot[1] = inherited ? inherited[1] : 0.0;
+    free_slot[2] = now;
+    if (inherited) inherited[0] = 0.0;
     return free_slot;
   }
 
@@ -375,21 +398,40 @@ extern "C" void gepdem_register_styles(void *handle)
   (*lmp->force->pair_map)["gepdem/contact"] = &create_contact;
 }
 
-// Per-atom custom storage for the worker (serial: local index = creation order).
-extern "C" double *gepdem_custom_vector(void *handle, const char *name)
+// MPI helpers for the worker: rank and size of LAMMPS's world, a broadcast of
+// rank 0's decision, and every bond slot's state and edge stress on every rank.
+extern "C" void gepdem_world(void *handle, int *rank, int *size)
 {
   auto *lmp = static_cast<LAMMPS *>(handle);
+  *rank = lmp->comm->me;
+  *size = lmp->comm->nprocs;
+}
+
+extern "C" int gepdem_broadcast_int(void *handle, int value)
+{
+  auto *lmp = static_cast<LAMMPS *>(handle);
+  MPI_Bcast(&value, 1, MPI_INT, 0, lmp->world);
+  return value;
+}
+
+// out_state/out_stress: natoms × per_atom, indexed by (tag − 1)·per_atom + slot.
+extern "C" void gepdem_gather_bond_columns(void *handle, int natoms, int per_atom, double *out_state, double *out_stress)
+{
+  auto *lmp = static_cast<LAMMPS *>(handle);
+  Atom *atom = lmp->atom;
   int flag = 0, cols = 0;
-  int index = lmp->atom->find_custom(name, flag, cols);
-  return (index < 0 || flag != 1 || cols != 0) ? nullptr : lmp->atom->dvector[index];
+  int index = atom->find_custom(HISTORY, flag, cols);
+  std::vector<double> state((size_t) natoms * per_atom, 0.0), stress((size_t) natoms * per_atom, 0.0);
+  if (index >= 0 && cols >= HISTORY_COLUMNS * per_atom) {
+    double **history = atom->darray[index];
+    for (int i = 0; i < atom->nlocal; i++) {
+      size_t base = (size_t) (atom->tag[i] - 1) * per_atom;
+      for (int m = 0; m < atom->num_bond[i] && m < per_atom; m++) {
+        state[base + m] = history[i][HISTORY_COLUMNS * m + 3];
+        stress[base + m] = history[i][HISTORY_COLUMNS * m + 4];
+      }
+    }
+  }
+  MPI_Allreduce(state.data(), out_state, natoms * per_atom, MPI_DOUBLE, MPI_SUM, lmp->world);
+  MPI_Allreduce(stress.data(), out_stress, natoms * per_atom, MPI_DOUBLE, MPI_SUM, lmp->world);
 }
-
-extern "C" double **gepdem_custom_array(void *handle, const char *name, int *cols)
-{
-  auto *lmp = static_cast<LAMMPS *>(handle);
-  int flag = 0;
-  int index = lmp->atom->find_custom(name, flag, *cols);
-  return (index < 0 || flag != 1) ? nullptr : lmp->atom->darray[index];
-}
-
-extern "C" int gepdem_local_atoms(void *handle) { return static_cast<LAMMPS *>(handle)->atom->nlocal; }

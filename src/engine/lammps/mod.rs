@@ -8,9 +8,10 @@
 //! JSON lines on stdout and reads "continue"/"stop" on stdin. When it dies,
 //! the parent reports LAMMPS's own ERROR line from its log.
 //!
-//! Status: serial only (the contact history of never-bonded pairs is kept at
-//! the lower-tag atom, which must be local). Bond events are seen at sample
-//! steps, so `first_*_step` is exact only with `sample_every_steps = 1`.
+//! With `--mpi N` the worker runs under `mpirun -np N`: LAMMPS decomposes the
+//! domain, every rank runs the worker, and rank 0 talks to the parent. Bond
+//! events are seen at sample steps, so `first_*_step` is exact only with
+//! `sample_every_steps = 1`.
 
 mod worker;
 
@@ -43,10 +44,40 @@ pub enum Message {
 
 pub struct LammpsEngine {
     workdir: Option<PathBuf>,
+    mpi_ranks: u32,
 }
 
 pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
-    Ok(Box::new(LammpsEngine { workdir: options.workdir.clone() }))
+    let mpi_ranks = options.mpi_ranks.unwrap_or(1);
+    if mpi_ranks == 0 {
+        anyhow::bail!("--mpi 0: give at least one MPI rank");
+    }
+    if mpi_ranks > 1 && Command::new("mpirun").arg("--version").output().is_err() {
+        anyhow::bail!("--mpi {mpi_ranks}: `mpirun` is not on PATH; install Open MPI (apt-get install openmpi-bin)");
+    }
+    Ok(Box::new(LammpsEngine { workdir: options.workdir.clone(), mpi_ranks }))
+}
+
+/// The worker command: the gepdem binary itself, under `mpirun -np N` when N > 1.
+fn worker_command(exe: &Path, ranks: u32, job: &Path) -> Command {
+    if ranks <= 1 {
+        let mut c = Command::new(exe);
+        c.arg("lammps-worker").arg(job);
+        return c;
+    }
+    let mut c = Command::new("mpirun");
+    // Open MPI refuses root unless told; CI containers run as root.
+    if running_as_root() {
+        c.arg("--allow-run-as-root");
+    }
+    c.args(["--oversubscribe", "-np", &ranks.to_string()]).arg(exe).arg("lammps-worker").arg(job);
+    c
+}
+
+fn running_as_root() -> bool {
+    std::fs::read_to_string("/proc/self/status")
+        .map(|s| s.lines().any(|l| l.starts_with("Uid:") && l.split_whitespace().nth(1) == Some("0")))
+        .unwrap_or(false)
 }
 
 fn failed(message: impl Into<String>) -> EngineError {
@@ -90,9 +121,7 @@ impl Engine for LammpsEngine {
             Some(bin) => PathBuf::from(bin),
             None => std::env::current_exe().map_err(|e| failed(format!("cannot find the gepdem binary: {e}")))?,
         };
-        let mut child = Command::new(exe)
-            .arg("lammps-worker")
-            .arg(&job_path)
+        let mut child = worker_command(&exe, self.mpi_ranks, &job_path)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

@@ -19,11 +19,12 @@ mod sys {
 
 unsafe extern "C" {
     fn gepdem_register_styles(handle: *mut c_void);
-    fn gepdem_custom_vector(handle: *mut c_void, name: *const c_char) -> *mut f64;
-    fn gepdem_custom_array(handle: *mut c_void, name: *const c_char, cols: *mut i32) -> *mut *mut f64;
-    fn gepdem_local_atoms(handle: *mut c_void) -> i32;
+    fn gepdem_world(handle: *mut c_void, rank: *mut i32, size: *mut i32);
+    fn gepdem_broadcast_int(handle: *mut c_void, value: i32) -> i32;
+    fn gepdem_gather_bond_columns(handle: *mut c_void, natoms: i32, per_atom: i32, state: *mut f64, stress: *mut f64);
 }
 
+/// Columns per bond slot in d2_gepdem_bond_history (as in gepdem_styles.cpp).
 const HISTORY_COLUMNS: usize = 5;
 const TEMPLATES: &[(&str, &str)] = &[("ut", include_str!("../../../lammps_inputs/ut.in"))];
 
@@ -39,12 +40,11 @@ impl Lammps {
             .map(|a| CString::new(*a).unwrap())
             .collect();
         let mut argv: Vec<*mut c_char> = args.iter().map(|a| a.as_ptr() as *mut c_char).collect();
-        let mut handle: *mut c_void = std::ptr::null_mut();
         unsafe {
-            sys::lammps_open_no_mpi(argv.len() as i32, argv.as_mut_ptr(), &mut handle);
+            let handle = sys::lammps_open_no_mpi(argv.len() as i32, argv.as_mut_ptr(), std::ptr::null_mut());
             gepdem_register_styles(handle);
+            Lammps { handle }
         }
-        Lammps { handle }
     }
 
     fn command(&self, cmd: &str) {
@@ -59,24 +59,19 @@ impl Lammps {
         unsafe { sys::lammps_file(self.handle, c.as_ptr() as *mut c_char) }
     }
 
-    fn atom_array<T>(&self, name: &str) -> *mut T {
-        let c = CString::new(name).unwrap();
-        unsafe { sys::lammps_extract_atom(self.handle, c.as_ptr() as *mut c_char) as *mut T }
-    }
-
     fn thermo(&self, keyword: &str) -> f64 {
         let c = CString::new(keyword).unwrap();
         unsafe { sys::lammps_get_thermo(self.handle, c.as_ptr() as *mut c_char) }
-    }
-
-    fn nlocal(&self) -> usize {
-        unsafe { gepdem_local_atoms(self.handle) as usize }
     }
 }
 
 impl Drop for Lammps {
     fn drop(&mut self) {
-        unsafe { sys::lammps_close(self.handle) }
+        // LAMMPS initialised MPI when it opened, so every rank must finalise it.
+        unsafe {
+            sys::lammps_close(self.handle);
+            sys::lammps_mpi_finalize();
+        }
     }
 }
 
@@ -260,89 +255,118 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
     fill(template, &values)
 }
 
-/// Raw views of the per-atom arrays of a serial run (local index = creation order).
-struct Views {
-    x: *mut *mut f64,
-    v: *mut *mut f64,
-    f: *mut *mut f64,
-    omega: *mut *mut f64,
-    rmass: *mut f64,
-    radius: *mut f64,
-    history: *mut *mut f64,
-    scale: *mut f64,
+/// Every atom's state on every rank, ordered by atom ID (= scene index + 1),
+/// gathered collectively each time the parent needs a sample or a frame.
+struct State {
+    x: Vec<f64>,
+    v: Vec<f64>,
+    f: Vec<f64>,
+    omega: Vec<f64>,
+    rmass: Vec<f64>,
+    radius: Vec<f64>,
+    /// Per (atom, bond slot): state and edge stress, as in the bond history.
+    bond_state: Vec<f64>,
+    bond_stress: Vec<f64>,
+    per_atom: usize,
 }
 
-impl Views {
-    fn of(lmp: &Lammps) -> anyhow::Result<Views> {
-        let name = |s: &str| CString::new(s).unwrap();
-        let mut cols = 0;
-        let views = unsafe {
-            Views {
-                x: lmp.atom_array("x"),
-                v: lmp.atom_array("v"),
-                f: lmp.atom_array("f"),
-                omega: lmp.atom_array("omega"),
-                rmass: lmp.atom_array("rmass"),
-                radius: lmp.atom_array("radius"),
-                history: gepdem_custom_array(lmp.handle, name("gepdem_bond_history").as_ptr(), &mut cols),
-                scale: gepdem_custom_vector(lmp.handle, name("gepdem_inertia_scale").as_ptr()),
-            }
+impl State {
+    fn gather(lmp: &Lammps, n: usize, per_atom: usize) -> State {
+        let vector = |name: &str, count: usize| {
+            let mut out = vec![0.0; n * count];
+            let c = CString::new(name).unwrap();
+            unsafe {
+                sys::lammps_gather_atoms(
+                    lmp.handle,
+                    c.as_ptr() as *mut c_char,
+                    1,
+                    count as i32,
+                    out.as_mut_ptr() as *mut c_void,
+                )
+            };
+            out
         };
-        if views.history.is_null() || views.scale.is_null() {
-            bail!("the LAMMPS input did not define the gepdem per-atom arrays");
-        }
-        Ok(views)
-    }
-    fn vec2(&self, a: *mut *mut f64, i: usize) -> [f64; 2] {
+        let mut bond_state = vec![0.0; n * per_atom];
+        let mut bond_stress = vec![0.0; n * per_atom];
         unsafe {
-            let row = *a.add(i);
-            [*row, *row.add(1)]
+            gepdem_gather_bond_columns(
+                lmp.handle,
+                n as i32,
+                per_atom as i32,
+                bond_state.as_mut_ptr(),
+                bond_stress.as_mut_ptr(),
+            )
+        };
+        State {
+            x: vector("x", 3),
+            v: vector("v", 3),
+            f: vector("f", 3),
+            omega: vector("omega", 3),
+            rmass: vector("rmass", 1),
+            radius: vector("radius", 1),
+            bond_state,
+            bond_stress,
+            per_atom,
         }
+    }
+    fn vec2(a: &[f64], i: usize) -> [f64; 2] {
+        [a[3 * i], a[3 * i + 1]]
     }
     fn spin(&self, i: usize) -> f64 {
-        unsafe { *(*self.omega.add(i)).add(2) }
+        self.omega[3 * i + 2]
     }
-    fn bond(&self, (i, m): (usize, usize), column: usize) -> f64 {
-        unsafe { *(*self.history.add(i)).add(HISTORY_COLUMNS * m + column) }
+    fn bond_state(&self, (i, m): (usize, usize)) -> i32 {
+        self.bond_state[i * self.per_atom + m] as i32
+    }
+    fn bond_stress(&self, (i, m): (usize, usize)) -> f64 {
+        self.bond_stress[i * self.per_atom + m]
     }
 }
 
-/// Runs one job; returns only when it has finished (LAMMPS errors exit the process).
+/// Runs one job; returns only when it has finished (LAMMPS errors exit the
+/// process). Under `mpirun` every rank runs this; rank 0 alone talks to the
+/// parent and broadcasts its stop decision.
 pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
     let job: Job =
         serde_json::from_slice(&std::fs::read(job_path).with_context(|| format!("reading {}", job_path.display()))?)
             .context("malformed LAMMPS job")?;
     let (scene, protocol) = (&job.scene, &job.protocol);
     let data = job.workdir.join("scene.data");
-    std::fs::write(&data, data_file(scene, protocol))?;
-    std::fs::write(job.workdir.join(INITIAL_STATE), initial_state(scene, protocol))?;
-    let script = input_script(&job, &data)?;
     let input = job.workdir.join(format!("{}.in", protocol.test));
-    std::fs::write(&input, &script)?;
-    std::env::set_current_dir(&job.workdir)?;
-    let lmp = Lammps::open(&job.workdir.join("log.lammps"));
+    let lmp = {
+        // Every rank writes the same files; only then is LAMMPS opened (collectively).
+        std::fs::write(&data, data_file(scene, protocol))?;
+        std::fs::write(job.workdir.join(INITIAL_STATE), initial_state(scene, protocol))?;
+        std::fs::write(&input, input_script(&job, &data)?)?;
+        std::env::set_current_dir(&job.workdir)?;
+        Lammps::open(&job.workdir.join("log.lammps"))
+    };
+    let (mut rank, mut ranks) = (0, 1);
+    unsafe { gepdem_world(lmp.handle, &mut rank, &mut ranks) };
     lmp.file(&input);
     let n = scene.particles.len();
-    if lmp.nlocal() != n {
-        bail!("LAMMPS holds {} atoms, the scene {n}: the LAMMPS engine is serial for now", lmp.nlocal());
+    let natoms = unsafe { sys::lammps_get_natoms(lmp.handle) } as usize;
+    if natoms != n {
+        bail!("LAMMPS holds {natoms} atoms, the scene {n}");
     }
-    let views = Views::of(&lmp)?;
     lmp.command("run 0 post no");
-    let (slots, _) = bond_slots(scene);
+    let (slots, per_atom) = bond_slots(scene);
     let mut out = std::io::stdout().lock();
     let stdin = std::io::stdin();
     let mut replies = stdin.lock().lines();
     let mut send = |m: &Message| -> anyhow::Result<()> {
-        serde_json::to_writer(&mut out, m)?;
-        out.write_all(b"\n")?;
-        out.flush()?;
+        if rank == 0 {
+            serde_json::to_writer(&mut out, m)?;
+            out.write_all(b"\n")?;
+            out.flush()?;
+        }
         Ok(())
     };
     let dt = protocol.timestep_s;
     let sample_every = protocol.sample_every_steps.max(1);
     let mut summary = RunSummary::default();
     if protocol.frame_every_steps.is_some() {
-        send(&Message::Frame(frame(scene, &views, &slots, 0, 0.0)))?;
+        send(&Message::Frame(frame(scene, &State::gather(&lmp, n, per_atom), &slots, 0, 0.0)))?;
     }
     let mut step = 0u64;
     let mut last_frame = 0u64;
@@ -354,41 +378,42 @@ pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
         step = target;
         let time = step as f64 * dt;
         if next_frame == step {
-            send(&Message::Frame(frame(scene, &views, &slots, step, time)))?;
+            send(&Message::Frame(frame(scene, &State::gather(&lmp, n, per_atom), &slots, step, time)))?;
             last_frame = step;
         }
         if next_sample == step {
-            let s = sample(scene, protocol, &views, &slots, step, time, lmp.thermo("ebond") + lmp.thermo("epair"));
-            for (k, &slot) in slots.iter().enumerate() {
-                let state = views.bond(slot, 3) as i32;
-                let _ = k;
-                if state >= 1 {
+            let energy = lmp.thermo("ebond") + lmp.thermo("epair");
+            let state = State::gather(&lmp, n, per_atom);
+            for &slot in &slots {
+                let s = state.bond_state(slot);
+                if s >= 1 {
                     summary.first_softening_step.get_or_insert(step);
                 }
-                if state >= 2 {
+                if s >= 2 {
                     summary.first_break_step.get_or_insert(step);
                 }
             }
-            send(&Message::Sample(s))?;
-            match replies.next() {
-                Some(Ok(line)) if line.trim() == "continue" => {}
-                _ => break,
+            send(&Message::Sample(sample(scene, protocol, &state, &slots, step, time, energy)))?;
+            let carry_on = rank != 0 || matches!(replies.next(), Some(Ok(line)) if line.trim() == "continue");
+            if unsafe { gepdem_broadcast_int(lmp.handle, carry_on as i32) } == 0 {
+                break;
             }
         }
     }
     summary.steps = step;
     summary.simulated_time_s = step as f64 * dt;
     if protocol.frame_every_steps.is_some() && last_frame != step {
-        send(&Message::Frame(frame(scene, &views, &slots, step, summary.simulated_time_s)))?;
+        send(&Message::Frame(frame(scene, &State::gather(&lmp, n, per_atom), &slots, step, summary.simulated_time_s)))?;
     }
     send(&Message::Done(summary))?;
+    let _ = ranks;
     Ok(())
 }
 
 fn sample(
     scene: &Scene,
     protocol: &Protocol,
-    views: &Views,
+    state: &State,
     slots: &[(usize, usize)],
     step: u64,
     time_s: f64,
@@ -401,7 +426,7 @@ fn sample(
         let members = scene.group(name);
         let (mut f, mut x) = ([0.0; 2], [0.0; 2]);
         for &i in members {
-            let (fi, xi) = (views.vec2(views.f, i as usize), views.vec2(views.x, i as usize));
+            let (fi, xi) = (State::vec2(&state.f, i as usize), State::vec2(&state.x, i as usize));
             for d in 0..2 {
                 f[d] += fi[d];
                 x[d] += xi[d];
@@ -416,14 +441,14 @@ fn sample(
         if types[i] != 1 {
             continue;
         }
-        let (m, r, s) = unsafe { (*views.rmass.add(i), *views.radius.add(i), *views.scale.add(i)) };
-        let v = views.vec2(views.v, i);
-        let w = views.spin(i);
+        let (m, r, s) = (state.rmass[i], state.radius[i], protocol.inertia_scale.get(i).copied().unwrap_or(1.0));
+        let v = State::vec2(&state.v, i);
+        let w = state.spin(i);
         kinetic += 0.5 * (m * (v[0] * v[0] + v[1] * v[1]) + native_dem::dim::particle_inertia(m, r) * s * w * w);
     }
     let mut bonds = BondCounts::default();
     for &slot in slots {
-        match views.bond(slot, 3) as i32 {
+        match state.bond_state(slot) {
             0 => bonds.intact += 1,
             1 => bonds.softening += 1,
             2 => bonds.broken_tension += 1,
@@ -433,28 +458,28 @@ fn sample(
     Sample { step, time_s, probe_force_n, probe_position_m, kinetic_energy_j: kinetic, strain_energy_j, bonds }
 }
 
-fn frame(scene: &Scene, views: &Views, slots: &[(usize, usize)], step: u64, time_s: f64) -> Frame {
+fn frame(scene: &Scene, state: &State, slots: &[(usize, usize)], step: u64, time_s: f64) -> Frame {
     let n = scene.particles.len();
     let mut bonded = vec![0u32; n];
     let mut broken = vec![0u32; n];
     let mut bond_state = Vec::with_capacity(slots.len());
     let mut stress = Vec::with_capacity(slots.len());
     for (b, &slot) in scene.bonds.iter().zip(slots) {
-        let state = views.bond(slot, 3) as i32;
+        let s = state.bond_state(slot);
         for a in [b.i as usize, b.j as usize] {
             bonded[a] += 1;
-            broken[a] += (state >= 2) as u32;
+            broken[a] += (s >= 2) as u32;
         }
-        bond_state.push(state.min(2) as u8);
-        stress.push(if state >= 2 { 0.0 } else { views.bond(slot, 4) });
+        bond_state.push(s.min(2) as u8);
+        stress.push(if s >= 2 { 0.0 } else { state.bond_stress(slot) });
     }
     Frame {
         step,
         time_s,
-        position_m: (0..n).map(|i| views.vec2(views.x, i)).collect(),
-        radius_m: (0..n).map(|i| unsafe { *views.radius.add(i) }).collect(),
-        velocity_m_s: (0..n).map(|i| views.vec2(views.v, i)).collect(),
-        force_n: (0..n).map(|i| views.vec2(views.f, i)).collect(),
+        position_m: (0..n).map(|i| State::vec2(&state.x, i)).collect(),
+        radius_m: state.radius.clone(),
+        velocity_m_s: (0..n).map(|i| State::vec2(&state.v, i)).collect(),
+        force_n: (0..n).map(|i| State::vec2(&state.f, i)).collect(),
         damage: bonded.iter().zip(&broken).map(|(&k, &b)| if k == 0 { 0.0 } else { b as f64 / k as f64 }).collect(),
         group: scene.group_codes(),
         bond_pair: scene.bonds.iter().map(|b| [b.i, b.j]).collect(),
