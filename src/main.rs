@@ -147,10 +147,14 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))
         .map_err(Failure::Input)?;
-    for stale in ["result.json", "failure.json"] {
+    // Under `mpirun -np N gepdem simulate --engine lammps`, every rank runs the
+    // test and only rank 0 writes.
+    let writer = mpi_rank() == 0;
+    for stale in ["result.json", "failure.json"].iter().filter(|_| writer) {
         let _ = std::fs::remove_file(args.out.join(stale));
     }
-    let mut frames = if args.vtk { Some(FrameWriter::new(&args.out.join("vtk")).map_err(Failure::Run)?) } else { None };
+    let mut frames =
+        if args.vtk && writer { Some(FrameWriter::new(&args.out.join("vtk")).map_err(Failure::Run)?) } else { None };
     let bar = ProgressBar::new(1000);
     bar.set_style(
         ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {bar:30} {msg}").expect("valid template"),
@@ -201,8 +205,10 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
             )));
         }
     };
-    write_outcome(&args, &loaded.parameters, &outcome, wall).map_err(Failure::Run)?;
-    print_summary(&args.out, &outcome, wall);
+    if writer {
+        write_outcome(&args, &loaded.parameters, &outcome, wall).map_err(Failure::Run)?;
+        print_summary(&args.out, &outcome, wall);
+    }
     Ok(())
 }
 
@@ -238,6 +244,7 @@ fn write_outcome(
         "git_revision": env!("GEPDEM_GIT_REV"),
         "test": o.test,
         "engine": args.engine,
+        "mpi_ranks": mpi_world_size().max(args.mpi.unwrap_or(1)),
         "seed": args.seed,
         "parameters": parameters,
         "particles": o.particles,
@@ -372,4 +379,14 @@ fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
             args.out.join("crosscheck.json").display()
         )))
     }
+}
+
+/// This process's rank when started by `mpirun` (Open MPI sets the variable), else 0.
+fn mpi_rank() -> u32 {
+    std::env::var("OMPI_COMM_WORLD_RANK").ok().and_then(|r| r.parse().ok()).unwrap_or(0)
+}
+
+/// How many ranks `mpirun` started this process with (1 when it did not).
+fn mpi_world_size() -> u32 {
+    std::env::var("OMPI_COMM_WORLD_SIZE").ok().and_then(|r| r.parse().ok()).unwrap_or(1)
 }

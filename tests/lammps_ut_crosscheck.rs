@@ -8,10 +8,14 @@ use gepdem::engine::{self, EngineOptions};
 use gepdem::virtual_tests::{self, TestContext, TestOutcome};
 
 fn run(engine_name: &str, set: &[String], seed: u64) -> TestOutcome {
+    run_on(engine_name, None, set, seed)
+}
+
+fn run_on(engine_name: &str, mpi_ranks: Option<u32>, set: &[String], seed: u64) -> TestOutcome {
     std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
     let parameters = config::load(None, set).unwrap().parameters;
     let dir = tempfile::tempdir().unwrap();
-    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks: None };
+    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks };
     let mut e = engine::create(engine_name, &options).unwrap();
     let test = virtual_tests::create("ut").unwrap();
     let mut on_frame = |_: &engine::Frame| Ok(());
@@ -63,4 +67,37 @@ fn ut_properties_agree_between_native_and_lammps() {
         let set = KEYS.iter().zip(values).map(|(k, v)| format!("{k}={v}")).collect();
         compare(&format!("LHS sample {sample}"), set, sample + 1);
     }
+}
+
+#[test]
+fn two_mpi_ranks_agree_with_one() {
+    let serial = run_on("lammps", Some(1), &[], 1);
+    let parallel = run_on("lammps", Some(2), &[], 1);
+    for (key, tolerance) in TOLERANCES {
+        let (a, b) = (serial.properties[key].unwrap(), parallel.properties[key].unwrap());
+        let diff = (b - a) / a;
+        println!("Table 4, LAMMPS -np 1 vs -np 2: {key} {a:.5} vs {b:.5} ({:+.3} %)", 100.0 * diff);
+        assert!(diff.abs() <= tolerance, "{key} differs by {:.3} % between 1 and 2 ranks", 100.0 * diff);
+    }
+}
+
+#[test]
+fn mpirun_of_gepdem_itself_runs_decomposed_and_only_rank_0_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = std::process::Command::new("mpirun")
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2"])
+        .arg(env!("CARGO_BIN_EXE_gepdem"))
+        .args(["simulate", "--engine", "lammps", "--set", "max_strain=0.2", "--out"])
+        .arg(&out)
+        .output()
+        .expect("mpirun (openmpi-bin)");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}{}", stdout, String::from_utf8_lossy(&o.stderr));
+    assert_eq!(stdout.matches("ut finished").count(), 1, "only rank 0 reports: {stdout}");
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["mpi_ranks"], 2);
+    let log = std::fs::read_to_string(out.join("engine/log.lammps")).unwrap();
+    assert!(log.contains("on 2 procs"), "LAMMPS did not decompose the domain");
 }

@@ -112,8 +112,11 @@ impl Engine for LammpsEngine {
             }
         };
         std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;
-        let job_path = workdir.join("job.json");
         let job = Job { scene: scene.clone(), protocol: protocol.clone(), workdir: workdir.clone() };
+        if let Some(ranks) = launched_by_mpirun() {
+            return run_in_process(&job, ranks, observer);
+        }
+        let job_path = workdir.join("job.json");
         std::fs::write(&job_path, serde_json::to_vec(&job).map_err(|e| failed(e.to_string()))?)
             .map_err(|e| failed(format!("cannot write {}: {e}", job_path.display())))?;
         // The worker is this binary, unless GEPDEM_BIN names it (a test harness is not gepdem).
@@ -163,6 +166,35 @@ impl Engine for LammpsEngine {
             }
         }
     }
+}
+
+/// The world size when this very process was started by `mpirun -np N` (N > 1).
+pub fn launched_by_mpirun() -> Option<u32> {
+    let size: u32 = std::env::var("OMPI_COMM_WORLD_SIZE").ok()?.parse().ok()?;
+    (size > 1).then_some(size)
+}
+
+/// This process's rank under `mpirun` (0 otherwise): only rank 0 writes results.
+pub fn mpi_rank() -> u32 {
+    std::env::var("OMPI_COMM_WORLD_RANK").ok().and_then(|r| r.parse().ok()).unwrap_or(0)
+}
+
+/// Under `mpirun -np N gepdem simulate --engine lammps`, each rank runs LAMMPS
+/// itself (no worker: MPI is already up), and every rank's observer sees the
+/// same gathered samples. A LAMMPS error ends all ranks, as with LAMMPS itself.
+fn run_in_process(job: &Job, _ranks: u32, observer: &mut dyn Observer) -> Result<RunSummary, EngineError> {
+    struct Direct<'a>(&'a mut dyn Observer);
+    impl worker::Sink for Direct<'_> {
+        fn deliver(&mut self, message: Message) -> anyhow::Result<Control> {
+            match message {
+                Message::Sample(s) => Ok(self.0.sample(&s)),
+                Message::Frame(f) => self.0.frame(&f).map(|_| Control::Continue),
+                Message::Done(_) => Ok(Control::Continue),
+            }
+        }
+    }
+    let lmp = worker::open_job(job).map_err(|e| failed(format!("{e:#}")))?;
+    worker::drive(job, &lmp, &mut Direct(observer)).map_err(|e| failed(format!("{e:#}")))
 }
 
 fn tempfile_dir() -> Result<PathBuf, EngineError> {

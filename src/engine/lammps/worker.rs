@@ -4,6 +4,8 @@
 use std::collections::BTreeMap;
 use std::ffi::{c_char, c_void, CString};
 use std::io::{BufRead, Write};
+
+use crate::engine::Control;
 use std::path::Path;
 
 use anyhow::{bail, Context};
@@ -29,8 +31,10 @@ const HISTORY_COLUMNS: usize = 5;
 const TEMPLATES: &[(&str, &str)] = &[("ut", include_str!("../../../lammps_inputs/ut.in"))];
 
 /// An open LAMMPS instance with gepdem's styles registered. LAMMPS errors exit the process.
-struct Lammps {
+pub struct Lammps {
     handle: *mut c_void,
+    /// This process's MPI rank in LAMMPS's world (0 when serial).
+    pub rank: i32,
 }
 
 impl Lammps {
@@ -43,7 +47,9 @@ impl Lammps {
         unsafe {
             let handle = sys::lammps_open_no_mpi(argv.len() as i32, argv.as_mut_ptr(), std::ptr::null_mut());
             gepdem_register_styles(handle);
-            Lammps { handle }
+            let (mut rank, mut ranks) = (0, 1);
+            gepdem_world(handle, &mut rank, &mut ranks);
+            Lammps { handle, rank }
         }
     }
 
@@ -323,50 +329,81 @@ impl State {
     }
 }
 
-/// Runs one job; returns only when it has finished (LAMMPS errors exit the
-/// process). Under `mpirun` every rank runs this; rank 0 alone talks to the
-/// parent and broadcasts its stop decision.
+/// Where the run's messages go. `deliver` returns the caller's decision for a sample.
+pub trait Sink {
+    fn deliver(&mut self, message: Message) -> anyhow::Result<Control>;
+}
+
+/// The worker process: rank 0 writes JSON lines to stdout and reads the
+/// parent's "continue"/"stop" from stdin; other ranks stay silent.
+struct Pipe {
+    rank: i32,
+}
+
+impl Sink for Pipe {
+    fn deliver(&mut self, message: Message) -> anyhow::Result<Control> {
+        if self.rank != 0 {
+            return Ok(Control::Continue);
+        }
+        let mut out = std::io::stdout().lock();
+        serde_json::to_writer(&mut out, &message)?;
+        out.write_all(b"\n")?;
+        out.flush()?;
+        if !matches!(message, Message::Sample(_)) {
+            return Ok(Control::Continue);
+        }
+        let mut line = String::new();
+        std::io::stdin().lock().read_line(&mut line)?;
+        Ok(if line.trim() == "continue" { Control::Continue } else { Control::Stop })
+    }
+}
+
+/// `gepdem lammps-worker JOB`: runs one job for the parent; returns only when
+/// it has finished (LAMMPS errors exit the process). Under `mpirun` every rank runs this.
 pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
     let job: Job =
         serde_json::from_slice(&std::fs::read(job_path).with_context(|| format!("reading {}", job_path.display()))?)
             .context("malformed LAMMPS job")?;
+    let lmp = open_job(&job)?;
+    let mut pipe = Pipe { rank: lmp.rank };
+    drive(&job, &lmp, &mut pipe)?;
+    Ok(())
+}
+
+/// Writes the job's files and opens LAMMPS on them (collectively under MPI).
+pub fn open_job(job: &Job) -> anyhow::Result<Lammps> {
     let (scene, protocol) = (&job.scene, &job.protocol);
+    std::fs::create_dir_all(&job.workdir)?;
     let data = job.workdir.join("scene.data");
     let input = job.workdir.join(format!("{}.in", protocol.test));
-    let lmp = {
-        // Every rank writes the same files; only then is LAMMPS opened (collectively).
+    // LAMMPS reads its input and data files on rank 0 only, so rank 0 alone writes them.
+    if super::mpi_rank() == 0 {
         std::fs::write(&data, data_file(scene, protocol))?;
         std::fs::write(job.workdir.join(INITIAL_STATE), initial_state(scene, protocol))?;
-        std::fs::write(&input, input_script(&job, &data)?)?;
-        std::env::set_current_dir(&job.workdir)?;
-        Lammps::open(&job.workdir.join("log.lammps"))
-    };
-    let (mut rank, mut ranks) = (0, 1);
-    unsafe { gepdem_world(lmp.handle, &mut rank, &mut ranks) };
-    lmp.file(&input);
-    let n = scene.particles.len();
-    let natoms = unsafe { sys::lammps_get_natoms(lmp.handle) } as usize;
-    if natoms != n {
-        bail!("LAMMPS holds {natoms} atoms, the scene {n}");
+        std::fs::write(&input, input_script(job, &data)?)?;
     }
+    std::env::set_current_dir(&job.workdir)?;
+    let lmp = Lammps::open(&job.workdir.join("log.lammps"));
+    lmp.file(&input);
+    let natoms = unsafe { sys::lammps_get_natoms(lmp.handle) } as usize;
+    if natoms != scene.particles.len() {
+        bail!("LAMMPS holds {natoms} atoms, the scene {}", scene.particles.len());
+    }
+    Ok(lmp)
+}
+
+/// Runs the protocol in chunks up to each sample or frame. Every rank calls
+/// this; rank 0's decision after each sample is broadcast to all.
+pub fn drive(job: &Job, lmp: &Lammps, sink: &mut dyn Sink) -> anyhow::Result<RunSummary> {
+    let (scene, protocol) = (&job.scene, &job.protocol);
+    let n = scene.particles.len();
     lmp.command("run 0 post no");
     let (slots, per_atom) = bond_slots(scene);
-    let mut out = std::io::stdout().lock();
-    let stdin = std::io::stdin();
-    let mut replies = stdin.lock().lines();
-    let mut send = |m: &Message| -> anyhow::Result<()> {
-        if rank == 0 {
-            serde_json::to_writer(&mut out, m)?;
-            out.write_all(b"\n")?;
-            out.flush()?;
-        }
-        Ok(())
-    };
     let dt = protocol.timestep_s;
     let sample_every = protocol.sample_every_steps.max(1);
     let mut summary = RunSummary::default();
     if protocol.frame_every_steps.is_some() {
-        send(&Message::Frame(frame(scene, &State::gather(&lmp, n, per_atom), &slots, 0, 0.0)))?;
+        sink.deliver(Message::Frame(frame(scene, &State::gather(lmp, n, per_atom), &slots, 0, 0.0)))?;
     }
     let mut step = 0u64;
     let mut last_frame = 0u64;
@@ -378,12 +415,12 @@ pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
         step = target;
         let time = step as f64 * dt;
         if next_frame == step {
-            send(&Message::Frame(frame(scene, &State::gather(&lmp, n, per_atom), &slots, step, time)))?;
+            sink.deliver(Message::Frame(frame(scene, &State::gather(lmp, n, per_atom), &slots, step, time)))?;
             last_frame = step;
         }
         if next_sample == step {
             let energy = lmp.thermo("ebond") + lmp.thermo("epair");
-            let state = State::gather(&lmp, n, per_atom);
+            let state = State::gather(lmp, n, per_atom);
             for &slot in &slots {
                 let s = state.bond_state(slot);
                 if s >= 1 {
@@ -393,9 +430,10 @@ pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
                     summary.first_break_step.get_or_insert(step);
                 }
             }
-            send(&Message::Sample(sample(scene, protocol, &state, &slots, step, time, energy)))?;
-            let carry_on = rank != 0 || matches!(replies.next(), Some(Ok(line)) if line.trim() == "continue");
+            let decision = sink.deliver(Message::Sample(sample(scene, protocol, &state, &slots, step, time, energy)));
+            let carry_on = matches!(decision, Ok(Control::Continue));
             if unsafe { gepdem_broadcast_int(lmp.handle, carry_on as i32) } == 0 {
+                decision?;
                 break;
             }
         }
@@ -403,11 +441,16 @@ pub fn run_worker(job_path: &Path) -> anyhow::Result<()> {
     summary.steps = step;
     summary.simulated_time_s = step as f64 * dt;
     if protocol.frame_every_steps.is_some() && last_frame != step {
-        send(&Message::Frame(frame(scene, &State::gather(&lmp, n, per_atom), &slots, step, summary.simulated_time_s)))?;
+        sink.deliver(Message::Frame(frame(
+            scene,
+            &State::gather(lmp, n, per_atom),
+            &slots,
+            step,
+            summary.simulated_time_s,
+        )))?;
     }
-    send(&Message::Done(summary))?;
-    let _ = ranks;
-    Ok(())
+    sink.deliver(Message::Done(summary.clone()))?;
+    Ok(summary)
 }
 
 fn sample(
