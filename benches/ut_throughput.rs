@@ -57,23 +57,38 @@ fn main() {
     {
         let (native_1, _) = ut_run("native", Some(1), &parameters);
         let (lammps, steps) = ut_run("lammps", None, &parameters);
+        let (lammps_2, _) = ut_run_mpi(2, &parameters);
         println!(
             "  same UT run on LAMMPS (serial, gepdem styles): {lammps:.2} s, {:.3e} particle-steps/s; \
              native on 1 thread {native_1:.2} s: native/LAMMPS = {:.2}× (goal ≥ 1.5×)",
             n as f64 * steps as f64 / lammps,
             lammps / native_1
         );
+        println!(
+            "  LAMMPS on 2 MPI ranks: {lammps_2:.2} s, {:.3e} particle-steps/s ({:.2}× its 1-rank speed)",
+            n as f64 * steps as f64 / lammps_2,
+            lammps / lammps_2
+        );
     }
 }
 
 /// Wall time and steps of one UT run to failure on `engine_name`.
 fn ut_run(engine_name: &str, threads: Option<usize>, parameters: &config::Parameters) -> (f64, u64) {
+    ut_run_with(engine_name, EngineOptions { threads, workdir: None, mpi_ranks: None }, parameters)
+}
+
+#[cfg(feature = "lammps")]
+fn ut_run_mpi(ranks: u32, parameters: &config::Parameters) -> (f64, u64) {
+    ut_run_with("lammps", EngineOptions { threads: None, workdir: None, mpi_ranks: Some(ranks) }, parameters)
+}
+
+fn ut_run_with(engine_name: &str, options: EngineOptions, parameters: &config::Parameters) -> (f64, u64) {
     if cfg!(feature = "lammps") {
         // The LAMMPS worker is the gepdem binary next to this benchmark (target/release/gepdem).
         let bin = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("gepdem");
         std::env::set_var("GEPDEM_BIN", bin);
     }
-    let mut engine = engine::create(engine_name, &EngineOptions { threads, workdir: None, mpi_ranks: None }).unwrap();
+    let mut engine = engine::create(engine_name, &options).unwrap();
     let test = virtual_tests::create("ut").unwrap();
     let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
     let on_progress = |_| {};
