@@ -275,3 +275,27 @@ fn bond_history_survives_migration_between_two_mpi_ranks() {
     );
     assert!(worst < 1e-9, "positions differ by {worst:e} of a radius");
 }
+
+#[test]
+fn the_saved_lammps_input_reruns_with_lammps_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let gepdem = env!("CARGO_BIN_EXE_gepdem");
+    let run = std::process::Command::new(gepdem)
+        .args(["simulate", "--engine", "lammps", "--set", "length_mm=6", "--set", "width_mm=2"])
+        .args(["--set", "gauge_length_mm=3", "--set", "max_strain=0.1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let script = out.join("engine/ut.in");
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("bond_style      gepdem/soft") && text.contains("pair_style      gepdem/contact"));
+    // A user reruns it by hand: uncomment the run line the script ends with.
+    let rerun = out.join("engine/rerun.in");
+    std::fs::write(&rerun, text.replace("# To rerun by hand: run", "run")).unwrap();
+    let again = std::process::Command::new(gepdem).arg("lammps-run").arg(&rerun).output().unwrap();
+    assert!(again.status.success(), "{}", String::from_utf8_lossy(&again.stderr));
+    let log = std::fs::read_to_string(out.join("engine/log.rerun.lammps")).unwrap();
+    assert!(log.contains("Loop time"), "the rerun did not run: {log}");
+}

@@ -38,11 +38,14 @@ pub struct Lammps {
 }
 
 impl Lammps {
-    fn open(log: &Path) -> Lammps {
-        let args: Vec<CString> = ["gepdem", "-screen", "none", "-log", &log.to_string_lossy()]
-            .iter()
-            .map(|a| CString::new(*a).unwrap())
-            .collect();
+    /// `quiet`: no screen output (the worker's stdout carries its messages to the parent).
+    fn open(log: &Path, quiet: bool) -> Lammps {
+        let log = log.to_string_lossy();
+        let mut words = vec!["gepdem", "-log", &log];
+        if quiet {
+            words.extend(["-screen", "none"]);
+        }
+        let args: Vec<CString> = words.iter().map(|a| CString::new(*a).unwrap()).collect();
         let mut argv: Vec<*mut c_char> = args.iter().map(|a| a.as_ptr() as *mut c_char).collect();
         unsafe {
             let handle = sys::lammps_open_no_mpi(argv.len() as i32, argv.as_mut_ptr(), std::ptr::null_mut());
@@ -383,7 +386,7 @@ pub fn open_job(job: &Job) -> anyhow::Result<Lammps> {
         std::fs::write(&input, input_script(job, &data)?)?;
     }
     std::env::set_current_dir(&job.workdir)?;
-    let lmp = Lammps::open(&job.workdir.join("log.lammps"));
+    let lmp = Lammps::open(&job.workdir.join("log.lammps"), true);
     lmp.file(&input);
     let natoms = unsafe { sys::lammps_get_natoms(lmp.handle) } as usize;
     if natoms != scene.particles.len() {
@@ -536,7 +539,7 @@ pub fn run_script(script: &Path) -> anyhow::Result<()> {
     let script = script.canonicalize().with_context(|| format!("cannot open {}", script.display()))?;
     let dir = script.parent().unwrap_or(Path::new("."));
     std::env::set_current_dir(dir)?;
-    let lmp = Lammps::open(&dir.join("log.rerun.lammps"));
+    let lmp = Lammps::open(&dir.join("log.rerun.lammps"), false);
     lmp.file(&script);
     Ok(())
 }
