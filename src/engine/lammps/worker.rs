@@ -433,6 +433,7 @@ pub fn drive(job: &Job, lmp: &Lammps, sink: &mut dyn Sink) -> anyhow::Result<Run
                     summary.first_break_step.get_or_insert(step);
                 }
             }
+            check_stability(&state, protocol, step)?;
             let decision = sink.deliver(Message::Sample(sample(scene, protocol, &state, &slots, step, time, energy)));
             let carry_on = matches!(decision, Ok(Control::Continue));
             if unsafe { gepdem_broadcast_int(lmp.handle, carry_on as i32) } == 0 {
@@ -454,6 +455,33 @@ pub fn drive(job: &Job, lmp: &Lammps, sink: &mut dyn Sink) -> anyhow::Result<Run
     }
     sink.deliver(Message::Done(summary.clone()))?;
     Ok(summary)
+}
+
+/// The native solver's blow-up tests (native_dem::solver), applied at each
+/// sample: LAMMPS with shrink-wrapped boundaries would let an exploding
+/// specimen fly apart without complaint. Every rank holds the same gathered
+/// state, so every rank stops together.
+fn check_stability(state: &State, protocol: &Protocol, step: u64) -> anyhow::Result<()> {
+    const MAX_TRAVEL_RADII: f64 = 5.0;
+    const MAX_ROTATION_RAD: f64 = 0.5;
+    let dt = protocol.timestep_s;
+    let rmin = state.radius.iter().cloned().fold(f64::INFINITY, f64::min);
+    for i in 0..state.radius.len() {
+        let v = State::vec2(&state.v, i);
+        let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * dt;
+        let turn = state.spin(i).abs() * dt;
+        if !(travel.is_finite() && turn.is_finite() && State::vec2(&state.x, i).iter().all(|c| c.is_finite())) {
+            bail!("numerical instability at step {step}: particle {i} has a non-finite position or velocity");
+        }
+        if travel > MAX_TRAVEL_RADII * rmin || turn > MAX_ROTATION_RAD {
+            bail!(
+                "numerical instability at step {step}: particle {i} moves {travel:.3e} m and turns {turn:.3} rad per step \
+                 (limits {:.3e} m, {MAX_ROTATION_RAD} rad); the timestep {dt:e} s is probably above the critical timestep",
+                MAX_TRAVEL_RADII * rmin
+            );
+        }
+    }
+    Ok(())
 }
 
 fn sample(
