@@ -315,3 +315,33 @@ fn a_blow_up_on_lammps_is_detected_reported_and_the_caller_survives() {
     println!("{err}");
     assert!(err.contains("numerical instability") && err.contains("critical timestep"), "{err}");
 }
+
+#[test]
+fn lost_atoms_in_an_edited_input_give_lammps_error_and_a_non_zero_exit() {
+    // The engine's own inputs use shrink-wrapped boundaries, so LAMMPS cannot lose
+    // atoms there. A user who edits the saved input to fixed walls and fires the
+    // specimen out of the box gets LAMMPS's error and a failing exit status.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let gepdem = env!("CARGO_BIN_EXE_gepdem");
+    let run = std::process::Command::new(gepdem)
+        .args(["simulate", "--engine", "lammps", "--set", "length_mm=6", "--set", "width_mm=2"])
+        .args(["--set", "gauge_length_mm=3", "--set", "max_strain=0.05", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let text = std::fs::read_to_string(out.join("engine/ut.in")).unwrap();
+    let edited = text.replace("boundary        s s p", "boundary        f f p")
+        + "velocity        all set 50.0 0.0 0.0\nrun 1000\n";
+    let script = out.join("engine/lost.in");
+    std::fs::write(&script, edited).unwrap();
+    let again = std::process::Command::new(gepdem).arg("lammps-run").arg(&script).output().unwrap();
+    let screen = String::from_utf8_lossy(&again.stdout);
+    assert!(!again.status.success(), "LAMMPS should have stopped");
+    // Either LAMMPS's own check or the bond style, whichever sees it first, names the loss.
+    assert!(
+        screen.contains("ERROR") && (screen.contains("Lost atoms") || screen.contains("lost from the box")),
+        "{screen}"
+    );
+}

@@ -163,7 +163,7 @@ class BondGepdemSoft : public Bond {
         if (j < 0) {
           // A broken bond's pair may drift far apart; an intact bond's may not.
           if ((int) h[3] >= GEPDEM_BROKEN_TENSION) continue;
-          error->one(FLERR, std::string("gepdem/soft: partner of an intact bond missing; raise comm_modify cutoff above the longest bond"));
+          error->one(FLERR, std::string("gepdem/soft: the partner of an intact bond is missing: lost from the box, or beyond the ghost cutoff (raise comm_modify cutoff)"));
         }
         j = domain->closest_image(i, j);
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
