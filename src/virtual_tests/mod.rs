@@ -93,6 +93,8 @@ pub enum TestError {
 
 pub trait VirtualTest {
     fn name(&self) -> &'static str;
+    /// The keys of `TestOutcome::properties`, units in their names (data-set columns).
+    fn property_names(&self) -> &'static [&'static str];
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError>;
 }
 

@@ -210,6 +210,19 @@ impl VirtualTest for UniaxialTension {
         "ut"
     }
 
+    fn property_names(&self) -> &'static [&'static str] {
+        &[
+            "tensile_strength_mpa",
+            "peak_strain",
+            "secant_modulus_mpa",
+            "initial_modulus_mpa",
+            "poisson_ratio",
+            "energy_to_failure_mj_m3",
+            "grip_strain_at_failure",
+            "failure_in_gauge",
+        ]
+    }
+
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
         let scene = build_scene(&parameters, ctx.seed)?;
