@@ -8,9 +8,9 @@
 use std::time::Instant;
 
 use gepdem::config;
-use gepdem::engine::{self, native, EngineOptions};
+use gepdem::engine::{native, EngineOptions};
 use gepdem::timestep;
-use gepdem::virtual_tests::{self, ut, TestContext};
+use gepdem::virtual_tests::{self, ut};
 
 const WINDOW_STEPS: u64 = 5000;
 const GOAL_PER_CORE: f64 = 2.0e7;
@@ -88,12 +88,7 @@ fn ut_run_with(engine_name: &str, options: EngineOptions, parameters: &config::P
         let bin = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("gepdem");
         std::env::set_var("GEPDEM_BIN", bin);
     }
-    let mut engine = engine::create(engine_name, &options).unwrap();
-    let test = virtual_tests::create("ut").unwrap();
-    let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
-    let on_progress = |_| {};
-    let mut ctx = TestContext { parameters, seed: 1, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
     let t = Instant::now();
-    let outcome = test.run(engine.as_mut(), &mut ctx).expect("UT run");
+    let outcome = virtual_tests::run_quietly("ut", engine_name, &options, parameters, 1).expect("UT run");
     (t.elapsed().as_secs_f64(), outcome.run.steps)
 }

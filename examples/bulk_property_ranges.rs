@@ -14,10 +14,10 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use gepdem::config;
-use gepdem::engine::{self, EngineOptions};
+use gepdem::engine::EngineOptions;
 use gepdem::output::plot;
 use gepdem::sampling;
-use gepdem::virtual_tests::{self, TestContext};
+use gepdem::virtual_tests;
 
 /// Table 2: keyword, range.
 const TABLE_2: [(&str, f64, f64); 7] = [
@@ -67,20 +67,9 @@ fn main() -> anyhow::Result<()> {
         let mut set: Vec<String> = TABLE_2.iter().zip(&values).map(|((key, _, _), v)| format!("{key}={v}")).collect();
         set.push(format!("sb_break={rule}"));
         let loaded = config::load(None, &set).expect("Table 2 values are in range");
-        let mut engine =
-            engine::create("native", &EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None }).unwrap();
-        let test = virtual_tests::create("ut").unwrap();
-        let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
-        let on_progress = |_| {};
+        let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
         let t0 = Instant::now();
-        let mut ctx = TestContext {
-            parameters: &loaded.parameters,
-            seed: 1 + k as u64,
-            frames: None,
-            on_frame: &mut on_frame,
-            on_progress: &on_progress,
-        };
-        let outcome = test.run(engine.as_mut(), &mut ctx);
+        let outcome = virtual_tests::run_quietly("ut", "native", &options, &loaded.parameters, 1 + k as u64);
         let wall_s = t0.elapsed().as_secs_f64();
         let (props, in_gauge, curve) = match &outcome {
             Ok(o) => (

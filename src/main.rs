@@ -359,19 +359,9 @@ fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     let mut outcomes = Vec::new();
     for name in &engines {
         let options = EngineOptions { threads: None, workdir: Some(args.out.join(name)), mpi_ranks: None };
-        let mut engine = engine::create(name, &options).map_err(Failure::Input)?;
-        let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
-        let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
-        let on_progress = |_| {};
-        let mut ctx = TestContext {
-            parameters: &loaded.parameters,
-            seed: args.seed,
-            frames: None,
-            on_frame: &mut on_frame,
-            on_progress: &on_progress,
-        };
         eprintln!("running {} on {name} …", args.test);
-        let outcome = test.run(engine.as_mut(), &mut ctx).map_err(|e| Failure::Run(anyhow::anyhow!("{name}: {e}")))?;
+        let outcome = virtual_tests::run_quietly(&args.test, name, &options, &loaded.parameters, args.seed)
+            .map_err(|e| Failure::Run(anyhow::anyhow!("{name}: {e:#}")))?;
         outcomes.push(outcome);
     }
     let mut differences = Vec::new();

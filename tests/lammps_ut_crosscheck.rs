@@ -4,8 +4,8 @@
 #![cfg(feature = "lammps")]
 
 use gepdem::config;
-use gepdem::engine::{self, EngineOptions};
-use gepdem::virtual_tests::{self, TestContext, TestOutcome};
+use gepdem::engine::EngineOptions;
+use gepdem::virtual_tests::{self, TestOutcome};
 
 fn run(engine_name: &str, set: &[String], seed: u64) -> TestOutcome {
     run_on(engine_name, None, set, seed)
@@ -16,13 +16,8 @@ fn run_on(engine_name: &str, mpi_ranks: Option<u32>, set: &[String], seed: u64) 
     let parameters = config::load(None, set).unwrap().parameters;
     let dir = tempfile::tempdir().unwrap();
     let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks };
-    let mut e = engine::create(engine_name, &options).unwrap();
-    let test = virtual_tests::create("ut").unwrap();
-    let mut on_frame = |_: &engine::Frame| Ok(());
-    let on_progress = |_| {};
-    let mut ctx =
-        TestContext { parameters: &parameters, seed, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
-    test.run(e.as_mut(), &mut ctx).unwrap_or_else(|err| panic!("{engine_name}: {err}"))
+    virtual_tests::run_quietly("ut", engine_name, &options, &parameters, seed)
+        .unwrap_or_else(|err| panic!("{engine_name}: {err:#}"))
 }
 
 /// (keys of Table 2, values) for the chosen Latin-hypercube samples.

@@ -15,9 +15,9 @@ use serde::{Deserialize, Serialize};
 
 use super::{Design, Row, Sample, Shard};
 use crate::config;
-use crate::engine::{self, EngineOptions};
+use crate::engine::EngineOptions;
 use crate::output;
-use crate::virtual_tests::{self, TestContext};
+use crate::virtual_tests;
 
 /// What defines a campaign; stored as `campaign.json` and checked on resume and merge.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -162,18 +162,13 @@ fn run_sample(manifest: &Manifest, out: &Path, sample: &Sample) -> Row {
         set.extend(sample.overrides());
         let loaded = config::load(manifest.params_file.as_deref(), &set)?;
         let options = EngineOptions { threads: Some(1), workdir: Some(dir.join("engine")), mpi_ranks: None };
-        let mut engine = engine::create(&manifest.engine, &options)?;
-        let test = virtual_tests::create(&manifest.design.test)?;
-        let mut on_frame = |_: &engine::Frame| Ok(());
-        let on_progress = |_| {};
-        let mut ctx = TestContext {
-            parameters: &loaded.parameters,
-            seed: sample.seed,
-            frames: None,
-            on_frame: &mut on_frame,
-            on_progress: &on_progress,
-        };
-        let outcome = test.run(engine.as_mut(), &mut ctx)?;
+        let outcome = virtual_tests::run_quietly(
+            &manifest.design.test,
+            &manifest.engine,
+            &options,
+            &loaded.parameters,
+            sample.seed,
+        )?;
         std::fs::create_dir_all(&dir)?;
         output::write_json(
             &dir.join("result.json"),

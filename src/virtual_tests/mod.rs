@@ -114,3 +114,20 @@ pub fn create(name: &str) -> anyhow::Result<Box<dyn VirtualTest>> {
         .map(|(_, f)| f())
         .ok_or_else(|| anyhow::anyhow!("--test {name}: unknown virtual test; available: {}", names().join(", ")))
 }
+
+/// Runs `test` on a new `engine` without frames or progress: what campaigns,
+/// crosschecks and benchmarks need.
+pub fn run_quietly(
+    test: &str,
+    engine: &str,
+    options: &crate::engine::EngineOptions,
+    parameters: &Parameters,
+    seed: u64,
+) -> anyhow::Result<TestOutcome> {
+    let mut engine = crate::engine::create(engine, options)?;
+    let test = create(test)?;
+    let mut on_frame = |_: &Frame| Ok(());
+    let on_progress = |_| {};
+    let mut ctx = TestContext { parameters, seed, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
+    Ok(test.run(engine.as_mut(), &mut ctx)?)
+}

@@ -2,8 +2,8 @@
 #![allow(dead_code)]
 
 use gepdem::config::{self, Parameters};
-use gepdem::engine::{self, EngineOptions};
-use gepdem::virtual_tests::{self, TestContext, TestOutcome};
+use gepdem::engine::EngineOptions;
+use gepdem::virtual_tests::{self, TestOutcome};
 
 pub fn parameters(overrides: &[&str]) -> Parameters {
     let set: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -12,13 +12,8 @@ pub fn parameters(overrides: &[&str]) -> Parameters {
 
 /// Runs a virtual test on the native engine, no frames, no progress.
 pub fn run(test: &str, parameters: &Parameters, seed: u64) -> TestOutcome {
-    let mut engine =
-        engine::create("native", &EngineOptions { threads: None, workdir: None, mpi_ranks: None }).unwrap();
-    let test = virtual_tests::create(test).unwrap();
-    let mut on_frame = |_: &gepdem::engine::Frame| Ok(());
-    let on_progress = |_| {};
-    let mut ctx = TestContext { parameters, seed, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
-    test.run(engine.as_mut(), &mut ctx).expect("run succeeds")
+    let options = EngineOptions { threads: None, workdir: None, mpi_ranks: None };
+    virtual_tests::run_quietly(test, "native", &options, parameters, seed).expect("run succeeds")
 }
 
 pub fn gepdem_bin() -> std::path::PathBuf {
