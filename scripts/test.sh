@@ -16,7 +16,7 @@ if [ ${#need_apt[@]} -gt 0 ]; then
     [ "$(id -u)" -eq 0 ] || SUDO="sudo"
     export DEBIAN_FRONTEND=noninteractive
     $SUDO apt-get update -qq
-    $SUDO apt-get install -y -qq --no-install-recommends "${need_apt[@]}"
+    $SUDO apt-get install -y -qq "${need_apt[@]}"
 fi
 
 cargo build --release --all-targets
