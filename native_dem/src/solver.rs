@@ -13,7 +13,11 @@ use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
 /// fork/join costs more than the work.
 const PARALLEL_MIN: usize = 2048;
 
-const MAX_ROTATION_PER_STEP_RAD: f64 = 0.5;
+/// Blow-up limits shared by every engine. A fragment thrown clear when a bond
+/// snaps may legitimately cross its own radius in a step; several radii, or
+/// half a radian of spin, per step can only be an unstable integration.
+pub const MAX_TRAVEL_RADII_PER_STEP: f64 = 5.0;
+pub const MAX_ROTATION_PER_STEP_RAD: f64 = 0.5;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {

@@ -19,10 +19,6 @@ pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
     Ok(Box::new(NativeEngine { pool: builder.build()? }))
 }
 
-/// Blow-ups are caught by the energy balance. A fragment thrown clear when a
-/// bond snaps may legitimately cross its own radius in a step; several radii
-/// per step can only be a blow-up the energy check has not seen yet.
-const BLOW_UP_FRACTION_OF_RADIUS: f64 = 5.0;
 const ENERGY_CHECK_EVERY_STEPS: u64 = 50;
 
 pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, EngineError> {
@@ -77,7 +73,7 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         local_damping: protocol.local_damping,
         skin_m: protocol.skin_m,
         contact: ContactModel { bond: contact.stiffness_from, friction: contact.friction },
-        max_step_fraction_of_radius: BLOW_UP_FRACTION_OF_RADIUS,
+        max_step_fraction_of_radius: native_dem::MAX_TRAVEL_RADII_PER_STEP,
         energy_check_every: ENERGY_CHECK_EVERY_STEPS,
     };
     Ok(Solver::new(particles, bonds, settings))

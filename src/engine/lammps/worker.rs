@@ -462,8 +462,7 @@ pub fn drive(job: &Job, lmp: &Lammps, sink: &mut dyn Sink) -> anyhow::Result<Run
 /// specimen fly apart without complaint. Every rank holds the same gathered
 /// state, so every rank stops together.
 fn check_stability(state: &State, protocol: &Protocol, step: u64) -> anyhow::Result<()> {
-    const MAX_TRAVEL_RADII: f64 = 5.0;
-    const MAX_ROTATION_RAD: f64 = 0.5;
+    use native_dem::{MAX_ROTATION_PER_STEP_RAD as MAX_ROTATION_RAD, MAX_TRAVEL_RADII_PER_STEP as MAX_TRAVEL_RADII};
     let dt = protocol.timestep_s;
     let rmin = state.radius.iter().cloned().fold(f64::INFINITY, f64::min);
     for i in 0..state.radius.len() {
