@@ -276,18 +276,24 @@ fn bond_history_survives_migration_between_two_mpi_ranks() {
     assert!(worst < 1e-9, "positions differ by {worst:e} of a radius");
 }
 
+/// `gepdem simulate --engine lammps` on a 6 mm × 2 mm UT specimen into `out`; returns the binary.
+fn small_lammps_ut(out: &std::path::Path, max_strain: f64) -> &'static str {
+    let gepdem = env!("CARGO_BIN_EXE_gepdem");
+    let run = std::process::Command::new(gepdem)
+        .args(["simulate", "--engine", "lammps", "--set", "length_mm=6", "--set", "width_mm=2"])
+        .args(["--set", "gauge_length_mm=3", "--set", &format!("max_strain={max_strain}"), "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    gepdem
+}
+
 #[test]
 fn the_saved_lammps_input_reruns_with_lammps_run() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let gepdem = env!("CARGO_BIN_EXE_gepdem");
-    let run = std::process::Command::new(gepdem)
-        .args(["simulate", "--engine", "lammps", "--set", "length_mm=6", "--set", "width_mm=2"])
-        .args(["--set", "gauge_length_mm=3", "--set", "max_strain=0.1", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let gepdem = small_lammps_ut(&out, 0.1);
     let script = out.join("engine/ut.in");
     let text = std::fs::read_to_string(&script).unwrap();
     assert!(text.contains("bond_style      gepdem/soft") && text.contains("pair_style      gepdem/contact"));
@@ -323,14 +329,7 @@ fn lost_atoms_in_an_edited_input_give_lammps_error_and_a_non_zero_exit() {
     // specimen out of the box gets LAMMPS's error and a failing exit status.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let gepdem = env!("CARGO_BIN_EXE_gepdem");
-    let run = std::process::Command::new(gepdem)
-        .args(["simulate", "--engine", "lammps", "--set", "length_mm=6", "--set", "width_mm=2"])
-        .args(["--set", "gauge_length_mm=3", "--set", "max_strain=0.05", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let gepdem = small_lammps_ut(&out, 0.05);
     let text = std::fs::read_to_string(out.join("engine/ut.in")).unwrap();
     let edited = text.replace("boundary        s s p", "boundary        f f p")
         + "velocity        all set 50.0 0.0 0.0\nrun 1000\n";
