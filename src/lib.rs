@@ -12,6 +12,7 @@ pub mod campaign;
 pub mod config;
 pub mod crosscheck;
 pub mod engine;
+pub mod gep;
 pub mod output;
 pub mod properties;
 pub mod sampling;
