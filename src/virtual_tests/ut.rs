@@ -141,7 +141,8 @@ struct Extensometer {
     rows: Vec<Vec<f64>>,
     peak_stress: f64,
     peak_strain: f64,
-    progress: Vec<(f64, String)>,
+    /// The latest sample's progress, for the relay to pass on.
+    progress: Option<(f64, String)>,
 }
 
 impl Observer for Extensometer {
@@ -171,7 +172,7 @@ impl Observer for Extensometer {
             s.bonds.softening as f64,
             (s.bonds.broken_tension + s.bonds.broken_shear) as f64,
         ]);
-        self.progress.push((
+        self.progress = Some((
             strain.max(grip_mm * 1e-3 / x0) / self.max_strain,
             format!("strain {strain:.3}, stress {stress_mpa:.3} MPa, peak {:.3} MPa", self.peak_stress),
         ));
@@ -195,7 +196,7 @@ struct Relay<'a, 'b> {
 impl Observer for Relay<'_, '_> {
     fn sample(&mut self, s: &Sample) -> Control {
         let c = self.inner.sample(s);
-        if let Some((fraction, message)) = self.inner.progress.pop() {
+        if let Some((fraction, message)) = self.inner.progress.take() {
             (self.ctx.on_progress)(Progress { fraction: fraction.clamp(0.0, 1.0), message });
         }
         c
@@ -240,7 +241,7 @@ impl VirtualTest for UniaxialTension {
             rows: Vec::new(),
             peak_stress: 0.0,
             peak_strain: 0.0,
-            progress: Vec::new(),
+            progress: None,
         };
         let mut relay = Relay { inner: observer, ctx };
         let run = engine.run(&scene, &protocol, &mut relay)?;

@@ -103,18 +103,11 @@ impl Engine for LammpsEngine {
         protocol: &Protocol,
         observer: &mut dyn Observer,
     ) -> Result<RunSummary, EngineError> {
-        let scratch;
-        let workdir = match &self.workdir {
-            Some(d) => d.clone(),
-            None => {
-                scratch = tempfile_dir()?;
-                scratch.clone()
-            }
-        };
+        let workdir = self.workdir.clone().unwrap_or_else(scratch_dir);
         std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;
         let job = Job { scene: scene.clone(), protocol: protocol.clone(), workdir: workdir.clone() };
-        if let Some(ranks) = launched_by_mpirun() {
-            return run_in_process(&job, ranks, observer);
+        if launched_by_mpirun().is_some() {
+            return run_in_process(&job, observer);
         }
         let job_path = workdir.join("job.json");
         std::fs::write(&job_path, serde_json::to_vec(&job).map_err(|e| failed(e.to_string()))?)
@@ -182,7 +175,7 @@ pub fn mpi_rank() -> u32 {
 /// Under `mpirun -np N gepdem simulate --engine lammps`, each rank runs LAMMPS
 /// itself (no worker: MPI is already up), and every rank's observer sees the
 /// same gathered samples. A LAMMPS error ends all ranks, as with LAMMPS itself.
-fn run_in_process(job: &Job, _ranks: u32, observer: &mut dyn Observer) -> Result<RunSummary, EngineError> {
+fn run_in_process(job: &Job, observer: &mut dyn Observer) -> Result<RunSummary, EngineError> {
     struct Direct<'a>(&'a mut dyn Observer);
     impl worker::Sink for Direct<'_> {
         fn deliver(&mut self, message: Message) -> anyhow::Result<Control> {
@@ -197,9 +190,9 @@ fn run_in_process(job: &Job, _ranks: u32, observer: &mut dyn Observer) -> Result
     worker::drive(job, &lmp, &mut Direct(observer)).map_err(|e| failed(format!("{e:#}")))
 }
 
-fn tempfile_dir() -> Result<PathBuf, EngineError> {
-    let dir = std::env::temp_dir().join(format!("gepdem-lammps-{}-{}", std::process::id(), unique()));
-    Ok(dir)
+/// A fresh scratch directory for a run that was given no working directory.
+fn scratch_dir() -> PathBuf {
+    std::env::temp_dir().join(format!("gepdem-lammps-{}-{}", std::process::id(), unique()))
 }
 
 fn unique() -> u64 {

@@ -402,6 +402,7 @@ pub fn drive(job: &Job, lmp: &Lammps, sink: &mut dyn Sink) -> anyhow::Result<Run
     let n = scene.particles.len();
     lmp.command("run 0 post no");
     let (slots, per_atom) = bond_slots(scene);
+    let types = atom_types(scene, protocol);
     let dt = protocol.timestep_s;
     let sample_every = protocol.sample_every_steps.max(1);
     let mut summary = RunSummary::default();
@@ -434,7 +435,8 @@ pub fn drive(job: &Job, lmp: &Lammps, sink: &mut dyn Sink) -> anyhow::Result<Run
                 }
             }
             check_stability(&state, protocol, step)?;
-            let decision = sink.deliver(Message::Sample(sample(scene, protocol, &state, &slots, step, time, energy)));
+            let decision =
+                sink.deliver(Message::Sample(sample(scene, protocol, &types, &state, &slots, step, time, energy)));
             let carry_on = matches!(decision, Ok(Control::Continue));
             if unsafe { gepdem_broadcast_int(lmp.handle, carry_on as i32) } == 0 {
                 decision?;
@@ -483,16 +485,17 @@ fn check_stability(state: &State, protocol: &Protocol, step: u64) -> anyhow::Res
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn sample(
     scene: &Scene,
     protocol: &Protocol,
+    types: &[usize],
     state: &State,
     slots: &[(usize, usize)],
     step: u64,
     time_s: f64,
     strain_energy_j: f64,
 ) -> Sample {
-    let types = atom_types(scene, protocol);
     let mut probe_force_n = Vec::new();
     let mut probe_position_m = Vec::new();
     for name in &protocol.probes {
