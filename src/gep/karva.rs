@@ -37,30 +37,71 @@ pub fn decode(symbols: &[Symbol]) -> Option<Tree> {
 
 impl Tree {
     /// Evaluates the tree on every row at once. `columns[v]` holds input v over
-    /// the rows, `constants` the gene's numerical constants.
+    /// the rows, `constants` the values its `Constant` nodes index.
     pub fn evaluate(&self, columns: &[Vec<f64>], constants: &[f64]) -> Vec<f64> {
         let rows = columns.first().map_or(1, Vec::len);
-        self.evaluate_node(0, columns, constants, rows)
+        let mut scratch = Scratch::default();
+        self.evaluate_into(columns, constants, rows, &mut scratch).to_vec()
     }
 
-    fn evaluate_node(&self, k: usize, columns: &[Vec<f64>], constants: &[f64], rows: usize) -> Vec<f64> {
-        match self.nodes[k] {
-            Symbol::Variable(v) => columns[v as usize].clone(),
-            Symbol::Constant(c) => vec![constants[c as usize]; rows],
-            Symbol::Function(f) => {
-                let args: Vec<Vec<f64>> =
-                    self.children[k].iter().map(|&c| self.evaluate_node(c, columns, constants, rows)).collect();
-                match args.as_slice() {
-                    [a] => a.iter().map(|&x| f.apply(x, 0.0)).collect(),
-                    [a, b] => a.iter().zip(b).map(|(&x, &y)| f.apply(x, y)).collect(),
-                    _ => unreachable!("functions take one or two arguments"),
+    /// Evaluation without allocation once `scratch` has grown: Karva order puts
+    /// every child after its parent, so one sweep from the last node back to
+    /// the root sees each node's arguments already computed.
+    pub fn evaluate_into<'s>(
+        &self,
+        columns: &[Vec<f64>],
+        constants: &[f64],
+        rows: usize,
+        scratch: &'s mut Scratch,
+    ) -> &'s [f64] {
+        let n = self.nodes.len();
+        scratch.ensure(n, rows);
+        for k in (0..n).rev() {
+            let (before, rest) = scratch.buffers.split_at_mut(k + 1);
+            let out = &mut before[k][..rows];
+            match self.nodes[k] {
+                Symbol::Variable(v) => out.copy_from_slice(&columns[v as usize][..rows]),
+                Symbol::Constant(c) => out.fill(constants[c as usize]),
+                Symbol::Function(f) => {
+                    let args = &self.children[k];
+                    let a = &rest[args[0] - k - 1][..rows];
+                    if args.len() == 1 {
+                        for (o, &x) in out.iter_mut().zip(a) {
+                            *o = f.apply(x, 0.0);
+                        }
+                    } else {
+                        let b = &rest[args[1] - k - 1][..rows];
+                        for ((o, &x), &y) in out.iter_mut().zip(a).zip(b) {
+                            *o = f.apply(x, y);
+                        }
+                    }
                 }
             }
         }
+        &scratch.buffers[0][..rows]
     }
 
     /// Number of nodes: the complexity measure of the Pareto front.
     pub fn size(&self) -> usize {
         self.nodes.len()
+    }
+}
+
+/// Reusable per-node buffers for [`Tree::evaluate_into`].
+#[derive(Default)]
+pub struct Scratch {
+    buffers: Vec<Vec<f64>>,
+}
+
+impl Scratch {
+    fn ensure(&mut self, nodes: usize, rows: usize) {
+        if self.buffers.len() < nodes {
+            self.buffers.resize_with(nodes, Vec::new);
+        }
+        for b in &mut self.buffers[..nodes] {
+            if b.len() < rows {
+                b.resize(rows, 0.0);
+            }
+        }
     }
 }
