@@ -11,8 +11,10 @@
 pub mod campaign;
 pub mod config;
 pub mod crosscheck;
+pub mod dataset;
 pub mod engine;
 pub mod gep;
+pub mod models;
 pub mod output;
 pub mod properties;
 pub mod sampling;

@@ -9,6 +9,8 @@ use clap::{Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
+mod commands;
+
 use gepdem::config;
 use gepdem::engine::{self, EngineOptions};
 use gepdem::output::{self, plot, vtk::FrameWriter};
@@ -31,6 +33,8 @@ enum Command {
     Simulate(SimulateArgs),
     /// Run a Latin-hypercube campaign of virtual experiments into DIR/dataset.csv (or `campaign merge`).
     Campaign(CampaignCommand),
+    /// Fit a GEP symbolic model of one column of a data set; writes DIR/model.json, exports, Pareto front, parity plots.
+    Regress(commands::regress::RegressArgs),
     /// Run one virtual experiment on several engines and compare their properties.
     Crosscheck(CrosscheckArgs),
     /// Print the parameters that a file and overrides resolve to, as TOML.
@@ -157,7 +161,7 @@ struct SimulateArgs {
 }
 
 /// Exit status 2: the input was wrong; 1: the run itself failed.
-enum Failure {
+pub(crate) enum Failure {
     Input(anyhow::Error),
     Run(anyhow::Error),
 }
@@ -168,6 +172,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate(args),
         Command::Crosscheck(args) => crosscheck(args),
         Command::Campaign(c) => campaign(c),
+        Command::Regress(args) => commands::regress::run(args),
         #[cfg(feature = "lammps")]
         Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
         #[cfg(feature = "lammps")]

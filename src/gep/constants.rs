@@ -30,8 +30,7 @@ impl ConstantProblem<'_> {
         let rows = self.y.len();
         let mut out = Vec::with_capacity(rows);
         self.expressed.evaluate_into(chromosome, self.columns, rows, &mut Scratch::default(), &mut out);
-        let scaling =
-            if self.linear_scaling { Scaling::fit(&out, self.y)? } else { Scaling::IDENTITY };
+        let scaling = if self.linear_scaling { Scaling::fit(&out, self.y)? } else { Scaling::IDENTITY };
         let r: Vec<f64> = out.iter().zip(self.y).map(|(&f, &y)| scaling.apply(f) - y).collect();
         r.iter().all(|v| v.is_finite()).then(|| DVector::from_vec(r))
     }
@@ -101,7 +100,8 @@ pub fn optimise(
     if slots.is_empty() {
         return None;
     }
-    let problem = ConstantProblem { chromosome: chromosome.clone(), expressed: &expressed, slots, columns, y, linear_scaling };
+    let problem =
+        ConstantProblem { chromosome: chromosome.clone(), expressed: &expressed, slots, columns, y, linear_scaling };
     let before = problem.residuals()?.norm_squared();
     let (solved, _report) = LevenbergMarquardt::new().with_patience(PATIENCE).minimize(problem);
     let after = solved.residuals()?.norm_squared();

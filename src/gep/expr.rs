@@ -141,7 +141,8 @@ impl Expr {
 fn simplify_once(e: &Expr) -> Expr {
     let Call(f, args) = e else { return e.clone() };
     let args: Vec<Expr> = args.iter().map(simplify_once).collect();
-    if let Some(values) = args.iter().map(|a| if let Const(c) = a { Some(*c) } else { None }).collect::<Option<Vec<_>>>()
+    if let Some(values) =
+        args.iter().map(|a| if let Const(c) = a { Some(*c) } else { None }).collect::<Option<Vec<_>>>()
     {
         let v = f.apply(values[0], values.get(1).copied().unwrap_or(0.0));
         if v.is_finite() {
@@ -287,8 +288,7 @@ fn canonical_product(e: &Expr) -> Expr {
         return if coefficient == 0.0 { Const(0.0) } else { e.clone() };
     }
     let join = |list: Vec<Expr>| list.into_iter().reduce(|a, b| call2(Function::Mul, a, b));
-    let numerator =
-        join(factors.iter().filter(|(_, k)| *k > 0).map(|(b, k)| power(b.clone(), *k as u32)).collect());
+    let numerator = join(factors.iter().filter(|(_, k)| *k > 0).map(|(b, k)| power(b.clone(), *k as u32)).collect());
     let denominator =
         join(factors.iter().filter(|(_, k)| *k < 0).map(|(b, k)| power(b.clone(), (-*k) as u32)).collect());
     let body = match (numerator, denominator) {
@@ -353,7 +353,11 @@ fn significant(c: f64) -> String {
     } else {
         let s = format!("{c:.6}");
         let s = s.trim_end_matches('0').trim_end_matches('.');
-        if s == "-0" { "0".into() } else { s.into() }
+        if s == "-0" {
+            "0".into()
+        } else {
+            s.into()
+        }
     }
 }
 
@@ -362,7 +366,11 @@ impl Expr {
     pub fn render(&self, format: Format, names: &[String]) -> String {
         let child = |e: &Expr, min: u8| {
             let s = e.render(format, names);
-            if precedence(e) < min { format!("({s})") } else { s }
+            if precedence(e) < min {
+                format!("({s})")
+            } else {
+                s
+            }
         };
         let plain = |e: &Expr| e.render(format, names);
         use Format::*;

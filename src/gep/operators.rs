@@ -85,7 +85,12 @@ pub fn ris_transposition(c: &mut Chromosome, layout: &Layout, rng: &mut ChaCha8R
     insert_into_head(&mut c.genes[g].symbols, layout.head, 0, &transposon);
 }
 
-fn insert_into_head(symbols: &mut [crate::gep::symbols::Symbol], head: usize, at: usize, transposon: &[crate::gep::symbols::Symbol]) {
+fn insert_into_head(
+    symbols: &mut [crate::gep::symbols::Symbol],
+    head: usize,
+    at: usize,
+    transposon: &[crate::gep::symbols::Symbol],
+) {
     let mut new_head: Vec<_> = symbols[..at].to_vec();
     new_head.extend_from_slice(transposon);
     new_head.extend_from_slice(&symbols[at..head]);

@@ -67,7 +67,14 @@ pub struct Evaluator<'a> {
 
 impl<'a> Evaluator<'a> {
     pub fn new(problem: &'a Problem<'a>, linear_scaling: bool, linking: super::symbols::Function) -> Self {
-        Evaluator { problem, linear_scaling, linking, scratch: Scratch::default(), out: Vec::new(), node_evaluations: 0 }
+        Evaluator {
+            problem,
+            linear_scaling,
+            linking,
+            scratch: Scratch::default(),
+            out: Vec::new(),
+            node_evaluations: 0,
+        }
     }
 
     pub fn evaluate(&mut self, chromosome: Chromosome) -> Individual {
@@ -75,7 +82,8 @@ impl<'a> Evaluator<'a> {
         let rows = self.problem.y.len();
         expressed.evaluate_into(&chromosome, self.problem.columns, rows, &mut self.scratch, &mut self.out);
         self.node_evaluations += (expressed.size() * rows) as u64;
-        let scaling = if self.linear_scaling { Scaling::fit(&self.out, self.problem.y) } else { Some(Scaling::IDENTITY) };
+        let scaling =
+            if self.linear_scaling { Scaling::fit(&self.out, self.problem.y) } else { Some(Scaling::IDENTITY) };
         let rmse = scaling.and_then(|s| fitness::rmse(&self.out, self.problem.y, s));
         Individual { chromosome, rmse, scaling: scaling.unwrap_or(Scaling::IDENTITY), size: expressed.size() }
     }
@@ -115,7 +123,8 @@ pub fn run(settings: &RunSettings, problem: &Problem, seed: u64, control: &Contr
     let mut by_size: BTreeMap<usize, Individual> = BTreeMap::new();
     let mut generation = 0;
     loop {
-        let elite_index = (0..population.len()).fold(0, |b, i| if better(&population[i], &population[b]) { i } else { b });
+        let elite_index =
+            (0..population.len()).fold(0, |b, i| if better(&population[i], &population[b]) { i } else { b });
         if settings.optimise_every > 0 && generation % settings.optimise_every == 0 {
             refine(&mut population[elite_index], layout, problem, settings.linear_scaling, &mut evaluator);
         }
@@ -156,8 +165,16 @@ pub fn run(settings: &RunSettings, problem: &Problem, seed: u64, control: &Contr
 }
 
 /// Refines an individual's constants in place when that lowers its error.
-fn refine(individual: &mut Individual, layout: &Layout, problem: &Problem, linear_scaling: bool, evaluator: &mut Evaluator) {
-    if let Some(c) = constants::optimise(&individual.chromosome, layout.linking, problem.columns, problem.y, linear_scaling) {
+fn refine(
+    individual: &mut Individual,
+    layout: &Layout,
+    problem: &Problem,
+    linear_scaling: bool,
+    evaluator: &mut Evaluator,
+) {
+    if let Some(c) =
+        constants::optimise(&individual.chromosome, layout.linking, problem.columns, problem.y, linear_scaling)
+    {
         let candidate = evaluator.evaluate(c);
         if better(&candidate, individual) {
             *individual = candidate;
@@ -210,11 +227,9 @@ fn next_generation(
     let n = offspring.len();
     if n >= 2 {
         for i in 0..n {
-            for (rate, kind) in [
-                (rates.one_point_recombination, 0),
-                (rates.two_point_recombination, 1),
-                (rates.gene_recombination, 2),
-            ] {
+            for (rate, kind) in
+                [(rates.one_point_recombination, 0), (rates.two_point_recombination, 1), (rates.gene_recombination, 2)]
+            {
                 if rng.random_bool(rate) {
                     let mut j = rng.random_range(0..n - 1);
                     if j >= i {

@@ -119,6 +119,17 @@ impl Function {
         }
     }
 
+    /// Parses a name as [`Function::name`] writes it (`+`, `pow3`, `tanh`, …).
+    pub fn from_name(name: &str) -> Option<Function> {
+        use Function::*;
+        let fixed = [Add, Sub, Mul, Div, Exp, Pow10, Ln, Log10, Sqrt, Inv, Tanh, Atan, Sin, Cos];
+        if let Some(f) = fixed.into_iter().find(|f| f.name() == name) {
+            return Some(f);
+        }
+        let power: u8 = name.strip_prefix("pow")?.parse().ok()?;
+        (power >= 2).then_some(Pow(power))
+    }
+
     /// The paper's Table 3 set (xⁱ as x², x³, x⁴).
     pub fn paper_set() -> Vec<Function> {
         use Function::*;

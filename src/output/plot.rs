@@ -62,3 +62,33 @@ pub fn line_plot_svg(path: &Path, plot: &LinePlot) -> anyhow::Result<()> {
     };
     draw().map_err(|e| anyhow::anyhow!("cannot draw {}: {e}", path.display()))
 }
+
+/// A parity plot (predicted against target) with the 1:1 line, like the paper's Fig. 7.
+pub fn parity_plot_svg(
+    path: &Path,
+    title: &str,
+    quantity: &str,
+    target: &[f64],
+    predicted: &[f64],
+) -> anyhow::Result<()> {
+    let values = target.iter().chain(predicted).copied().filter(|v| v.is_finite());
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (lo, hi) = if lo.is_finite() && hi > lo { (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)) } else { (0.0, 1.0) };
+    let root = SVGBackend::new(path, (640, 600)).into_drawing_area();
+    let draw = || -> Result<(), Box<dyn std::error::Error + '_>> {
+        root.fill(&WHITE)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(64)
+            .build_cartesian_2d(lo..hi, lo..hi)?;
+        chart.configure_mesh().x_desc(format!("target {quantity}")).y_desc(format!("predicted {quantity}")).draw()?;
+        chart.draw_series(LineSeries::new([(lo, lo), (hi, hi)], BLACK.stroke_width(1)))?;
+        let points = target.iter().zip(predicted).filter(|(a, b)| a.is_finite() && b.is_finite());
+        chart.draw_series(points.map(|(&a, &b)| Circle::new((a, b), 3, PALETTE[0].filled())))?;
+        root.present()?;
+        Ok(())
+    };
+    draw().map_err(|e| anyhow::anyhow!("cannot draw {}: {e}", path.display()))
+}
