@@ -392,3 +392,13 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     )?;
     Ok(())
 }
+
+/// The numeric value of a bare parameter key (as `--set` takes it), from any section.
+pub fn numeric_value(parameters: &Parameters, key: &str) -> Option<f64> {
+    let table = toml::Table::try_from(parameters).ok()?;
+    table.values().filter_map(|v| v.as_table()).find_map(|section| match section.get(key)? {
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
+        _ => None,
+    })
+}

@@ -19,6 +19,7 @@ pub mod output;
 pub mod properties;
 pub mod sampling;
 pub mod scene;
+pub mod sensitivity;
 pub mod specimen;
 pub mod timestep;
 pub mod virtual_tests;

@@ -35,6 +35,8 @@ enum Command {
     Campaign(CampaignCommand),
     /// Fit a GEP symbolic model of one column of a data set; writes DIR/model.json, exports, Pareto front, parity plots.
     Regress(commands::regress::RegressArgs),
+    /// One-at-a-time sweeps and Sobol indices of the SR models in a directory.
+    Sensitivity(commands::sensitivity::SensitivityArgs),
     /// Run one virtual experiment on several engines and compare their properties.
     Crosscheck(CrosscheckArgs),
     /// Print the parameters that a file and overrides resolve to, as TOML.
@@ -173,6 +175,7 @@ fn main() -> ExitCode {
         Command::Crosscheck(args) => crosscheck(args),
         Command::Campaign(c) => campaign(c),
         Command::Regress(args) => commands::regress::run(args),
+        Command::Sensitivity(args) => commands::sensitivity::run(args),
         #[cfg(feature = "lammps")]
         Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
         #[cfg(feature = "lammps")]

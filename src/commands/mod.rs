@@ -3,3 +3,4 @@
 //! touches files on their behalf.
 
 pub mod regress;
+pub mod sensitivity;
