@@ -9,6 +9,10 @@ use serde::{Deserialize, Serialize};
 
 use native_dem::laws::{BreakRule, SoftBondParams};
 
+/// Parameters that change the particle arrangement itself (sizes, density of
+/// the packing), not just the bonds: the same seed gives a different specimen.
+pub const PACKING_PARAMETERS: &[&str] = &["rmin_mm", "alpha_a", "porosity"];
+
 pub const DEFAULTS_TOML: &str = include_str!("../data/teroson_ms9399.toml");
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -401,4 +405,9 @@ pub fn numeric_value(parameters: &Parameters, key: &str) -> Option<f64> {
         toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     })
+}
+
+/// The section of the parameter file that holds a bare key.
+pub fn section_of_key(key: &str) -> Option<String> {
+    section_of(&toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse"), key)
 }

@@ -37,6 +37,8 @@ enum Command {
     Regress(commands::regress::RegressArgs),
     /// One-at-a-time sweeps and Sobol indices of the SR models in a directory.
     Sensitivity(commands::sensitivity::SensitivityArgs),
+    /// Find parameters whose SR predictions hit target properties; --verify runs the DE model on them.
+    Calibrate(commands::calibrate::CalibrateArgs),
     /// Run one virtual experiment on several engines and compare their properties.
     Crosscheck(CrosscheckArgs),
     /// Print the parameters that a file and overrides resolve to, as TOML.
@@ -176,6 +178,7 @@ fn main() -> ExitCode {
         Command::Campaign(c) => campaign(c),
         Command::Regress(args) => commands::regress::run(args),
         Command::Sensitivity(args) => commands::sensitivity::run(args),
+        Command::Calibrate(args) => commands::calibrate::run(args),
         #[cfg(feature = "lammps")]
         Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
         #[cfg(feature = "lammps")]

@@ -22,6 +22,7 @@ import sys
 import tempfile
 import time
 import traceback
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -32,6 +33,7 @@ REPO = Path(__file__).resolve().parents[2]
 TARGETS = ["tensile_strength_mpa", "secant_modulus_mpa", "peak_strain"]
 TOOLS = ["gepdem", "gplearn", "geppy", "pyoperon"]
 PEERS = TOOLS[1:]
+VERSIONED = ["gplearn", "geppy", "deap", "pyoperon", "sympy", "numpy", "pandas", "scikit-learn"]
 
 
 # --------------------------------------------------------------------------
@@ -104,7 +106,9 @@ def link_sum(*genes):
 
 # --------------------------------------------------------------------------
 # Tools. Each runner takes the training and validation frames and returns a
-# dict with at least `r2` (validation R²); the caller times it.
+# dict with at least `r2` (validation R²). The caller times it and sets
+# ctx.deadline (start + budget) first, so that imports and set-up count
+# against the budget of the Python peers as process start-up does for gepdem.
 
 
 def validation_r2(y_true, y_pred):
@@ -175,8 +179,8 @@ def run_gplearn(ctx, target, train, validation, inputs):
     )
     # gplearn has no time limit: grow the run one generation at a time
     # (warm_start keeps the population) until the budget is spent.
-    start, generations = time.perf_counter(), 0
-    while time.perf_counter() - start < ctx.seconds:
+    generations = 0
+    while time.perf_counter() < ctx.deadline:
         generations += 1
         model.set_params(generations=generations)
         model.fit(X, (y - mean) / std)
@@ -260,8 +264,8 @@ def run_geppy(ctx, target, train, validation, inputs):
     best = tools.HallOfFame(1)
     # gep_simple with one generation per call returns an evaluated population,
     # so calling it repeatedly continues the same run; stop when time is up.
-    start, generations = time.perf_counter(), 0
-    while time.perf_counter() - start < ctx.seconds:
+    generations = 0
+    while time.perf_counter() < ctx.deadline:
         population, _ = gep.gep_simple(population, toolbox, n_generations=1, n_elites=1, hall_of_fame=best, verbose=False)
         generations += 1
     champion = best[0]
@@ -269,7 +273,7 @@ def run_geppy(ctx, target, train, validation, inputs):
     return {
         "r2": validation_r2(validation[target].to_numpy(float), champion.a * f + champion.b),
         "generations": generations,
-        "model": f"{champion.a:.6g} * ({champion}) + {champion.b:.6g}",
+        "model": f"{champion.a:.6g} * ({' + '.join(str(gene) for gene in champion)}) + {champion.b:.6g}",
     }
 
 
@@ -283,7 +287,7 @@ def run_pyoperon(ctx, target, train, validation, inputs):
         # Time is the only limit that should bind.
         generations=10**9,
         max_evaluations=10**15,
-        max_time=max(1, int(round(ctx.seconds))),
+        max_time=max(1, int(round(ctx.deadline - time.perf_counter()))),
         n_threads=ctx.threads,
         random_state=ctx.seed,
     )
@@ -303,6 +307,13 @@ RUNNERS = {"gepdem": run_gepdem, "gplearn": run_gplearn, "geppy": run_geppy, "py
 
 # --------------------------------------------------------------------------
 # Reporting
+
+
+def package_version(name):
+    try:
+        return version(name)
+    except PackageNotFoundError:
+        return "missing"
 
 
 def fmt(value, spec):
@@ -373,6 +384,7 @@ def main():
         sys.exit(f"{ctx.data}: no target column(s) {', '.join(missing)}")
     ctx.workdir = ctx.workdir or Path(tempfile.mkdtemp(prefix="gepdem-peers-"))
     print(f"data {ctx.data}: {len(frame)} ok rows; inputs {', '.join(inputs)}")
+    print("versions: " + ", ".join(f"{name} {package_version(name)}" for name in VERSIONED))
     print(f"budget {ctx.seconds:g} s per tool and target; seed {ctx.seed}; work dir {ctx.workdir}\n", flush=True)
 
     rows = []
@@ -386,6 +398,7 @@ def main():
             row = {"target": target, "tool": tool, "r2_validation": math.nan, "wall_seconds": math.nan,
                    "node_evaluations_per_second": None, "generations": None, "error": ""}
             start = time.perf_counter()
+            ctx.deadline = start + ctx.seconds
             try:
                 result = RUNNERS[tool](ctx, target, train, validation, inputs)
                 row["r2_validation"] = result["r2"]
@@ -406,8 +419,10 @@ def main():
     print_differences(rows, targets)
 
     ctx.out.parent.mkdir(parents=True, exist_ok=True)
-    pd.DataFrame(rows)[["target", "tool", "r2_validation", "wall_seconds", "node_evaluations_per_second",
-                        "generations", "error"]].to_csv(ctx.out, index=False)
+    table = pd.DataFrame(rows)
+    table["generations"] = table["generations"].astype("Int64")
+    columns = ["target", "tool", "r2_validation", "wall_seconds", "node_evaluations_per_second", "generations", "error"]
+    table[columns].to_csv(ctx.out, index=False)
     print(f"\nwrote {ctx.out}")
 
 

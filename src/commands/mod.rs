@@ -2,5 +2,6 @@
 //! its inputs, calls the library, and writes its outputs: the library never
 //! touches files on their behalf.
 
+pub mod calibrate;
 pub mod regress;
 pub mod sensitivity;

@@ -1,0 +1,331 @@
+//! Inverse problem: parameters within their ranges whose surrogate (SR model)
+//! predictions hit target properties. Two methods:
+//! * the paper's sequential procedure (§3.3): each property in turn, varying
+//!   only its most influential parameters not fixed by an earlier stage;
+//! * a bounded global search: multi-start Nelder–Mead (argmin) over all free
+//!   parameters on the sum of squared relative errors.
+//!
+//! This module sees the models only as functions of the parameter vector, so
+//! it is the same whichever engine produced the data they were fitted on.
+
+use argmin::core::{CostFunction, Error as ArgminError, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use crate::sampling;
+
+pub type Predictor = Box<dyn Fn(&[f64]) -> f64 + Send + Sync>;
+
+/// The parameters: names, search ranges, base values; `free[i]` false holds
+/// i at its base value. `refinable[i]` false keeps i out of the local
+/// refinement: parameters that rebuild the packing (particle sizes) change
+/// the DE response discontinuously, so a small step in them is not small.
+#[derive(Clone, Debug, Serialize)]
+pub struct Space {
+    pub names: Vec<String>,
+    pub ranges: Vec<(f64, f64)>,
+    pub base: Vec<f64>,
+    pub free: Vec<bool>,
+    pub refinable: Vec<bool>,
+}
+
+pub struct Property {
+    pub name: String,
+    pub target: f64,
+    pub predict: Predictor,
+    /// Influence of each parameter on this property (e.g. Sobol total indices), for the sequential method.
+    pub influence: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Solution {
+    pub method: String,
+    pub parameters: Vec<f64>,
+    pub predicted: Vec<f64>,
+    /// Σ ((predicted − target)/target)².
+    pub objective: f64,
+}
+
+impl Solution {
+    pub fn relative_errors(&self, properties: &[Property]) -> Vec<f64> {
+        self.predicted.iter().zip(properties).map(|(p, q)| (p - q.target) / q.target).collect()
+    }
+}
+
+/// Nelder–Mead iterations per start.
+const MAX_ITERATIONS: u64 = 600;
+/// Latin-hypercube starts of the global method.
+const GLOBAL_STARTS: usize = 24;
+/// Parameters each sequential stage varies.
+const PARAMETERS_PER_STAGE: usize = 2;
+/// Initial simplex size, in units of each parameter's range.
+const GLOBAL_STEP: f64 = 0.15;
+/// Parameters whose influence (Sobol total index) on every property is below
+/// this stay put in a local refinement: moving them cannot help, only drift.
+const INFLUENTIAL: f64 = 0.02;
+
+fn objective(properties: &[Property], selected: &[usize], x: &[f64]) -> f64 {
+    selected
+        .iter()
+        .map(|&k| {
+            let p = &properties[k];
+            let r = ((p.predict)(x) - p.target) / p.target;
+            if r.is_finite() {
+                r * r
+            } else {
+                1e12
+            }
+        })
+        .sum()
+}
+
+/// Nelder–Mead in unit coordinates of the `varied` parameters; outside the
+/// unit box the cost is evaluated at the clamped point plus a penalty, so the
+/// search stays within the ranges.
+struct Boxed<'a> {
+    space: &'a Space,
+    varied: &'a [usize],
+    point: Vec<f64>,
+    cost: &'a (dyn Fn(&[f64]) -> f64 + Sync),
+}
+
+impl Boxed<'_> {
+    fn to_parameters(&self, u: &[f64]) -> Vec<f64> {
+        let mut x = self.point.clone();
+        for (&i, &ui) in self.varied.iter().zip(u) {
+            let (lo, hi) = self.space.ranges[i];
+            x[i] = lo + (hi - lo) * ui.clamp(0.0, 1.0);
+        }
+        x
+    }
+}
+
+impl CostFunction for Boxed<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, u: &Vec<f64>) -> Result<f64, ArgminError> {
+        let outside: f64 = u.iter().map(|&v| (v - v.clamp(0.0, 1.0)).powi(2)).sum();
+        Ok((self.cost)(&self.to_parameters(u)) + outside)
+    }
+}
+
+/// Minimises `cost` over the `varied` parameters from unit start `u0`; returns the parameter vector.
+fn nelder_mead(
+    space: &Space,
+    varied: &[usize],
+    point: &[f64],
+    u0: &[f64],
+    step: f64,
+    cost: &(dyn Fn(&[f64]) -> f64 + Sync),
+) -> Vec<f64> {
+    let problem = Boxed { space, varied, point: point.to_vec(), cost };
+    let mut simplex = vec![u0.to_vec()];
+    for k in 0..u0.len() {
+        let mut v = u0.to_vec();
+        v[k] = if v[k] + step <= 1.0 { v[k] + step } else { v[k] - step };
+        simplex.push(v);
+    }
+    let solver = NelderMead::new(simplex).with_sd_tolerance(1e-12).expect("a positive tolerance");
+    let best = Executor::new(problem, solver)
+        .configure(|s| s.max_iters(MAX_ITERATIONS))
+        .run()
+        .ok()
+        .and_then(|r| r.state().get_best_param().cloned())
+        .unwrap_or_else(|| u0.to_vec());
+    Boxed { space, varied, point: point.to_vec(), cost }.to_parameters(&best)
+}
+
+fn unit_of(space: &Space, i: usize, value: f64) -> f64 {
+    let (lo, hi) = space.ranges[i];
+    ((value - lo) / (hi - lo)).clamp(0.0, 1.0)
+}
+
+fn solution(method: &str, properties: &[Property], x: Vec<f64>) -> Solution {
+    let all: Vec<usize> = (0..properties.len()).collect();
+    Solution {
+        method: method.into(),
+        predicted: properties.iter().map(|p| (p.predict)(&x)).collect(),
+        objective: objective(properties, &all, &x),
+        parameters: x,
+    }
+}
+
+/// The bounded global method: the best of Nelder–Mead runs from a Latin
+/// hypercube of starts and from `extra_start` (e.g. a previous solution).
+/// Among parameter sets that hit the targets equally well it prefers the one
+/// nearest the base point, so parameters the targets do not constrain stay there.
+pub fn global(space: &Space, properties: &[Property], extra_start: Option<&[f64]>, seed: u64) -> Solution {
+    let varied: Vec<usize> = (0..space.names.len()).filter(|&i| space.free[i]).collect();
+    let all: Vec<usize> = (0..properties.len()).collect();
+    let u_base: Vec<f64> = varied.iter().map(|&i| unit_of(space, i, space.base[i])).collect();
+    let cost = |x: &[f64]| {
+        let distance: f64 = varied.iter().zip(&u_base).map(|(&i, &u)| (unit_of(space, i, x[i]) - u).powi(2)).sum();
+        objective(properties, &all, x) + PROXIMITY_WEIGHT * distance
+    };
+    let mut starts = sampling::latin_hypercube(GLOBAL_STARTS, varied.len(), 20, seed);
+    starts.push(varied.iter().map(|&i| unit_of(space, i, space.base[i])).collect());
+    if let Some(x) = extra_start {
+        starts.push(varied.iter().map(|&i| unit_of(space, i, x[i])).collect());
+    }
+    let best = starts
+        .iter()
+        .map(|u0| nelder_mead(space, &varied, &space.base, u0, GLOBAL_STEP, &cost))
+        .min_by(|a, b| cost(a).total_cmp(&cost(b)))
+        .expect("at least one start");
+    solution("global", properties, best)
+}
+
+/// Weight of the pull towards the base point in [`global`]: small enough not
+/// to cost accuracy, large enough to pick, among the many parameter sets that
+/// hit the targets, the one nearest the base.
+const PROXIMITY_WEIGHT: f64 = 1e-4;
+/// Gauss–Newton steps and damping of [`local`].
+const LOCAL_ITERATIONS: usize = 20;
+const LOCAL_DAMPING: f64 = 1e-9;
+
+/// Minimum-norm Gauss–Newton from `start`: the DE-in-the-loop refinement.
+/// The offset just measured between DE and SR model holds only near the
+/// point it was measured at, so each step is the smallest change (in units of
+/// the parameter ranges) that the linearised SR models say removes the
+/// residual; the most sensitive parameters move most.
+pub fn local(space: &Space, properties: &[Property], start: &[f64]) -> Solution {
+    let varied: Vec<usize> = (0..space.names.len())
+        .filter(|&i| space.free[i] && space.refinable[i] && properties.iter().any(|p| p.influence[i] >= INFLUENTIAL))
+        .collect();
+    let residuals = |x: &[f64]| -> DVector<f64> {
+        DVector::from_iterator(properties.len(), properties.iter().map(|p| ((p.predict)(x) - p.target) / p.target))
+    };
+    let mut x = start.to_vec();
+    let to_unit = |x: &[f64], i: usize| unit_of(space, i, x[i]);
+    for _ in 0..LOCAL_ITERATIONS {
+        let r = residuals(&x);
+        if !r.iter().all(|v| v.is_finite()) || r.norm() < 1e-10 {
+            break;
+        }
+        // Parameters pinned at a bound drop out when the step would push them further out.
+        let mut active: Vec<usize> = varied.clone();
+        let mut step = Vec::new();
+        for _ in 0..varied.len() {
+            step = minimum_norm_step(space, &residuals, &x, &r, &active);
+            let pinned: Vec<usize> = active
+                .iter()
+                .zip(&step)
+                .filter(|&(&i, &d)| (to_unit(&x, i) <= 0.0 && d < 0.0) || (to_unit(&x, i) >= 1.0 && d > 0.0))
+                .map(|(&i, _)| i)
+                .collect();
+            if pinned.is_empty() {
+                break;
+            }
+            active.retain(|i| !pinned.contains(i));
+        }
+        // Backtrack until the residual falls: the SR models are not linear.
+        let mut scale = 1.0;
+        let mut improved = false;
+        for _ in 0..12 {
+            let mut trial = x.clone();
+            for (&i, &d) in active.iter().zip(&step) {
+                let (lo, hi) = space.ranges[i];
+                trial[i] = (x[i] + scale * d * (hi - lo)).clamp(lo, hi);
+            }
+            if residuals(&trial).norm() < r.norm() {
+                x = trial;
+                improved = true;
+                break;
+            }
+            scale *= 0.5;
+        }
+        if !improved {
+            break;
+        }
+    }
+    solution("local", properties, x)
+}
+
+/// Δu = −Jᵀ(J Jᵀ + λI)⁻¹ r over the `active` parameters, in units of their ranges:
+/// the smallest change the linearised models say removes the residual r.
+fn minimum_norm_step(
+    space: &Space,
+    residuals: &dyn Fn(&[f64]) -> DVector<f64>,
+    x: &[f64],
+    r: &DVector<f64>,
+    active: &[usize],
+) -> Vec<f64> {
+    let mut jacobian = DMatrix::zeros(r.len(), active.len());
+    for (j, &i) in active.iter().enumerate() {
+        let (lo, hi) = space.ranges[i];
+        let mut probe = x.to_vec();
+        probe[i] += 1e-6 * (hi - lo);
+        jacobian.set_column(j, &((residuals(&probe) - r) / 1e-6));
+    }
+    let gram = &jacobian * jacobian.transpose() + DMatrix::identity(r.len(), r.len()) * LOCAL_DAMPING;
+    match gram.lu().solve(r) {
+        Some(solved) => (-(jacobian.transpose() * solved)).iter().copied().collect(),
+        None => vec![0.0; active.len()],
+    }
+}
+
+/// The paper's sequential method: properties in `order`, each stage varying
+/// its [`PARAMETERS_PER_STAGE`] most influential free parameters that no
+/// earlier stage has fixed.
+pub fn sequential(space: &Space, properties: &[Property], order: &[usize]) -> (Solution, Vec<SequentialStage>) {
+    let mut x = space.base.clone();
+    let mut fixed: Vec<bool> = space.free.iter().map(|f| !f).collect();
+    let mut stages = Vec::new();
+    for &k in order {
+        let mut candidates: Vec<usize> = (0..space.names.len()).filter(|&i| !fixed[i]).collect();
+        candidates.sort_by(|&a, &b| properties[k].influence[b].total_cmp(&properties[k].influence[a]));
+        let varied: Vec<usize> = candidates.into_iter().take(PARAMETERS_PER_STAGE).collect();
+        if varied.is_empty() {
+            continue;
+        }
+        let cost = |p: &[f64]| objective(properties, &[k], p);
+        let u0: Vec<f64> = varied.iter().map(|&i| unit_of(space, i, x[i])).collect();
+        x = nelder_mead(space, &varied, &x, &u0, GLOBAL_STEP, &cost);
+        for &i in &varied {
+            fixed[i] = true;
+        }
+        stages.push(SequentialStage {
+            property: properties[k].name.clone(),
+            varied: varied.iter().map(|&i| space.names[i].clone()).collect(),
+            predicted: (properties[k].predict)(&x),
+        });
+    }
+    (solution("sequential", properties, x), stages)
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SequentialStage {
+    pub property: String,
+    pub varied: Vec<String>,
+    pub predicted: f64,
+}
+
+/// The lowest and highest value a property's model reaches within the ranges
+/// (free parameters varied, the rest at base), by Nelder–Mead from several starts.
+pub fn reachable_range(space: &Space, property: &Property, seed: u64) -> (f64, f64) {
+    let varied: Vec<usize> = (0..space.names.len()).filter(|&i| space.free[i]).collect();
+    let starts = sampling::latin_hypercube(8, varied.len(), 10, seed);
+    let extreme = |sign: f64| {
+        let cost = |x: &[f64]| {
+            let v = sign * (property.predict)(x);
+            if v.is_finite() {
+                v
+            } else {
+                1e300
+            }
+        };
+        starts
+            .iter()
+            .map(|u0| (property.predict)(&nelder_mead(space, &varied, &space.base, u0, GLOBAL_STEP, &cost)))
+            .filter(|v| v.is_finite())
+            .fold(if sign > 0.0 { f64::INFINITY } else { f64::NEG_INFINITY }, |a, v| {
+                if sign > 0.0 {
+                    a.min(v)
+                } else {
+                    a.max(v)
+                }
+            })
+    };
+    (extreme(1.0), extreme(-1.0))
+}

@@ -1,0 +1,424 @@
+//! `gepdem calibrate`: parameters whose SR predictions hit target properties
+//! (sequential and global methods), optionally verified, and refined, by
+//! running the DE model itself.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::Deserialize;
+use serde_json::json;
+
+use gepdem::calibration::{self, Property, Solution, Space};
+use gepdem::engine::EngineOptions;
+use gepdem::models::{self, SavedModel};
+use gepdem::{config, output, sensitivity, virtual_tests};
+
+use crate::commands::sensitivity::input_ranges;
+use crate::Failure;
+
+/// The paper's order (§3.3): secant modulus first, then strength, then peak strain.
+const PAPER_ORDER: [&str; 3] = ["secant_modulus_mpa", "tensile_strength_mpa", "peak_strain"];
+/// Sobol base samples for ranking parameters in the sequential method.
+const INFLUENCE_SAMPLES: usize = 4096;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TargetsFile {
+    /// Virtual test that `--verify` runs.
+    #[serde(default = "default_test")]
+    test: String,
+    targets: BTreeMap<String, f64>,
+    /// Parameters held at these values.
+    #[serde(default)]
+    fixed: BTreeMap<String, f64>,
+    /// Narrower search ranges, [min, max].
+    #[serde(default)]
+    ranges: BTreeMap<String, (f64, f64)>,
+    /// Order of the sequential method (default: the paper's).
+    #[serde(default)]
+    order: Vec<String>,
+}
+
+fn default_test() -> String {
+    "ut".into()
+}
+
+#[derive(clap::Args)]
+pub struct CalibrateArgs {
+    /// TOML with [targets] (property = value) and optional [fixed], [ranges], order, test.
+    #[arg(long)]
+    pub targets: PathBuf,
+    /// Directory of models written by `gepdem regress`.
+    #[arg(long)]
+    pub models: PathBuf,
+    /// Run the DE model at the parameters found and refine if it misses.
+    #[arg(long)]
+    pub verify: bool,
+    #[arg(long, default_value = "native")]
+    pub engine: String,
+    /// Base parameter file (default: built-in Table 4 values with Table 1 constants).
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Largest relative error accepted from the SR models and from the DE run.
+    #[arg(long, default_value_t = 0.03)]
+    pub tolerance: f64,
+    /// DE-in-the-loop refinements after the first verification run.
+    #[arg(long, default_value_t = 4)]
+    pub max_refinements: usize,
+    /// Packing seed of the verification runs.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+fn input_error(e: impl std::fmt::Display) -> Failure {
+    Failure::Input(anyhow::anyhow!("{e}"))
+}
+
+fn read_targets(path: &Path) -> Result<TargetsFile, Failure> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| input_error(format!("cannot read {}: {e}", path.display())))?;
+    let t: TargetsFile =
+        toml::from_str(&text).map_err(|e| input_error(format!("{}: {}", path.display(), e.to_string().trim_end())))?;
+    if t.targets.is_empty() {
+        return Err(input_error(format!("{}: [targets] is empty", path.display())));
+    }
+    for (k, v) in &t.targets {
+        if !(v.is_finite() && *v != 0.0) {
+            return Err(input_error(format!("{}: target `{k}` = {v}; it must be finite and non-zero", path.display())));
+        }
+    }
+    Ok(t)
+}
+
+/// The search space: every input of the target models, with the ranges they
+/// were fitted over (narrowed by [ranges]) and base values from the parameter set.
+fn build_space(
+    file: &TargetsFile,
+    path: &Path,
+    chosen: &[&SavedModel],
+    base: &config::Parameters,
+) -> Result<Space, Failure> {
+    let mut names: Vec<String> = Vec::new();
+    let mut ranges: Vec<(f64, f64)> = Vec::new();
+    for m in chosen {
+        let r = input_ranges(m).map_err(input_error)?;
+        for (name, range) in m.inputs.iter().zip(r) {
+            match names.iter().position(|n| n == name) {
+                Some(i) => ranges[i] = (ranges[i].0.max(range.0), ranges[i].1.min(range.1)),
+                None => {
+                    names.push(name.clone());
+                    ranges.push(range);
+                }
+            }
+        }
+    }
+    for (k, &(lo, hi)) in &file.ranges {
+        let i = names.iter().position(|n| n == k).ok_or_else(|| {
+            input_error(format!(
+                "{}: [ranges] names `{k}`, which no target model uses ({})",
+                path.display(),
+                names.join(", ")
+            ))
+        })?;
+        if !(lo < hi) {
+            return Err(input_error(format!("{}: [ranges] {k} = [{lo}, {hi}] needs min < max", path.display())));
+        }
+        ranges[i] = (lo, hi);
+    }
+    let mut base_values = Vec::new();
+    for n in &names {
+        base_values.push(config::numeric_value(base, n).ok_or_else(|| {
+            input_error(format!("model input `{n}` is not a numeric parameter of the base parameter set"))
+        })?);
+    }
+    let mut free = vec![true; names.len()];
+    for (k, &v) in &file.fixed {
+        let i = names.iter().position(|n| n == k).ok_or_else(|| {
+            input_error(format!(
+                "{}: [fixed] names `{k}`, which no target model uses ({})",
+                path.display(),
+                names.join(", ")
+            ))
+        })?;
+        base_values[i] = v;
+        free[i] = false;
+    }
+    for (i, v) in base_values.iter_mut().enumerate() {
+        if free[i] {
+            *v = v.clamp(ranges[i].0, ranges[i].1);
+        }
+    }
+    let refinable = names.iter().map(|n| !config::PACKING_PARAMETERS.contains(&n.as_str())).collect();
+    Ok(Space { names, ranges, base: base_values, free, refinable })
+}
+
+fn properties(file: &TargetsFile, chosen: &[&SavedModel], space: &Space, bias: &[f64]) -> Vec<Property> {
+    chosen
+        .iter()
+        .zip(bias)
+        .map(|(m, &b)| {
+            let index: Vec<usize> =
+                m.inputs.iter().map(|i| space.names.iter().position(|n| n == i).expect("in the space")).collect();
+            let tree = m.tree.clone();
+            let ranges: Vec<(f64, f64)> = index.iter().map(|&i| space.ranges[i]).collect();
+            let f = move |x: &[f64]| tree.evaluate(x);
+            let influence_local = sensitivity::sobol(&f, &ranges, INFLUENCE_SAMPLES, 1).total;
+            let mut influence = vec![0.0; space.names.len()];
+            for (k, &i) in index.iter().enumerate() {
+                influence[i] = influence_local[k];
+            }
+            let tree = m.tree.clone();
+            Property {
+                name: m.target.clone(),
+                // The SR model is asked for the target less the DE model's known offset from it.
+                target: file.targets[&m.target] - b,
+                predict: Box::new(move |x: &[f64]| {
+                    let local: Vec<f64> = index.iter().map(|&i| x[i]).collect();
+                    tree.evaluate(&local)
+                }),
+                influence,
+            }
+        })
+        .collect()
+}
+
+fn named(space: &Space, x: &[f64]) -> BTreeMap<String, f64> {
+    space.names.iter().cloned().zip(x.iter().copied()).collect()
+}
+
+fn by_property(props: &[Property], values: &[f64]) -> BTreeMap<String, f64> {
+    props.iter().map(|p| p.name.clone()).zip(values.iter().copied()).collect()
+}
+
+pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
+    let file = read_targets(&args.targets)?;
+    let loaded = models::load_dir(&args.models).map_err(|e| Failure::Input(e.into()))?;
+    let mut chosen: Vec<&SavedModel> = Vec::new();
+    for target in file.targets.keys() {
+        let (_, m) = loaded.get(target).ok_or_else(|| {
+            input_error(format!(
+                "{}: no model of target `{target}` in {}; models there: {}",
+                args.targets.display(),
+                args.models.display(),
+                loaded.keys().cloned().collect::<Vec<_>>().join(", ")
+            ))
+        })?;
+        chosen.push(m);
+    }
+    let base = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let space = build_space(&file, &args.targets, &chosen, &base)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))
+        .map_err(Failure::Run)?;
+
+    let props = properties(&file, &chosen, &space, &vec![0.0; chosen.len()]);
+    let order: Vec<String> = if file.order.is_empty() {
+        let mut o: Vec<String> =
+            PAPER_ORDER.iter().map(|s| s.to_string()).filter(|p| file.targets.contains_key(p)).collect();
+        let rest: Vec<String> = file.targets.keys().filter(|k| !o.contains(k)).cloned().collect();
+        o.extend(rest);
+        o
+    } else {
+        file.order.clone()
+    };
+    let order_index: Vec<usize> = order
+        .iter()
+        .map(|p| {
+            props.iter().position(|q| &q.name == p).ok_or_else(|| {
+                input_error(format!("{}: order names `{p}`, which is not in [targets]", args.targets.display()))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+
+    // Reachability first: a target outside what its model can produce within the ranges is named, never clipped.
+    let reach: Vec<(f64, f64)> = props.iter().map(|p| calibration::reachable_range(&space, p, 3)).collect();
+    let (sequential, stages) = calibration::sequential(&space, &props, &order_index);
+    let global = calibration::global(&space, &props, Some(&sequential.parameters), 7);
+    let best = if global.objective <= sequential.objective { global.clone() } else { sequential.clone() };
+    print_solution(&sequential, &props);
+    print_solution(&global, &props);
+
+    let errors = best.relative_errors(&props);
+    let unreachable: Vec<String> = props
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| errors[*k].abs() > args.tolerance)
+        .map(|(k, p)| {
+            format!(
+                "{} = {} (its model reaches [{:.4}, {:.4}] within the ranges; nearest reachable jointly: {:.4})",
+                p.name, p.target, reach[k].0, reach[k].1, best.predicted[k]
+            )
+        })
+        .collect();
+    let mut record = json!({
+        "targets": file.targets,
+        "engine": args.engine,
+        "space": { "names": space.names, "ranges": space.ranges, "base": space.base, "free": space.free },
+        "reachable_ranges": props.iter().zip(&reach).map(|(p, r)| (p.name.clone(), json!(r))).collect::<serde_json::Map<_, _>>(),
+        "sequential": { "parameters": named(&space, &sequential.parameters), "predicted": by_property(&props, &sequential.predicted), "stages": stages, "objective": sequential.objective },
+        "global": { "parameters": named(&space, &global.parameters), "predicted": by_property(&props, &global.predicted), "objective": global.objective },
+        "method": best.method,
+        "parameters": named(&space, &best.parameters),
+        "predicted": by_property(&props, &best.predicted),
+        "reachable": unreachable.is_empty(),
+    });
+    if !unreachable.is_empty() {
+        output::write_json(&args.out.join("calibration.json"), &record).map_err(Failure::Run)?;
+        return Err(input_error(format!(
+            "{}: targets not reachable within the parameter ranges (tolerance {:.1} %):\n  {}\nnearest reachable values are in {}",
+            args.targets.display(),
+            100.0 * args.tolerance,
+            unreachable.join("\n  "),
+            args.out.join("calibration.json").display()
+        )));
+    }
+
+    let mut final_solution = best;
+    if args.verify {
+        let (best_run, iterations) = verify(&args, &file, &chosen, &space, final_solution)?;
+        let relative: BTreeMap<String, f64> = chosen
+            .iter()
+            .map(|m| {
+                let target = file.targets[&m.target];
+                (m.target.clone(), (best_run.achieved.get(&m.target).copied().unwrap_or(f64::NAN) - target) / target)
+            })
+            .collect();
+        record["parameters"] = json!(named(&space, &best_run.solution.parameters));
+        record["predicted"] = json!(by_property(&props, &best_run.solution.predicted));
+        record["achieved"] = json!(best_run.achieved);
+        record["relative_error"] = json!(relative);
+        record["worst_relative_error"] = json!(best_run.worst);
+        record["verified"] = json!(best_run.worst <= args.tolerance);
+        record["verification_runs"] = json!(iterations);
+        final_solution = best_run.solution;
+    }
+    output::write_json(&args.out.join("calibration.json"), &record).map_err(Failure::Run)?;
+    output::write_atomic(&args.out.join("params.toml"), params_toml(&space, &final_solution.parameters).as_bytes())
+        .map_err(Failure::Run)?;
+    println!("wrote {} and {}", args.out.join("calibration.json").display(), args.out.join("params.toml").display());
+    if args.verify && record["verified"] != json!(true) {
+        return Err(Failure::Run(anyhow::anyhow!(
+            "the DE model missed the targets by up to {:.1} % after {} refinements (tolerance {:.1} %); see {}",
+            100.0 * record["worst_relative_error"].as_f64().unwrap_or(f64::NAN),
+            args.max_refinements,
+            100.0 * args.tolerance,
+            args.out.join("calibration.json").display()
+        )));
+    }
+    Ok(())
+}
+
+/// One DE run at a solution: what it achieved, its worst relative miss, and
+/// the offset of each property from its SR prediction there.
+struct Verified {
+    solution: Solution,
+    achieved: BTreeMap<String, f64>,
+    worst: f64,
+    offsets: Vec<f64>,
+}
+
+/// Runs the DE model at `first`; while it misses by more than the tolerance,
+/// asks the SR models for the targets less the offsets measured at the best
+/// run so far, searching near that run's parameters (space mapping). Returns
+/// the best run and a record of every run.
+fn verify(
+    args: &CalibrateArgs,
+    file: &TargetsFile,
+    chosen: &[&SavedModel],
+    space: &Space,
+    first: Solution,
+) -> Result<(Verified, Vec<serde_json::Value>), Failure> {
+    let mut records = Vec::new();
+    let mut best: Option<Verified> = None;
+    for iteration in 0..=args.max_refinements {
+        let (solution, offsets_used) = match &best {
+            None => (first.clone(), vec![0.0; chosen.len()]),
+            Some(b) => {
+                let props = properties(file, chosen, space, &b.offsets);
+                (calibration::local(space, &props, &b.solution.parameters), b.offsets.clone())
+            }
+        };
+        let achieved = run_de(args, &file.test, space, &solution.parameters, iteration)?;
+        let mut worst: f64 = 0.0;
+        let mut offsets = Vec::new();
+        let mut line = Vec::new();
+        for (k, m) in chosen.iter().enumerate() {
+            let target = file.targets[&m.target];
+            let got = achieved.get(&m.target).copied().flatten().unwrap_or(f64::NAN);
+            let rel = (got - target) / target;
+            worst = if rel.is_finite() { worst.max(rel.abs()) } else { f64::INFINITY };
+            offsets.push(got - solution.predicted[k]);
+            line.push(format!("{} {got:.4} ({:+.2} %)", m.target, 100.0 * rel));
+        }
+        println!("verify {iteration}: {}", line.join(", "));
+        let achieved: BTreeMap<String, f64> = achieved.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))).collect();
+        records.push(json!({
+            "iteration": iteration,
+            "parameters": named(space, &solution.parameters),
+            "sr_offsets": chosen.iter().map(|m| m.target.clone()).zip(offsets_used).collect::<BTreeMap<_, _>>(),
+            "predicted": chosen.iter().map(|m| m.target.clone()).zip(solution.predicted.iter().copied()).collect::<BTreeMap<_, _>>(),
+            "achieved": achieved,
+            "worst_relative_error": worst,
+        }));
+        let run = Verified { solution, achieved, worst, offsets };
+        if best.as_ref().is_none_or(|b| run.worst < b.worst) {
+            best = Some(run);
+        }
+        if best.as_ref().is_some_and(|b| b.worst <= args.tolerance) {
+            break;
+        }
+    }
+    Ok((best.expect("at least one verification run"), records))
+}
+
+fn print_solution(s: &Solution, props: &[Property]) {
+    let parts: Vec<String> =
+        props.iter().zip(&s.predicted).map(|(p, v)| format!("{} {v:.4} (target {:.4})", p.name, p.target)).collect();
+    println!("{:10} SR prediction: {}", s.method, parts.join(", "));
+}
+
+/// One DE run at the parameters; its curve and properties go to OUT/verify/run_N/.
+fn run_de(
+    args: &CalibrateArgs,
+    test: &str,
+    space: &Space,
+    x: &[f64],
+    iteration: usize,
+) -> Result<BTreeMap<String, Option<f64>>, Failure> {
+    let mut overrides = args.set.clone();
+    overrides.extend(space.names.iter().zip(x).map(|(n, v)| format!("{n}={v}")));
+    let parameters = config::load(args.params.as_deref(), &overrides).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let dir = args.out.join("verify").join(format!("run_{iteration}"));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display())).map_err(Failure::Run)?;
+    let options = EngineOptions { threads: None, workdir: Some(dir.join("engine")), mpi_ranks: None };
+    let outcome = virtual_tests::run_quietly(test, &args.engine, &options, &parameters, args.seed)
+        .map_err(|e| Failure::Run(e.context(format!("verification run {iteration} on {}", args.engine))))?;
+    output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes()).map_err(Failure::Run)?;
+    output::write_json(
+        &dir.join("properties.json"),
+        &json!({ "parameters": named(space, x), "properties": outcome.properties }),
+    )
+    .map_err(Failure::Run)?;
+    Ok(outcome.properties.into_iter().collect())
+}
+
+/// A parameter file with the calibrated values, for `gepdem simulate --params`.
+fn params_toml(space: &Space, x: &[f64]) -> String {
+    let mut sections: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for (n, v) in space.names.iter().zip(x) {
+        sections
+            .entry(config::section_of_key(n).unwrap_or_else(|| "material".into()))
+            .or_default()
+            .push(format!("{n} = {v}"));
+    }
+    let mut s = String::from("# Calibrated by gepdem calibrate; overlays the built-in defaults.\n");
+    for (section, lines) in sections {
+        s.push_str(&format!("\n[{section}]\n{}\n", lines.join("\n")));
+    }
+    s
+}
