@@ -22,6 +22,7 @@ pub struct Parameters {
     pub solver: SolverConfig,
     pub packing: PackingConfig,
     pub ut: UtConfig,
+    pub joint: JointConfig,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -119,6 +120,28 @@ pub struct UtConfig {
     pub stop_fraction_of_peak: f64,
     pub max_strain: f64,
     pub sample_strain: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct JointConfig {
+    pub adherend: String,
+    pub adherend_top: String,
+    pub adhesive_thickness_mm: f64,
+    pub bond_length_mm: f64,
+    pub load_speed_m_s: f64,
+    pub min_layers: u32,
+    pub fracture_threshold: f64,
+    pub max_separation_mm: f64,
+    pub sample_separation_mm: f64,
+}
+
+impl JointConfig {
+    /// The adherend materials (bottom, top).
+    pub fn adherend_names(&self) -> (&str, &str) {
+        let top = if self.adherend_top.is_empty() { &self.adherend } else { &self.adherend_top };
+        (&self.adherend, top)
+    }
 }
 
 /// Where a key's value came from, for error messages.
@@ -387,6 +410,31 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.within("ut.stop_fraction_of_peak", u.stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
     c.positive("ut.max_strain", u.max_strain)?;
     c.positive("ut.sample_strain", u.sample_strain)?;
+    let j = &loaded.parameters.joint;
+    for (key, name) in [("joint.adherend", &j.adherend), ("joint.adherend_top", &j.adherend_top)] {
+        if !(name.is_empty() && key == "joint.adherend_top") {
+            if let Err(e) = crate::adherend::material(name) {
+                return Err(ConfigError::OutOfRange {
+                    key: key.into(),
+                    value: format!("\"{name}\""),
+                    origin: loaded.origin(key),
+                    rule: e.to_string(),
+                });
+            }
+        }
+    }
+    c.positive("joint.adhesive_thickness_mm", j.adhesive_thickness_mm)?;
+    c.positive("joint.bond_length_mm", j.bond_length_mm)?;
+    c.positive("joint.load_speed_m_s", j.load_speed_m_s)?;
+    c.rule("joint.min_layers", j.min_layers as f64, j.min_layers >= 1, "must be ≥ 1")?;
+    c.rule(
+        "joint.fracture_threshold",
+        j.fracture_threshold,
+        j.fracture_threshold > 0.0 && j.fracture_threshold < 1.0,
+        "must be in (0, 1)",
+    )?;
+    c.positive("joint.max_separation_mm", j.max_separation_mm)?;
+    c.positive("joint.sample_separation_mm", j.sample_separation_mm)?;
     let rmax = m.rmin_mm * m.alpha_a;
     c.rule(
         "material.rmin_mm",

@@ -8,6 +8,7 @@
 //! * [`config`]: the parameter file and its checks;
 //! * [`output`]: JSON, CSV, SVG and VTK writers (the only module that does I/O besides the CLI).
 
+pub mod adherend;
 pub mod calibration;
 pub mod campaign;
 pub mod config;

@@ -47,3 +47,5 @@ pub fn bond_packing(packing: &Packing, material: &Material, gap_m: f64) -> Scene
 pub fn select(scene: &Scene, keep: impl Fn(&SceneParticle) -> bool) -> Vec<u32> {
     scene.particles.iter().enumerate().filter(|(_, p)| keep(p)).map(|(i, _)| i as u32).collect()
 }
+
+pub mod joint;

@@ -1,0 +1,228 @@
+//! The interlaminar models of the paper's Fig. 10: the adhesive layer of a
+//! joint between two rigid adherend rows, opened (normal, mode I) or slid
+//! (shear, mode II) at the joint loading speed. The traction–separation curve
+//! gives the fracture energy as the area under it until the traction falls to
+//! `joint.fracture_threshold` of the peak (§4.2). `normal.rs` and `shear.rs`
+//! register the two directions.
+
+use std::collections::BTreeMap;
+
+use native_dem::dim;
+
+use super::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome};
+use crate::config::Parameters;
+use crate::engine::{Control, Engine, Frame, GroupMotion, InitialStretch, Observer, Protocol, Sample};
+use crate::properties::{self, TractionSeparation};
+use crate::scene::Scene;
+use crate::specimen::joint::{self, ADHEREND_BOTTOM, ADHEREND_TOP};
+use crate::timestep;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// Opening across the layer (y): mode I.
+    Normal,
+    /// Sliding along the layer (x): mode II.
+    Shear,
+}
+
+impl Direction {
+    fn axis(self) -> usize {
+        match self {
+            Direction::Normal => 1,
+            Direction::Shear => 0,
+        }
+    }
+
+    pub fn test_name(self) -> &'static str {
+        match self {
+            Direction::Normal => "normal",
+            Direction::Shear => "shear",
+        }
+    }
+}
+
+pub const PROPERTY_NAMES: [&str; 5] = [
+    "fracture_energy_n_per_mm",
+    "peak_traction_mpa",
+    "separation_at_peak_mm",
+    "separation_at_failure_mm",
+    "plateau_fraction",
+];
+
+pub const CURVE_HEADERS: [&str; 8] = [
+    "time_s",
+    "separation_mm",
+    "traction_mpa",
+    "cross_traction_mpa",
+    "kinetic_energy_j",
+    "strain_energy_j",
+    "bonds_softening",
+    "bonds_broken",
+];
+
+pub fn build_scene(parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
+    joint::layer_between_rigid_adherends(parameters, seed).map_err(|e| TestError::Setup(e.to_string()))
+}
+
+fn protocol(
+    parameters: &Parameters,
+    scene: &Scene,
+    stepping: &timestep::Stepping,
+    direction: Direction,
+    frames: Option<u32>,
+) -> Protocol {
+    let j = &parameters.joint;
+    let speed = j.load_speed_m_s;
+    let steps_per_mm = 1e-3 / (speed * stepping.timestep_s);
+    let mut velocity = [0.0, 0.0];
+    velocity[direction.axis()] = speed;
+    let thickness = j.adhesive_thickness_mm * 1e-3;
+    Protocol {
+        test: direction.test_name().into(),
+        timestep_s: stepping.timestep_s,
+        mass_scale: stepping.mass_scale,
+        inertia_scale: stepping.inertia_scale.clone(),
+        local_damping: parameters.solver.local_damping,
+        bond_damping_ratio: parameters.solver.bond_damping_ratio,
+        skin_m: parameters.solver.skin_fraction * scene.min_radius_m(),
+        motions: vec![
+            GroupMotion { group: ADHEREND_BOTTOM.into(), velocity_m_s: [0.0, 0.0] },
+            GroupMotion { group: ADHEREND_TOP.into(), velocity_m_s: velocity },
+        ],
+        // Opening starts on the uniform stretching field; sliding has no diagonal field to start on.
+        initial_stretch: (direction == Direction::Normal)
+            .then(|| InitialStretch { origin_m: [0.0, 0.0], rate_1_s: [0.0, speed / thickness] }),
+        probes: vec![ADHEREND_BOTTOM.into(), ADHEREND_TOP.into()],
+        sample_every_steps: ((j.sample_separation_mm * steps_per_mm).round() as u64).max(1),
+        frame_every_steps: frames
+            .map(|n| ((j.max_separation_mm * steps_per_mm / n.max(1) as f64).round() as u64).max(1)),
+        max_steps: (j.max_separation_mm * steps_per_mm).ceil() as u64,
+    }
+}
+
+/// Turns samples into traction and separation, and stops once the traction
+/// has fallen below the threshold after its peak.
+struct Gauge<'a, 'b> {
+    axis: usize,
+    area_m2: f64,
+    start: Option<([f64; 2], [f64; 2])>,
+    threshold: f64,
+    max_separation_mm: f64,
+    peak: f64,
+    rows: Vec<Vec<f64>>,
+    ctx: &'a mut TestContext<'b>,
+}
+
+impl Observer for Gauge<'_, '_> {
+    fn sample(&mut self, s: &Sample) -> Control {
+        let (bottom, top) = (s.probe_position_m[0], s.probe_position_m[1]);
+        let (b0, t0) = *self.start.get_or_insert((bottom, top));
+        let separation_mm = ((top[self.axis] - t0[self.axis]) - (bottom[self.axis] - b0[self.axis])) * 1e3;
+        // The interactions hold the top adherend back: traction is minus their force on it.
+        let force = s.probe_force_n[1];
+        let traction = -force[self.axis] / self.area_m2 * 1e-6;
+        let cross = -force[1 - self.axis] / self.area_m2 * 1e-6;
+        self.peak = self.peak.max(traction);
+        self.rows.push(vec![
+            s.time_s,
+            separation_mm,
+            traction,
+            cross,
+            s.kinetic_energy_j,
+            s.strain_energy_j,
+            s.bonds.softening as f64,
+            (s.bonds.broken_tension + s.bonds.broken_shear) as f64,
+        ]);
+        (self.ctx.on_progress)(Progress {
+            fraction: (separation_mm / self.max_separation_mm).clamp(0.0, 1.0),
+            message: format!("separation {separation_mm:.3} mm, traction {traction:.3} MPa, peak {:.3} MPa", self.peak),
+        });
+        let failed = self.peak > 0.0 && traction < self.threshold * self.peak;
+        if failed || separation_mm >= self.max_separation_mm {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+
+    fn frame(&mut self, frame: &Frame) -> anyhow::Result<()> {
+        (self.ctx.on_frame)(frame)
+    }
+}
+
+/// Runs one direction and returns the outcome with the traction–separation reading.
+pub fn run(
+    direction: Direction,
+    engine: &mut dyn Engine,
+    ctx: &mut TestContext,
+) -> Result<(TestOutcome, Option<TractionSeparation>), TestError> {
+    let parameters = ctx.parameters.clone();
+    let scene = build_scene(&parameters, ctx.seed)?;
+    let j = &parameters.joint;
+    let stepping = timestep::choose(&scene, &parameters.solver, j.load_speed_m_s);
+    let protocol = protocol(&parameters, &scene, &stepping, direction, ctx.frames);
+    let mut gauge = Gauge {
+        axis: direction.axis(),
+        area_m2: j.bond_length_mm * 1e-3 * dim::THICKNESS_M,
+        start: None,
+        threshold: j.fracture_threshold,
+        max_separation_mm: j.max_separation_mm,
+        peak: 0.0,
+        rows: Vec::new(),
+        ctx,
+    };
+    let run = engine.run(&scene, &protocol, &mut gauge)?;
+    let curve = Curve { headers: CURVE_HEADERS.map(String::from).to_vec(), rows: gauge.rows };
+    let separation = curve.column("separation_mm").unwrap_or_default();
+    let traction = curve.column("traction_mpa").unwrap_or_default();
+    let reading = properties::traction_separation(&separation, &traction, j.fracture_threshold);
+    let mut props = BTreeMap::new();
+    let values = reading.map(|r| {
+        [
+            r.fracture_energy_n_per_mm,
+            r.peak_traction_mpa,
+            r.separation_at_peak_mm,
+            r.separation_at_failure_mm,
+            r.plateau_fraction,
+        ]
+    });
+    for (k, name) in PROPERTY_NAMES.iter().enumerate() {
+        props.insert(name.to_string(), values.map(|v| v[k]));
+    }
+    let kinetic = curve.column("kinetic_energy_j").unwrap_or_default();
+    let stored = curve.column("strain_energy_j").unwrap_or_default();
+    let peak_row = traction.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(k, _)| k);
+    // The first tenth of the way to the peak is start-up; from there on the ratio means something.
+    let ratios: Vec<f64> = (0..=peak_row.min(kinetic.len().saturating_sub(1)))
+        .filter(|&k| k * 10 >= peak_row && stored.get(k).is_some_and(|&e| e > 0.0))
+        .map(|k| kinetic[k] / stored[k])
+        .collect();
+    let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
+    let (title, x_label) = match direction {
+        Direction::Normal => ("Normal (mode I) interlaminar model", "opening (mm)"),
+        Direction::Shear => ("Shear (mode II) interlaminar model", "slip (mm)"),
+    };
+    let outcome = TestOutcome {
+        test: direction.test_name(),
+        properties: props,
+        curve,
+        quasi_static: QuasiStatic {
+            max_kinetic_to_strain_energy_pre_peak: ratios.iter().cloned().fold(0.0, f64::max),
+            mean_kinetic_to_strain_energy: ratios.iter().sum::<f64>() / ratios.len().max(1) as f64,
+            mass_scale: stepping.mass_scale,
+            loading_mach: j.load_speed_m_s / wave,
+        },
+        stepping,
+        particles: scene.particles.len(),
+        bonds: scene.bonds.len(),
+        run,
+        plot: PlotSpec {
+            title: format!("{title}, {} mm adhesive, {} particles", j.adhesive_thickness_mm, scene.particles.len()),
+            file: "traction_separation.svg".into(),
+            x_label: x_label.into(),
+            y_label: "traction (MPa)".into(),
+            series: vec![PlotSeries { label: String::new(), x: "separation_mm".into(), y: "traction_mpa".into() }],
+        },
+    };
+    Ok((outcome, reading))
+}
