@@ -2,6 +2,7 @@
 //! A test builds its scene, chooses the protocol, watches the engine's
 //! samples and turns them into a curve and properties. It never does I/O.
 
+pub mod interlaminar;
 pub mod normal;
 pub mod shear;
 pub mod traction_separation;
@@ -104,7 +105,8 @@ pub trait VirtualTest {
 type Factory = fn() -> Box<dyn VirtualTest>;
 
 /// Tests by name. A new test is one file plus one line here.
-const REGISTRY: &[(&str, Factory)] = &[("ut", ut::create), ("normal", normal::create), ("shear", shear::create)];
+const REGISTRY: &[(&str, Factory)] =
+    &[("ut", ut::create), ("normal", normal::create), ("shear", shear::create), ("interlaminar", interlaminar::create)];
 
 pub fn names() -> Vec<&'static str> {
     REGISTRY.iter().map(|(n, _)| *n).collect()
