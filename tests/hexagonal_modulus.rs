@@ -52,3 +52,22 @@ fn hexagonal_packing_modulus_matches_the_lattice_formula_within_3_percent() {
         assert!((poisson - nu).abs() < 0.03, "ν {poisson} vs lattice {nu}");
     }
 }
+
+/// The adherend lattices (issue: within 3 %): bond parameters inverted from
+/// each material's E and ν give those back in a virtual tensile test.
+#[test]
+fn adherend_lattices_reproduce_their_materials_youngs_modulus_and_poisson_ratio() {
+    for (name, material) in gepdem::adherend::materials() {
+        let bond = material.lattice_bond().unwrap();
+        let (e, nu) = measured(bond.emod_pa * 1e-6, bond.rmul, bond.kratio);
+        let want = material.youngs_modulus_gpa * 1e9;
+        println!(
+            "{name}: E {e:.4e} Pa against {want:.4e} ({:+.2} %), ν {nu:.4} against {}",
+            100.0 * (e - want) / want,
+            material.poisson_ratio
+        );
+        assert!((e - want).abs() / want < 0.03, "{name}: E {e:e} vs {want:e}");
+        assert!((nu - material.poisson_ratio).abs() < 0.03, "{name}: ν {nu} vs {}", material.poisson_ratio);
+    }
+    assert!(gepdem::adherend::lattice_bond(70e9, 0.34).is_err(), "ν ≥ 1/3 is out of a disc lattice's reach");
+}

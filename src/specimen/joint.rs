@@ -20,6 +20,9 @@ pub const INTERFACE_TOP_BOND: u16 = 2;
 
 /// Below this the layer would take millions of particles: the geometry is wrong, not the resolution.
 const MIN_RMIN_MM: f64 = 0.002;
+/// The packing's radii come out a little above the nominal uniform mean
+/// (rmin(1+α)/2) once it is compacted to its porosity: leave room for that.
+const LAYER_MARGIN: f64 = 1.05;
 /// Adhesive particles within this fraction of r_min of an adherend particle's surface bond to it.
 const INTERFACE_GAP_FRACTION: f64 = 0.5;
 
@@ -42,7 +45,7 @@ pub enum JointError {
 pub fn layer_rmin_mm(parameters: &Parameters) -> Result<f64, JointError> {
     let j = &parameters.joint;
     let m = &parameters.material;
-    let mean_diameter_per_rmin = 1.0 + m.alpha_a;
+    let mean_diameter_per_rmin = (1.0 + m.alpha_a) * LAYER_MARGIN;
     let fit = j.adhesive_thickness_mm / (j.min_layers as f64 * mean_diameter_per_rmin);
     let rmin = m.rmin_mm.min(fit);
     if rmin < MIN_RMIN_MM {
