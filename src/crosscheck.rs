@@ -7,14 +7,32 @@ use serde::Serialize;
 
 use crate::virtual_tests::TestOutcome;
 
-/// Default relative tolerances (issue 3); energy to failure is not specified there.
-pub const DEFAULT_TOLERANCES: [(&str, f64); 5] = [
+/// Default relative tolerances: the UT ones of issue 3, peak tractions like
+/// strengths, fracture energies at the joints issue's 5 %.
+pub const DEFAULT_TOLERANCES: [(&str, f64); 6] = [
     ("initial_modulus_mpa", 0.01),
     ("secant_modulus_mpa", 0.01),
     ("tensile_strength_mpa", 0.03),
     ("peak_strain", 0.05),
     ("energy_to_failure_mj_m3", 0.05),
+    ("peak_traction_mpa", 0.03),
 ];
+/// Tolerance of every other property a test reports.
+pub const OTHER_TOLERANCE: f64 = 0.05;
+/// Properties that only say where the run ended or how a curve looks, not compared.
+const NOT_COMPARED: [&str; 4] = ["grip_strain_at_failure", "failure_in_gauge", "poisson_ratio", "plateau_fraction"];
+
+/// The tolerance of each property of a test with `property_names`.
+pub fn tolerances_for(property_names: &[&str]) -> BTreeMap<String, f64> {
+    property_names
+        .iter()
+        .filter(|p| !NOT_COMPARED.contains(p))
+        .map(|p| {
+            let t = DEFAULT_TOLERANCES.iter().find(|(k, _)| k == p).map_or(OTHER_TOLERANCE, |(_, t)| *t);
+            (p.to_string(), t)
+        })
+        .collect()
+}
 
 #[derive(Clone, Debug, Serialize)]
 pub struct Difference {

@@ -343,8 +343,8 @@ fn print_summary(out: &Path, o: &TestOutcome, wall: f64) {
 
 fn crosscheck(args: CrosscheckArgs) -> Result<(), Failure> {
     let loaded = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
-    let mut tolerances: std::collections::BTreeMap<String, f64> =
-        gepdem::crosscheck::DEFAULT_TOLERANCES.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
+    let mut tolerances = gepdem::crosscheck::tolerances_for(test.property_names());
     for t in &args.tolerance {
         let parsed =
             t.split_once('=').and_then(|(k, v)| v.trim().parse::<f64>().ok().map(|v| (k.trim().to_string(), v)));

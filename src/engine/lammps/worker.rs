@@ -28,7 +28,9 @@ unsafe extern "C" {
 
 /// Columns per bond slot in d2_gepdem_bond_history (as in gepdem_styles.cpp).
 const HISTORY_COLUMNS: usize = 5;
-const TEMPLATES: &[(&str, &str)] = &[("ut", include_str!("../../../lammps_inputs/ut.in"))];
+/// Every test that loads its specimen by prescribed group motions runs on the same template.
+const BONDED_SPECIMEN: &str = include_str!("../../../lammps_inputs/bonded_specimen.in");
+const TEMPLATES: &[(&str, &str)] = &[("ut", BONDED_SPECIMEN), ("normal", BONDED_SPECIMEN), ("shear", BONDED_SPECIMEN)];
 
 /// An open LAMMPS instance with gepdem's styles registered. LAMMPS errors exit the process.
 pub struct Lammps {

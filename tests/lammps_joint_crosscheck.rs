@@ -1,0 +1,32 @@
+//! The interlaminar models (normal and shear) on native and LAMMPS from the
+//! identical scene: fracture energies within 5 % (the joints issue), peak
+//! tractions within 3 %, for cohesive (aluminium) and adhesive (PPA) interfaces.
+#![cfg(feature = "lammps")]
+
+use gepdem::config;
+use gepdem::engine::EngineOptions;
+use gepdem::virtual_tests::{self, TestOutcome};
+
+fn run(test: &str, engine_name: &str, set: &[&str]) -> TestOutcome {
+    std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
+    let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+    let parameters = config::load(None, &set).unwrap().parameters;
+    let dir = tempfile::tempdir().unwrap();
+    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks: None };
+    virtual_tests::run_quietly(test, engine_name, &options, &parameters, 1)
+        .unwrap_or_else(|err| panic!("{test} on {engine_name}: {err:#}"))
+}
+
+#[test]
+fn interlaminar_fracture_energies_agree_between_native_and_lammps() {
+    for (test, set) in [("normal", vec![]), ("shear", vec![]), ("normal", vec!["adherend=ppa"])] {
+        let (native, lammps) = (run(test, "native", &set), run(test, "lammps", &set));
+        assert_eq!(native.particles, lammps.particles);
+        for (key, tolerance) in [("fracture_energy_n_per_mm", 0.05), ("peak_traction_mpa", 0.03)] {
+            let (a, b) = (native.properties[key].unwrap(), lammps.properties[key].unwrap());
+            let diff = (b - a) / a;
+            println!("{test} {set:?}: {key} native {a:.5} lammps {b:.5} ({:+.3} %)", 100.0 * diff);
+            assert!(diff.abs() <= tolerance, "{test} {set:?}: {key} differs by {:.3} %", 100.0 * diff);
+        }
+    }
+}
