@@ -23,5 +23,6 @@ pub mod sampling;
 pub mod scene;
 pub mod sensitivity;
 pub mod specimen;
+pub mod study;
 pub mod timestep;
 pub mod virtual_tests;

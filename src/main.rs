@@ -39,6 +39,9 @@ enum Command {
     Sensitivity(commands::sensitivity::SensitivityArgs),
     /// Find parameters whose SR predictions hit target properties; --verify runs the DE model on them.
     Calibrate(commands::calibrate::CalibrateArgs),
+    /// Parameter studies of the paper's §4.4 (`study thickness`).
+    #[command(subcommand)]
+    Study(commands::study::Study),
     /// Run one virtual experiment on several engines and compare their properties.
     Crosscheck(CrosscheckArgs),
     /// Print the parameters that a file and overrides resolve to, as TOML.
@@ -179,6 +182,7 @@ fn main() -> ExitCode {
         Command::Regress(args) => commands::regress::run(args),
         Command::Sensitivity(args) => commands::sensitivity::run(args),
         Command::Calibrate(args) => commands::calibrate::run(args),
+        Command::Study(s) => commands::study::run(s),
         #[cfg(feature = "lammps")]
         Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
         #[cfg(feature = "lammps")]

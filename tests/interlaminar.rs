@@ -106,3 +106,34 @@ fn bad_joint_input_names_what_is_wrong() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// Fig. 18: G_IC rises with the adhesive thickness, from about 0.58 N/mm at
+/// 0.1 mm to 3.32 N/mm at 0.9 mm in the paper (a ratio of 5.7), with the
+/// interlaminar calibration (f_r 1.57 MPa, β 0.39; docs/interlaminar.md).
+#[test]
+fn thickness_study_shows_fracture_energy_rising_with_thickness() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = std::process::Command::new(common::gepdem_bin())
+        .args(["study", "thickness", "--set", "sb_ref_str_mpa=1.5688", "--set", "beta=0.3888", "--out"])
+        .arg(tmp.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("thickness.json")).unwrap()).unwrap();
+    assert_eq!(t["mode_i_rises_with_thickness"], serde_json::json!(true));
+    assert_eq!(t["mode_ii_rises_with_thickness"], serde_json::json!(true));
+    let g = |k: usize| t["points"][k]["mode_i_fracture_energy_n_per_mm"].as_f64().unwrap();
+    let (thin, thick) = (g(0), g(8));
+    assert!(thick / thin > 4.0, "G_IC 0.1 mm {thin}, 0.9 mm {thick}");
+    assert!((thick - 3.32).abs() / 3.32 < 0.25, "G_IC at 0.9 mm {thick} against the paper's 3.32 N/mm");
+    assert!(tmp.path().join("fracture_energy_vs_thickness.svg").is_file());
+    // A second run resumes from the kept points instead of recomputing them.
+    let again = std::process::Command::new(common::gepdem_bin())
+        .args(["study", "thickness", "--set", "sb_ref_str_mpa=1.5688", "--set", "beta=0.3888", "--out"])
+        .arg(tmp.path())
+        .output()
+        .unwrap();
+    assert!(again.status.success());
+    let t2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("thickness.json")).unwrap()).unwrap();
+    assert_eq!(t["points"], t2["points"]);
+}

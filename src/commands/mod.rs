@@ -5,3 +5,4 @@
 pub mod calibrate;
 pub mod regress;
 pub mod sensitivity;
+pub mod study;
