@@ -265,6 +265,105 @@ fn minimum_norm_step(
     }
 }
 
+/// Largest move of one refinement, in units of each parameter's range: the
+/// linear model is trusted only this far.
+const MAX_REFINEMENT_STEP: f64 = 0.35;
+
+/// DE-in-the-loop refinement by Broyden's method. The Jacobian of the DE
+/// model's relative misses starts as the SR models' and is corrected by every
+/// DE run, so the refinement learns where the DE model departs from its
+/// surrogate. Packing parameters and parameters without influence stay put
+/// (see [`Space::refinable`]).
+pub struct Refiner {
+    varied: Vec<usize>,
+    /// d(relative miss)/d(unit parameter), properties × varied.
+    jacobian: DMatrix<f64>,
+    last: Option<(DVector<f64>, DVector<f64>)>,
+}
+
+impl Refiner {
+    pub fn new(space: &Space, properties: &[Property], at: &[f64]) -> Refiner {
+        let varied: Vec<usize> = (0..space.names.len())
+            .filter(|&i| {
+                space.free[i] && space.refinable[i] && properties.iter().any(|p| p.influence[i] >= INFLUENTIAL)
+            })
+            .collect();
+        let relative = |x: &[f64]| {
+            DVector::from_iterator(properties.len(), properties.iter().map(|p| ((p.predict)(x) - p.target) / p.target))
+        };
+        let r = relative(at);
+        let mut jacobian = DMatrix::zeros(properties.len(), varied.len());
+        for (j, &i) in varied.iter().enumerate() {
+            let (lo, hi) = space.ranges[i];
+            let mut probe = at.to_vec();
+            probe[i] += 1e-6 * (hi - lo);
+            jacobian.set_column(j, &((relative(&probe) - &r) / 1e-6));
+        }
+        Refiner { varied, jacobian, last: None }
+    }
+
+    fn unit(&self, space: &Space, x: &[f64]) -> DVector<f64> {
+        DVector::from_iterator(self.varied.len(), self.varied.iter().map(|&i| unit_of(space, i, x[i])))
+    }
+
+    /// Records a DE run at `x` with relative misses `misses` ((achieved − target)/target).
+    pub fn observe(&mut self, space: &Space, x: &[f64], misses: &[f64]) {
+        let (u, r) = (self.unit(space, x), DVector::from_column_slice(misses));
+        if let Some((u0, r0)) = &self.last {
+            let du = &u - u0;
+            let norm = du.norm_squared();
+            if norm > 1e-14 && r.iter().chain(r0.iter()).all(|v| v.is_finite()) {
+                let correction = (&r - r0 - &self.jacobian * &du) * du.transpose() / norm;
+                self.jacobian += correction;
+            }
+        }
+        self.last = Some((u, r));
+    }
+
+    /// The next parameters to run: the minimum-norm step that the current
+    /// Jacobian says removes the misses `misses` at `from`, within the ranges
+    /// and at most [`MAX_REFINEMENT_STEP`] long.
+    pub fn propose(&self, space: &Space, from: &[f64], misses: &[f64]) -> Vec<f64> {
+        let r = DVector::from_column_slice(misses);
+        let u = self.unit(space, from);
+        let mut active: Vec<usize> = (0..self.varied.len()).collect();
+        let mut step = DVector::zeros(self.varied.len());
+        for _ in 0..self.varied.len() {
+            let columns: Vec<DVector<f64>> = active.iter().map(|&j| self.jacobian.column(j).into_owned()).collect();
+            if columns.is_empty() {
+                break;
+            }
+            let j = DMatrix::from_columns(&columns);
+            let gram = &j * j.transpose() + DMatrix::identity(r.len(), r.len()) * LOCAL_DAMPING;
+            let Some(solved) = gram.lu().solve(&r) else { break };
+            let partial = -(j.transpose() * solved);
+            step.fill(0.0);
+            for (k, &a) in active.iter().enumerate() {
+                step[a] = partial[k];
+            }
+            let pinned: Vec<usize> = active
+                .iter()
+                .copied()
+                .filter(|&a| (u[a] <= 0.0 && step[a] < 0.0) || (u[a] >= 1.0 && step[a] > 0.0))
+                .collect();
+            if pinned.is_empty() {
+                break;
+            }
+            active.retain(|a| !pinned.contains(a));
+        }
+        let length = step.amax();
+        if length > MAX_REFINEMENT_STEP {
+            step *= MAX_REFINEMENT_STEP / length;
+        }
+        let mut x = from.to_vec();
+        for (k, &i) in self.varied.iter().enumerate() {
+            let (lo, hi) = space.ranges[i];
+            x[i] = lo + (hi - lo) * (u[k] + step[k]).clamp(0.0, 1.0);
+        }
+        x
+    }
+}
+
 /// The paper's sequential method: properties in `order`, each stage varying
 /// its [`PARAMETERS_PER_STAGE`] most influential free parameters that no
 /// earlier stage has fixed.

@@ -119,7 +119,8 @@ fn thickness_study_shows_fracture_energy_rising_with_thickness() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("thickness.json")).unwrap()).unwrap();
+    let t: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("thickness.json")).unwrap()).unwrap();
     assert_eq!(t["mode_i_rises_with_thickness"], serde_json::json!(true));
     assert_eq!(t["mode_ii_rises_with_thickness"], serde_json::json!(true));
     let g = |k: usize| t["points"][k]["mode_i_fracture_energy_n_per_mm"].as_f64().unwrap();
@@ -134,6 +135,7 @@ fn thickness_study_shows_fracture_energy_rising_with_thickness() {
         .output()
         .unwrap();
     assert!(again.status.success());
-    let t2: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tmp.path().join("thickness.json")).unwrap()).unwrap();
+    let t2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("thickness.json")).unwrap()).unwrap();
     assert_eq!(t["points"], t2["points"]);
 }

@@ -66,7 +66,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value_t = 0.03)]
     pub tolerance: f64,
     /// DE-in-the-loop refinements after the first verification run.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 6)]
     pub max_refinements: usize,
     /// Packing seed of the verification runs.
     #[arg(long, default_value_t = 1)]
@@ -313,19 +313,18 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// One DE run at a solution: what it achieved, its worst relative miss, and
-/// the offset of each property from its SR prediction there.
+/// One DE run: where, what it achieved, and its relative misses.
 struct Verified {
     solution: Solution,
     achieved: BTreeMap<String, f64>,
+    misses: Vec<f64>,
     worst: f64,
-    offsets: Vec<f64>,
 }
 
 /// Runs the DE model at `first`; while it misses by more than the tolerance,
-/// asks the SR models for the targets less the offsets measured at the best
-/// run so far, searching near that run's parameters (space mapping). Returns
-/// the best run and a record of every run.
+/// refines by Broyden's method from the best run so far, with the SR models'
+/// Jacobian as the start (see `calibration::Refiner`). Returns the best run
+/// and a record of every run.
 fn verify(
     args: &CalibrateArgs,
     file: &TargetsFile,
@@ -333,39 +332,38 @@ fn verify(
     space: &Space,
     first: Solution,
 ) -> Result<(Verified, Vec<serde_json::Value>), Failure> {
+    let props = properties(file, chosen, space, &vec![0.0; chosen.len()]);
+    let mut refiner = calibration::Refiner::new(space, &props, &first.parameters);
     let mut records = Vec::new();
     let mut best: Option<Verified> = None;
     for iteration in 0..=args.max_refinements {
-        let (solution, offsets_used) = match &best {
-            None => (first.clone(), vec![0.0; chosen.len()]),
-            Some(b) => {
-                let props = properties(file, chosen, space, &b.offsets);
-                (calibration::local(space, &props, &b.solution.parameters), b.offsets.clone())
-            }
+        let parameters = match &best {
+            None => first.parameters.clone(),
+            Some(b) => refiner.propose(space, &b.solution.parameters, &b.misses),
         };
+        let predicted: Vec<f64> = props.iter().map(|p| (p.predict)(&parameters)).collect();
+        let solution = Solution { method: format!("verify {iteration}"), objective: f64::NAN, parameters, predicted };
         let achieved = run_de(args, &file.test, space, &solution.parameters, iteration)?;
-        let mut worst: f64 = 0.0;
-        let mut offsets = Vec::new();
+        let mut misses = Vec::new();
         let mut line = Vec::new();
-        for (k, m) in chosen.iter().enumerate() {
+        for m in chosen {
             let target = file.targets[&m.target];
             let got = achieved.get(&m.target).copied().flatten().unwrap_or(f64::NAN);
-            let rel = (got - target) / target;
-            worst = if rel.is_finite() { worst.max(rel.abs()) } else { f64::INFINITY };
-            offsets.push(got - solution.predicted[k]);
-            line.push(format!("{} {got:.4} ({:+.2} %)", m.target, 100.0 * rel));
+            misses.push((got - target) / target);
+            line.push(format!("{} {got:.4} ({:+.2} %)", m.target, 100.0 * (got - target) / target));
         }
+        let worst = misses.iter().fold(0.0f64, |w, &r| if r.is_finite() { w.max(r.abs()) } else { f64::INFINITY });
         println!("verify {iteration}: {}", line.join(", "));
+        refiner.observe(space, &solution.parameters, &misses);
         let achieved: BTreeMap<String, f64> = achieved.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))).collect();
         records.push(json!({
             "iteration": iteration,
             "parameters": named(space, &solution.parameters),
-            "sr_offsets": chosen.iter().map(|m| m.target.clone()).zip(offsets_used).collect::<BTreeMap<_, _>>(),
             "predicted": chosen.iter().map(|m| m.target.clone()).zip(solution.predicted.iter().copied()).collect::<BTreeMap<_, _>>(),
             "achieved": achieved,
             "worst_relative_error": worst,
         }));
-        let run = Verified { solution, achieved, worst, offsets };
+        let run = Verified { solution, achieved, misses, worst };
         if best.as_ref().is_none_or(|b| run.worst < b.worst) {
             best = Some(run);
         }
