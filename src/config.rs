@@ -23,6 +23,7 @@ pub struct Parameters {
     pub packing: PackingConfig,
     pub ut: UtConfig,
     pub joint: JointConfig,
+    pub dcb: DcbConfig,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -142,6 +143,19 @@ impl JointConfig {
         let top = if self.adherend_top.is_empty() { &self.adherend } else { &self.adherend_top };
         (&self.adherend, top)
     }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DcbConfig {
+    pub dcb_length_mm: f64,
+    pub dcb_adherend_thickness_mm: f64,
+    pub dcb_crack_length_mm: f64,
+    pub dcb_width_mm: f64,
+    pub dcb_adherend_rows: u32,
+    pub dcb_max_opening_mm: f64,
+    pub dcb_stop_fraction_of_peak: f64,
+    pub dcb_sample_opening_mm: f64,
 }
 
 /// Where a key's value came from, for error messages.
@@ -435,6 +449,20 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     )?;
     c.positive("joint.max_separation_mm", j.max_separation_mm)?;
     c.positive("joint.sample_separation_mm", j.sample_separation_mm)?;
+    let d = &loaded.parameters.dcb;
+    c.positive("dcb.dcb_length_mm", d.dcb_length_mm)?;
+    c.positive("dcb.dcb_adherend_thickness_mm", d.dcb_adherend_thickness_mm)?;
+    c.rule(
+        "dcb.dcb_crack_length_mm",
+        d.dcb_crack_length_mm,
+        d.dcb_crack_length_mm > 0.0 && d.dcb_crack_length_mm < d.dcb_length_mm - 5.0 * j.adhesive_thickness_mm,
+        "must be > 0 and leave a bonded length of at least 5 adhesive thicknesses",
+    )?;
+    c.positive("dcb.dcb_width_mm", d.dcb_width_mm)?;
+    c.rule("dcb.dcb_adherend_rows", d.dcb_adherend_rows as f64, d.dcb_adherend_rows >= 3, "must be ≥ 3 (a beam needs rows to bend)")?;
+    c.positive("dcb.dcb_max_opening_mm", d.dcb_max_opening_mm)?;
+    c.within("dcb.dcb_stop_fraction_of_peak", d.dcb_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
+    c.positive("dcb.dcb_sample_opening_mm", d.dcb_sample_opening_mm)?;
     let rmax = m.rmin_mm * m.alpha_a;
     c.rule(
         "material.rmin_mm",

@@ -110,3 +110,65 @@ pub fn traction_separation(separation_mm: &[f64], traction_mpa: &[f64], threshol
         plateau_fraction: plateau / crossing.max(f64::MIN_POSITIVE),
     })
 }
+
+/// Corrected beam theory's crack-length correction Δ for an orthotropic arm of
+/// thickness h (Wang & Williams; ISO 25217): h·√(E/(11G)·(3 − 2(Γ/(1+Γ))²)),
+/// Γ = 1.18·√(E₁₁E₂₂)/G, here with E₁₁ = E₂₂ = E.
+pub fn crack_length_correction(e_pa: f64, g_pa: f64, h_m: f64) -> f64 {
+    let gamma = 1.18 * e_pa / g_pa;
+    h_m * (e_pa / (11.0 * g_pa) * (3.0 - 2.0 * (gamma / (1.0 + gamma)).powi(2))).sqrt()
+}
+
+/// The compliance-based beam method for DCB (de Moura, Campilho & Gonçalves,
+/// Compos. Sci. Technol. 68, 2008): per unit width (B = 1), from the load
+/// P (N/m) and opening δ (m) of each point and the initial compliance C₀ at
+/// crack length a₀, the equivalent crack length a_e and G_I (J/m²) at every
+/// point. Needs neither the crack tip nor the crack length during the test.
+pub struct Cbbm {
+    /// Flexural modulus fitted to C₀ (Pa).
+    pub flexural_modulus_pa: f64,
+    pub equivalent_crack_m: Vec<f64>,
+    pub energy_release_rate_j_m2: Vec<f64>,
+}
+
+pub fn cbbm_dcb(load_n_per_m: &[f64], opening_m: &[f64], c0_m_per_n: f64, a0_m: f64, h_m: f64, e_pa: f64, g_pa: f64) -> Option<Cbbm> {
+    let delta = crack_length_correction(e_pa, g_pa, h_m);
+    let a = a0_m + delta;
+    let shear_part = 12.0 * a / (5.0 * h_m * g_pa);
+    if !(c0_m_per_n > shear_part) {
+        return None;
+    }
+    let ef = 8.0 * a.powi(3) / (h_m.powi(3) * (c0_m_per_n - shear_part));
+    // α a³ + β a + γ = 0 with α, β > 0 has one real root (Cardano).
+    let alpha = 8.0 / (h_m.powi(3) * ef);
+    let beta = 12.0 / (5.0 * h_m * g_pa);
+    let mut crack = Vec::new();
+    let mut energy = Vec::new();
+    for (&p, &d) in load_n_per_m.iter().zip(opening_m) {
+        if !(p > 0.0 && d > 0.0) {
+            crack.push(f64::NAN);
+            energy.push(f64::NAN);
+            continue;
+        }
+        let gamma = -d / p;
+        let (pp, q) = (beta / alpha, gamma / alpha);
+        let disc = (q / 2.0).powi(2) + (pp / 3.0).powi(3);
+        let ae = (-q / 2.0 + disc.sqrt()).cbrt() + (-q / 2.0 - disc.sqrt()).cbrt();
+        crack.push(ae);
+        energy.push(6.0 * p * p / h_m * (2.0 * ae * ae / (h_m * h_m * ef) + 1.0 / (5.0 * g_pa)));
+    }
+    Some(Cbbm { flexural_modulus_pa: ef, equivalent_crack_m: crack, energy_release_rate_j_m2: energy })
+}
+
+/// Load-point opening per unit load (m per N/m) of a DCB with soft adhesive:
+/// each arm a Timoshenko cantilever of free length a on a Winkler foundation
+/// of stiffness k = 2E_a/t per unit area (half the layer under each arm)
+/// (Kanninen 1973): δ/P = 2[(a³ + 3a²/λ + 3a/λ² + 3/(2λ³))/(3EI) + a/(κGh)],
+/// λ⁴ = k/(4EI), I = h³/12, κ = 5/6.
+pub fn dcb_compliance_on_foundation(a_m: f64, h_m: f64, e_pa: f64, g_pa: f64, adhesive_modulus_pa: f64, adhesive_thickness_m: f64) -> f64 {
+    let ei = e_pa * h_m.powi(3) / 12.0;
+    let k = 2.0 * adhesive_modulus_pa / adhesive_thickness_m;
+    let lambda = (k / (4.0 * ei)).powf(0.25);
+    let bending = (a_m.powi(3) + 3.0 * a_m * a_m / lambda + 3.0 * a_m / lambda.powi(2) + 1.5 / lambda.powi(3)) / (3.0 * ei);
+    2.0 * (bending + a_m / (5.0 / 6.0 * g_pa * h_m))
+}

@@ -78,6 +78,7 @@ fn protocol(
         skin_m: 3e-5,
         motions,
         initial_stretch: stretch,
+        initial_velocity_m_s: Vec::new(),
         probes: vec![],
         sample_every_steps: 1,
         frame_every_steps: Some(1000),

@@ -25,6 +25,16 @@ pub struct InitialStretch {
     pub rate_1_s: [f64; 2],
 }
 
+impl Protocol {
+    /// Initial velocity of free particle `i` at `x`.
+    pub fn initial_velocity(&self, i: usize, x: [f64; 2]) -> [f64; 2] {
+        match self.initial_velocity_m_s.get(i) {
+            Some(v) => *v,
+            None => self.initial_stretch.as_ref().map_or([0.0, 0.0], |f| f.velocity_at(x)),
+        }
+    }
+}
+
 impl InitialStretch {
     pub fn velocity_at(&self, x: [f64; 2]) -> [f64; 2] {
         [self.rate_1_s[0] * (x[0] - self.origin_m[0]), self.rate_1_s[1] * (x[1] - self.origin_m[1])]
@@ -47,6 +57,9 @@ pub struct Protocol {
     pub skin_m: f64,
     pub motions: Vec<GroupMotion>,
     pub initial_stretch: Option<InitialStretch>,
+    /// Per particle, an initial velocity that replaces the stretching field
+    /// (e.g. a beam's deflection shape); empty for none.
+    pub initial_velocity_m_s: Vec<[f64; 2]>,
     /// Groups whose total interaction force and mean position each sample reports.
     pub probes: Vec<String>,
     pub sample_every_steps: u64,

@@ -55,11 +55,9 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         bonds.history.push(BondHistory::default());
         bonds.response.push(BondResponse::default());
     }
-    if let Some(field) = &protocol.initial_stretch {
-        for (i, p) in scene.particles.iter().enumerate() {
-            let v = field.velocity_at(p.position_m);
-            particles.velocity[i] = Vect::new(v[0], v[1]);
-        }
+    for (i, p) in scene.particles.iter().enumerate() {
+        let v = protocol.initial_velocity(i, p.position_m);
+        particles.velocity[i] = Vect::new(v[0], v[1]);
     }
     for motion in &protocol.motions {
         for &i in scene.group(&motion.group) {

@@ -54,17 +54,21 @@ pub fn layer_rmin_mm(parameters: &Parameters) -> Result<f64, JointError> {
     Ok(rmin)
 }
 
-/// The adhesive layer of the interlaminar models: `bond_length × thickness`,
-/// between one row of adherend particles below and one above, each row a
-/// rigid grip. Groups: [`ADHEREND_BOTTOM`], [`ADHEREND_TOP`], [`ADHESIVE`].
-pub fn layer_between_rigid_adherends(parameters: &Parameters, seed: u64) -> Result<Scene, JointError> {
+/// The adhesive layer alone, `length × thickness` from the origin, with its
+/// soft bond as material 0 and the two interface bonds as materials 1 and 2.
+/// Returns the scene and the layer's r_min (m).
+fn adhesive_layer(
+    parameters: &Parameters,
+    length: f64,
+    bottom: &AdherendMaterial,
+    top: &AdherendMaterial,
+    seed: u64,
+) -> Result<(Scene, f64), JointError> {
     let j = &parameters.joint;
-    let (length, thickness) = (j.bond_length_mm * 1e-3, j.adhesive_thickness_mm * 1e-3);
+    let thickness = j.adhesive_thickness_mm * 1e-3;
     if thickness >= length {
-        return Err(JointError::ThickerThanLong { thickness_mm: j.adhesive_thickness_mm, length_mm: j.bond_length_mm });
+        return Err(JointError::ThickerThanLong { thickness_mm: j.adhesive_thickness_mm, length_mm: length * 1e3 });
     }
-    let (bottom_name, top_name) = j.adherend_names();
-    let (bottom, top) = (adherend::material(bottom_name)?, adherend::material(top_name)?);
     let mut material = parameters.material.clone();
     material.rmin_mm = layer_rmin_mm(parameters)?;
     let rmin = material.rmin_mm * 1e-3;
@@ -78,11 +82,23 @@ pub fn layer_between_rigid_adherends(parameters: &Parameters, seed: u64) -> Resu
     });
     let mut scene = bond_packing(&layer, &material, parameters.packing.bond_gap_fraction * rmin);
     if scene.bonds.is_empty() {
-        return Err(JointError::Empty("the interlaminar layer".into()));
+        return Err(JointError::Empty("the adhesive layer".into()));
     }
     let adhesive_bond = scene.bond_materials[0];
     scene.bond_materials.push(adherend::interface_bond(&adhesive_bond, &bottom.interface));
     scene.bond_materials.push(adherend::interface_bond(&adhesive_bond, &top.interface));
+    Ok((scene, rmin))
+}
+
+/// The adhesive layer of the interlaminar models: `bond_length × thickness`,
+/// between one row of adherend particles below and one above, each row a
+/// rigid grip. Groups: [`ADHEREND_BOTTOM`], [`ADHEREND_TOP`], [`ADHESIVE`].
+pub fn layer_between_rigid_adherends(parameters: &Parameters, seed: u64) -> Result<Scene, JointError> {
+    let j = &parameters.joint;
+    let (length, thickness) = (j.bond_length_mm * 1e-3, j.adhesive_thickness_mm * 1e-3);
+    let (bottom_name, top_name) = j.adherend_names();
+    let (bottom, top) = (adherend::material(bottom_name)?, adherend::material(top_name)?);
+    let (mut scene, rmin) = adhesive_layer(parameters, length, &bottom, &top, seed)?;
     let adhesive: Vec<u32> = (0..scene.particles.len() as u32).collect();
     let bottom_row = add_row(&mut scene, length, -rmin, rmin, &bottom);
     let top_row = add_row(&mut scene, length, thickness + rmin, rmin, &top);
@@ -120,6 +136,122 @@ fn bond_to_row(scene: &mut Scene, adhesive: &[u32], row: &[u32], material: u16, 
             if d < pi.radius_m + pg.radius_m + gap {
                 bonds.push(SceneBond { i, j: g, material });
             }
+        }
+    }
+    scene.bonds.extend(bonds);
+}
+
+/// One adherend of a joint: a hexagonal lattice `length × thickness` from `x0`.
+#[derive(Clone, Debug)]
+pub struct AdherendSpec {
+    pub material: String,
+    pub x0_m: f64,
+    pub length_m: f64,
+    pub thickness_m: f64,
+}
+
+/// Two adherends, bottom below y = 0 and top above the adhesive, bonded by
+/// the adhesive over `bond_from_m..bond_to_m`.
+#[derive(Clone, Debug)]
+pub struct JointGeometry {
+    pub bottom: AdherendSpec,
+    pub top: AdherendSpec,
+    pub bond_from_m: f64,
+    pub bond_to_m: f64,
+    /// Rows of discs through each adherend's thickness.
+    pub adherend_rows: usize,
+}
+
+/// Bond materials of a bonded joint beyond the adhesive and its two interfaces.
+pub const ADHEREND_BOTTOM_BOND: u16 = 3;
+pub const ADHEREND_TOP_BOND: u16 = 4;
+
+/// Disc radius that puts exactly `rows` hexagonal rows in `thickness`.
+pub fn adherend_radius(thickness_m: f64, rows: usize) -> f64 {
+    thickness_m / (2.0 + 3f64.sqrt() * (rows.max(1) - 1) as f64) * (1.0 - 1e-9)
+}
+
+/// A joint with deformable adherends (hexagonal lattices from their E and ν)
+/// and a random-packed adhesive: DCB, ENF and single-lap joints build on it.
+/// Groups: [`ADHEREND_BOTTOM`], [`ADHEREND_TOP`], [`ADHESIVE`].
+pub fn bonded_joint(parameters: &Parameters, g: &JointGeometry, seed: u64) -> Result<Scene, JointError> {
+    let thickness = parameters.joint.adhesive_thickness_mm * 1e-3;
+    let (bottom, top) = (adherend::material(&g.bottom.material)?, adherend::material(&g.top.material)?);
+    let (mut scene, rmin) = adhesive_layer(parameters, g.bond_to_m - g.bond_from_m, &bottom, &top, seed)?;
+    for p in &mut scene.particles {
+        p.position_m[0] += g.bond_from_m;
+    }
+    scene.bond_materials.push(bottom.lattice_bond()?);
+    scene.bond_materials.push(top.lattice_bond()?);
+    let adhesive: Vec<u32> = (0..scene.particles.len() as u32).collect();
+    let (bottom_ids, bottom_surface) = add_lattice(&mut scene, &g.bottom, &bottom, g.adherend_rows, None, ADHEREND_BOTTOM_BOND);
+    let (top_ids, top_surface) = add_lattice(&mut scene, &g.top, &top, g.adherend_rows, Some(thickness), ADHEREND_TOP_BOND);
+    bond_to_surface(&mut scene, &adhesive, &bottom_surface, INTERFACE_BOTTOM_BOND, rmin, false);
+    bond_to_surface(&mut scene, &adhesive, &top_surface, INTERFACE_TOP_BOND, rmin, true);
+    scene.groups.insert(ADHESIVE.into(), adhesive);
+    scene.groups.insert(ADHEREND_BOTTOM.into(), bottom_ids);
+    scene.groups.insert(ADHEREND_TOP.into(), top_ids);
+    Ok(scene)
+}
+
+/// Adds an adherend lattice: below y = 0 (`above` None) or from y = `above` up.
+/// Returns its particles and the row that faces the adhesive.
+fn add_lattice(
+    scene: &mut Scene,
+    spec: &AdherendSpec,
+    material: &AdherendMaterial,
+    rows: usize,
+    above: Option<f64>,
+    bond_material: u16,
+) -> (Vec<u32>, Vec<u32>) {
+    let r = adherend_radius(spec.thickness_m, rows);
+    let lattice = packing::hexagonal(spec.length_m, spec.thickness_m, r);
+    let first = scene.particles.len() as u32;
+    let top_centre = lattice.position.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
+    let shift = match above {
+        None => -(top_centre + r),
+        Some(y) => y,
+    };
+    for p in &lattice.position {
+        scene.particles.push(SceneParticle {
+            position_m: [p.x + spec.x0_m, p.y + shift],
+            radius_m: r,
+            density_kg_m3: material.density_kg_m3,
+        });
+    }
+    for [a, b] in lattice.touching_pairs(1e-6 * r) {
+        scene.bonds.push(SceneBond { i: first + a, j: first + b, material: bond_material });
+    }
+    let ids: Vec<u32> = (first..scene.particles.len() as u32).collect();
+    let facing_y = if above.is_none() { top_centre + shift } else { r + shift };
+    let surface = ids.iter().copied().filter(|&i| (scene.particles[i as usize].position_m[1] - facing_y).abs() < 0.1 * r).collect();
+    (ids, surface)
+}
+
+/// Bonds the adhesive particles that touch the layer's face (bottom, or top
+/// if `top`) to their nearest surface disc of the adherend.
+fn bond_to_surface(scene: &mut Scene, adhesive: &[u32], surface: &[u32], material: u16, rmin: f64, top: bool) {
+    let face = if top {
+        adhesive.iter().map(|&i| scene.particles[i as usize].position_m[1] + scene.particles[i as usize].radius_m).fold(f64::NEG_INFINITY, f64::max)
+    } else {
+        adhesive.iter().map(|&i| scene.particles[i as usize].position_m[1] - scene.particles[i as usize].radius_m).fold(f64::INFINITY, f64::min)
+    };
+    let mut bonds = Vec::new();
+    for &i in adhesive {
+        let p = &scene.particles[i as usize];
+        let reach = if top { face - (p.position_m[1] + p.radius_m) } else { (p.position_m[1] - p.radius_m) - face };
+        if reach > INTERFACE_GAP_FRACTION * rmin {
+            continue;
+        }
+        let nearest = surface.iter().copied().min_by(|&a, &b| {
+            let d = |k: u32| {
+                let q = &scene.particles[k as usize];
+                (q.position_m[0] - p.position_m[0]).powi(2) + (q.position_m[1] - p.position_m[1]).powi(2)
+            };
+            d(a).total_cmp(&d(b))
+        });
+        if let Some(g) = nearest {
+            bonds.push(SceneBond { i, j: g, material });
         }
     }
     scene.bonds.extend(bonds);

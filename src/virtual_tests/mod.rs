@@ -2,6 +2,8 @@
 //! A test builds its scene, chooses the protocol, watches the engine's
 //! samples and turns them into a curve and properties. It never does I/O.
 
+// Not registered yet: mass-scaled runs are not quasi-static (see the module doc).
+pub mod dcb;
 pub mod interlaminar;
 pub mod normal;
 pub mod shear;

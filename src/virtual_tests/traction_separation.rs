@@ -90,6 +90,7 @@ fn protocol(
             GroupMotion { group: ADHEREND_TOP.into(), velocity_m_s: velocity },
         ],
         // Opening starts on the uniform stretching field; sliding has no diagonal field to start on.
+        initial_velocity_m_s: Vec::new(),
         initial_stretch: (direction == Direction::Normal)
             .then(|| InitialStretch { origin_m: [0.0, 0.0], rate_1_s: [0.0, speed / thickness] }),
         probes: vec![ADHEREND_BOTTOM.into(), ADHEREND_TOP.into()],

@@ -104,6 +104,7 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
             GroupMotion { group: GRIP_LEFT.into(), velocity_m_s: [-0.5 * speed, 0.0] },
             GroupMotion { group: GRIP_RIGHT.into(), velocity_m_s: [0.5 * speed, 0.0] },
         ],
+        initial_velocity_m_s: Vec::new(),
         initial_stretch: Some(InitialStretch {
             origin_m: [0.5 * (left_end + right_end), 0.0],
             rate_1_s: [speed / (right_end - left_end), 0.0],

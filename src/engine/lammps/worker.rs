@@ -30,7 +30,7 @@ unsafe extern "C" {
 const HISTORY_COLUMNS: usize = 5;
 /// Every test that loads its specimen by prescribed group motions runs on the same template.
 const BONDED_SPECIMEN: &str = include_str!("../../../lammps_inputs/bonded_specimen.in");
-const TEMPLATES: &[(&str, &str)] = &[("ut", BONDED_SPECIMEN), ("normal", BONDED_SPECIMEN), ("shear", BONDED_SPECIMEN)];
+const TEMPLATES: &[(&str, &str)] = &[("ut", BONDED_SPECIMEN), ("normal", BONDED_SPECIMEN), ("shear", BONDED_SPECIMEN), ("dcb", BONDED_SPECIMEN)];
 
 /// An open LAMMPS instance with gepdem's styles registered. LAMMPS errors exit the process.
 pub struct Lammps {
@@ -161,7 +161,7 @@ fn initial_state(scene: &Scene, protocol: &Protocol) -> String {
         let mass = native_dem::dim::particle_mass(p.density_kg_m3, p.radius_m) * protocol.mass_scale;
         let scale = protocol.inertia_scale.get(i).copied().unwrap_or(1.0);
         let v = if types[i] == 1 {
-            protocol.initial_stretch.as_ref().map_or([0.0, 0.0], |f| f.velocity_at(p.position_m))
+            protocol.initial_velocity(i, p.position_m)
         } else {
             protocol.motions[types[i] - 2].velocity_m_s
         };
