@@ -459,7 +459,12 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
         "must be > 0 and leave a bonded length of at least 5 adhesive thicknesses",
     )?;
     c.positive("dcb.dcb_width_mm", d.dcb_width_mm)?;
-    c.rule("dcb.dcb_adherend_rows", d.dcb_adherend_rows as f64, d.dcb_adherend_rows >= 3, "must be ≥ 3 (a beam needs rows to bend)")?;
+    c.rule(
+        "dcb.dcb_adherend_rows",
+        d.dcb_adherend_rows as f64,
+        d.dcb_adherend_rows >= 3,
+        "must be ≥ 3 (a beam needs rows to bend)",
+    )?;
     c.positive("dcb.dcb_max_opening_mm", d.dcb_max_opening_mm)?;
     c.within("dcb.dcb_stop_fraction_of_peak", d.dcb_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
     c.positive("dcb.dcb_sample_opening_mm", d.dcb_sample_opening_mm)?;

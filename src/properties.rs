@@ -131,7 +131,15 @@ pub struct Cbbm {
     pub energy_release_rate_j_m2: Vec<f64>,
 }
 
-pub fn cbbm_dcb(load_n_per_m: &[f64], opening_m: &[f64], c0_m_per_n: f64, a0_m: f64, h_m: f64, e_pa: f64, g_pa: f64) -> Option<Cbbm> {
+pub fn cbbm_dcb(
+    load_n_per_m: &[f64],
+    opening_m: &[f64],
+    c0_m_per_n: f64,
+    a0_m: f64,
+    h_m: f64,
+    e_pa: f64,
+    g_pa: f64,
+) -> Option<Cbbm> {
     let delta = crack_length_correction(e_pa, g_pa, h_m);
     let a = a0_m + delta;
     let shear_part = 12.0 * a / (5.0 * h_m * g_pa);
@@ -165,10 +173,18 @@ pub fn cbbm_dcb(load_n_per_m: &[f64], opening_m: &[f64], c0_m_per_n: f64, a0_m: 
 /// of stiffness k = 2E_a/t per unit area (half the layer under each arm)
 /// (Kanninen 1973): δ/P = 2[(a³ + 3a²/λ + 3a/λ² + 3/(2λ³))/(3EI) + a/(κGh)],
 /// λ⁴ = k/(4EI), I = h³/12, κ = 5/6.
-pub fn dcb_compliance_on_foundation(a_m: f64, h_m: f64, e_pa: f64, g_pa: f64, adhesive_modulus_pa: f64, adhesive_thickness_m: f64) -> f64 {
+pub fn dcb_compliance_on_foundation(
+    a_m: f64,
+    h_m: f64,
+    e_pa: f64,
+    g_pa: f64,
+    adhesive_modulus_pa: f64,
+    adhesive_thickness_m: f64,
+) -> f64 {
     let ei = e_pa * h_m.powi(3) / 12.0;
     let k = 2.0 * adhesive_modulus_pa / adhesive_thickness_m;
     let lambda = (k / (4.0 * ei)).powf(0.25);
-    let bending = (a_m.powi(3) + 3.0 * a_m * a_m / lambda + 3.0 * a_m / lambda.powi(2) + 1.5 / lambda.powi(3)) / (3.0 * ei);
+    let bending =
+        (a_m.powi(3) + 3.0 * a_m * a_m / lambda + 3.0 * a_m / lambda.powi(2) + 1.5 / lambda.powi(3)) / (3.0 * ei);
     2.0 * (bending + a_m / (5.0 / 6.0 * g_pa * h_m))
 }

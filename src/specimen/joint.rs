@@ -166,9 +166,17 @@ pub struct JointGeometry {
 pub const ADHEREND_BOTTOM_BOND: u16 = 3;
 pub const ADHEREND_TOP_BOND: u16 = 4;
 
-/// Disc radius that puts exactly `rows` hexagonal rows in `thickness`.
+/// Disc radius for an adherend of `rows` hexagonal rows whose elastic
+/// thickness is `thickness`: each row carries a strip √3·r thick (the
+/// lattice modulus is per row pitch, docs/hexagonal-lattice.md), so r =
+/// h/(√3·rows). The discs' envelope is (2 − √3)·r ≈ 0.27 r thicker.
 pub fn adherend_radius(thickness_m: f64, rows: usize) -> f64 {
-    thickness_m / (2.0 + 3f64.sqrt() * (rows.max(1) - 1) as f64) * (1.0 - 1e-9)
+    thickness_m / (3f64.sqrt() * rows.max(1) as f64)
+}
+
+/// Height of the box that holds `rows` hexagonal rows of discs of radius `r`.
+pub fn lattice_envelope(r: f64, rows: usize) -> f64 {
+    (2.0 + 3f64.sqrt() * (rows.max(1) - 1) as f64) * r * (1.0 + 1e-9)
 }
 
 /// A joint with deformable adherends (hexagonal lattices from their E and ν)
@@ -184,8 +192,10 @@ pub fn bonded_joint(parameters: &Parameters, g: &JointGeometry, seed: u64) -> Re
     scene.bond_materials.push(bottom.lattice_bond()?);
     scene.bond_materials.push(top.lattice_bond()?);
     let adhesive: Vec<u32> = (0..scene.particles.len() as u32).collect();
-    let (bottom_ids, bottom_surface) = add_lattice(&mut scene, &g.bottom, &bottom, g.adherend_rows, None, ADHEREND_BOTTOM_BOND);
-    let (top_ids, top_surface) = add_lattice(&mut scene, &g.top, &top, g.adherend_rows, Some(thickness), ADHEREND_TOP_BOND);
+    let (bottom_ids, bottom_surface) =
+        add_lattice(&mut scene, &g.bottom, &bottom, g.adherend_rows, None, ADHEREND_BOTTOM_BOND);
+    let (top_ids, top_surface) =
+        add_lattice(&mut scene, &g.top, &top, g.adherend_rows, Some(thickness), ADHEREND_TOP_BOND);
     bond_to_surface(&mut scene, &adhesive, &bottom_surface, INTERFACE_BOTTOM_BOND, rmin, false);
     bond_to_surface(&mut scene, &adhesive, &top_surface, INTERFACE_TOP_BOND, rmin, true);
     scene.groups.insert(ADHESIVE.into(), adhesive);
@@ -205,7 +215,7 @@ fn add_lattice(
     bond_material: u16,
 ) -> (Vec<u32>, Vec<u32>) {
     let r = adherend_radius(spec.thickness_m, rows);
-    let lattice = packing::hexagonal(spec.length_m, spec.thickness_m, r);
+    let lattice = packing::hexagonal(spec.length_m, lattice_envelope(r, rows), r);
     let first = scene.particles.len() as u32;
     let top_centre = lattice.position.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max);
     let shift = match above {
@@ -224,7 +234,11 @@ fn add_lattice(
     }
     let ids: Vec<u32> = (first..scene.particles.len() as u32).collect();
     let facing_y = if above.is_none() { top_centre + shift } else { r + shift };
-    let surface = ids.iter().copied().filter(|&i| (scene.particles[i as usize].position_m[1] - facing_y).abs() < 0.1 * r).collect();
+    let surface = ids
+        .iter()
+        .copied()
+        .filter(|&i| (scene.particles[i as usize].position_m[1] - facing_y).abs() < 0.1 * r)
+        .collect();
     (ids, surface)
 }
 
@@ -232,9 +246,15 @@ fn add_lattice(
 /// if `top`) to their nearest surface disc of the adherend.
 fn bond_to_surface(scene: &mut Scene, adhesive: &[u32], surface: &[u32], material: u16, rmin: f64, top: bool) {
     let face = if top {
-        adhesive.iter().map(|&i| scene.particles[i as usize].position_m[1] + scene.particles[i as usize].radius_m).fold(f64::NEG_INFINITY, f64::max)
+        adhesive
+            .iter()
+            .map(|&i| scene.particles[i as usize].position_m[1] + scene.particles[i as usize].radius_m)
+            .fold(f64::NEG_INFINITY, f64::max)
     } else {
-        adhesive.iter().map(|&i| scene.particles[i as usize].position_m[1] - scene.particles[i as usize].radius_m).fold(f64::INFINITY, f64::min)
+        adhesive
+            .iter()
+            .map(|&i| scene.particles[i as usize].position_m[1] - scene.particles[i as usize].radius_m)
+            .fold(f64::INFINITY, f64::min)
     };
     let mut bonds = Vec::new();
     for &i in adhesive {

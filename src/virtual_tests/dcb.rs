@@ -74,7 +74,8 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
     let mut scene = joint::bonded_joint(p, &g, seed).map_err(|e| TestError::Setup(e.to_string()))?;
     for (pin, arm) in [(PIN_TOP, ADHEREND_TOP), (PIN_BOTTOM, ADHEREND_BOTTOM)] {
         let members = scene.group(arm);
-        let mid = members.iter().map(|&i| scene.particles[i as usize].position_m[1]).sum::<f64>() / members.len() as f64;
+        let mid =
+            members.iter().map(|&i| scene.particles[i as usize].position_m[1]).sum::<f64>() / members.len() as f64;
         let nearest = members
             .iter()
             .copied()
@@ -164,7 +165,8 @@ impl VirtualTest for DoubleCantileverBeam {
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
         let d = parameters.dcb.clone();
-        let arm = adherend::material(parameters.joint.adherend_names().1).map_err(|e| TestError::Setup(e.to_string()))?;
+        let arm =
+            adherend::material(parameters.joint.adherend_names().1).map_err(|e| TestError::Setup(e.to_string()))?;
         let scene = build_scene(&parameters, ctx.seed)?;
         let mut solver = parameters.solver.clone();
         if solver.density_scale.value().is_none() {
@@ -189,7 +191,9 @@ impl VirtualTest for DoubleCantileverBeam {
             initial_velocity_m_s: arm_velocities(&scene, &parameters, speed),
             probes: vec![PIN_BOTTOM.into(), PIN_TOP.into()],
             sample_every_steps: ((d.dcb_sample_opening_mm * steps_per_mm).round() as u64).max(1),
-            frame_every_steps: ctx.frames.map(|n| ((d.dcb_max_opening_mm * steps_per_mm / n.max(1) as f64).round() as u64).max(1)),
+            frame_every_steps: ctx
+                .frames
+                .map(|n| ((d.dcb_max_opening_mm * steps_per_mm / n.max(1) as f64).round() as u64).max(1)),
             max_steps: (1.05 * d.dcb_max_opening_mm * steps_per_mm).ceil() as u64,
         };
         let mut gauge = LoadGauge {
@@ -228,8 +232,15 @@ impl VirtualTest for DoubleCantileverBeam {
         }
         let c0 = (sxx > 0.0).then(|| sxy / sxx); // mm per N/mm
         let adhesive_modulus = adhesive_modulus_pa(&parameters);
-        let beam = properties::dcb_compliance_on_foundation(a0, h, e, g_shear, adhesive_modulus, parameters.joint.adhesive_thickness_mm * 1e-3)
-            * 1e3 * 1e3; // m per N/m → mm per N/mm
+        let beam = properties::dcb_compliance_on_foundation(
+            a0,
+            h,
+            e,
+            g_shear,
+            adhesive_modulus,
+            parameters.joint.adhesive_thickness_mm * 1e-3,
+        ) * 1e3
+            * 1e3; // m per N/m → mm per N/mm
         let cbbm = c0.and_then(|c0| {
             let p_si: Vec<f64> = load.iter().map(|l| l * 1e3).collect();
             let d_si: Vec<f64> = opening.iter().map(|o| o * 1e-3).collect();
@@ -278,7 +289,12 @@ impl VirtualTest for DoubleCantileverBeam {
             bonds: scene.bonds.len(),
             run,
             plot: PlotSpec {
-                title: format!("DCB, a0 = {} mm, {} mm arms, {} particles", d.dcb_crack_length_mm, d.dcb_adherend_thickness_mm, scene.particles.len()),
+                title: format!(
+                    "DCB, a0 = {} mm, {} mm arms, {} particles",
+                    d.dcb_crack_length_mm,
+                    d.dcb_adherend_thickness_mm,
+                    scene.particles.len()
+                ),
                 file: "load_opening.svg".into(),
                 x_label: "load-line opening (mm)".into(),
                 y_label: "load per width (N/mm)".into(),
