@@ -21,6 +21,19 @@ fn ok(o: &Output) {
     assert!(o.status.success(), "{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
 }
 
+/// `gepdem calibrate --targets T --models (the shared models) --out O` and `extra`.
+fn calibrate(targets: &Path, out: &Path, extra: &[&str]) -> Output {
+    gepdem(&["calibrate", "--targets"])
+        .arg(targets)
+        .arg("--models")
+        .arg(models())
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
 fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -97,14 +110,7 @@ fn closed_loop_calibration_lands_within_five_percent_of_a_de_run() {
     let lines: Vec<String> = TARGETS.iter().map(|t| format!("{t} = {}", properties[t].as_f64().unwrap())).collect();
     std::fs::write(&targets, format!("[targets]\n{}\n", lines.join("\n"))).unwrap();
     let out = tmp.path().join("calibration");
-    let o = gepdem(&["calibrate", "--verify", "--targets"])
-        .arg(&targets)
-        .arg("--models")
-        .arg(models())
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = calibrate(&targets, &out, &["--verify"]);
     eprintln!("{}", String::from_utf8_lossy(&o.stdout));
     ok(&o);
     let cal = json(&out.join("calibration.json"));
@@ -124,14 +130,7 @@ fn unreachable_targets_are_reported_with_the_nearest_reachable_values() {
     let targets = tmp.path().join("targets.toml");
     std::fs::write(&targets, "[targets]\ntensile_strength_mpa = 50.0\nsecant_modulus_mpa = 3.0\n").unwrap();
     let out = tmp.path().join("out");
-    let o = gepdem(&["calibrate", "--targets"])
-        .arg(&targets)
-        .arg("--models")
-        .arg(models())
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = calibrate(&targets, &out, &[]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
@@ -155,14 +154,7 @@ fn bad_target_files_are_refused_with_what_is_wrong() {
     let run = |name: &str, text: &str| {
         let p = tmp.path().join(name);
         std::fs::write(&p, text).unwrap();
-        gepdem(&["calibrate", "--targets"])
-            .arg(&p)
-            .arg("--models")
-            .arg(models())
-            .arg("--out")
-            .arg(tmp.path().join("o"))
-            .output()
-            .unwrap()
+        calibrate(&p, &tmp.path().join("o"), &[])
     };
     for (name, text, needles) in [
         (

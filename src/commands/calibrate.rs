@@ -57,11 +57,8 @@ pub struct CalibrateArgs {
     pub verify: bool,
     #[arg(long, default_value = "native")]
     pub engine: String,
-    /// Base parameter file (default: built-in Table 4 values with Table 1 constants).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub parameters: crate::commands::ParameterArgs,
     /// Largest relative error accepted from the SR models and from the DE run.
     #[arg(long, default_value_t = 0.03)]
     pub tolerance: f64,
@@ -210,7 +207,9 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
         })?;
         chosen.push(m);
     }
-    let base = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let base = config::load(args.parameters.params.as_deref(), &args.parameters.set)
+        .map_err(|e| Failure::Input(e.into()))?
+        .parameters;
     let space = build_space(&file, &args.targets, &chosen, &base)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))
@@ -388,9 +387,10 @@ fn run_de(
     x: &[f64],
     iteration: usize,
 ) -> Result<BTreeMap<String, Option<f64>>, Failure> {
-    let mut overrides = args.set.clone();
+    let mut overrides = args.parameters.set.clone();
     overrides.extend(space.names.iter().zip(x).map(|(n, v)| format!("{n}={v}")));
-    let parameters = config::load(args.params.as_deref(), &overrides).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let parameters =
+        config::load(args.parameters.params.as_deref(), &overrides).map_err(|e| Failure::Input(e.into()))?.parameters;
     let dir = args.out.join("verify").join(format!("run_{iteration}"));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display())).map_err(Failure::Run)?;
     let options = EngineOptions { threads: None, workdir: Some(dir.join("engine")), mpi_ranks: None };

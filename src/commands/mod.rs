@@ -6,3 +6,14 @@ pub mod calibrate;
 pub mod regress;
 pub mod sensitivity;
 pub mod study;
+
+/// `--params FILE` and `--set KEY=VALUE`, as every command that builds a parameter set takes them.
+#[derive(clap::Args)]
+pub struct ParameterArgs {
+    /// Parameter file (TOML) overlaid on the built-in Teroson MS 9399 defaults (Table 4 with Table 1).
+    #[arg(long)]
+    pub params: Option<std::path::PathBuf>,
+    /// Override one parameter, e.g. --set sb_emod_mpa=2.0 or --set joint.adhesive_thickness_mm=0.3.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}

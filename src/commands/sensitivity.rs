@@ -20,11 +20,8 @@ pub struct SensitivityArgs {
     /// Directory of models written by `gepdem regress` (model.json, or one sub-directory per target).
     #[arg(long)]
     pub models: PathBuf,
-    /// Parameter file for the base point (default: the built-in Table 4 values).
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub parameters: crate::commands::ParameterArgs,
     /// Base samples of the Sobol estimate (n·(d+2) model evaluations).
     #[arg(long, default_value_t = 1 << 15)]
     pub sobol_samples: usize,
@@ -36,7 +33,9 @@ pub struct SensitivityArgs {
 
 pub fn run(args: SensitivityArgs) -> Result<(), Failure> {
     let loaded = models::load_dir(&args.models).map_err(|e| Failure::Input(e.into()))?;
-    let base = config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let base = config::load(args.parameters.params.as_deref(), &args.parameters.set)
+        .map_err(|e| Failure::Input(e.into()))?
+        .parameters;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))
         .map_err(Failure::Run)?;

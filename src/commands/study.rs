@@ -26,11 +26,8 @@ pub enum Study {
 pub struct ThicknessArgs {
     #[arg(long, default_value = "native")]
     pub engine: String,
-    /// Parameter file, e.g. the params.toml of an interlaminar calibration.
-    #[arg(long)]
-    pub params: Option<PathBuf>,
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
+    #[command(flatten)]
+    pub parameters: crate::commands::ParameterArgs,
     /// Which part: `fracture` (Fig. 18); `slj` (Fig. 19) needs the single-lap-joint test, not built yet.
     #[arg(long, default_value = "fracture")]
     pub part: String,
@@ -49,7 +46,7 @@ pub fn run(study: Study) -> Result<(), Failure> {
         )));
     }
     // Check the parameters once, up front, rather than in every point.
-    config::load(args.params.as_deref(), &args.set).map_err(|e| Failure::Input(e.into()))?;
+    config::load(args.parameters.params.as_deref(), &args.parameters.set).map_err(|e| Failure::Input(e.into()))?;
     let points_dir = args.out.join("points");
     std::fs::create_dir_all(&points_dir)
         .with_context(|| format!("cannot create {}", points_dir.display()))
@@ -94,9 +91,10 @@ fn point(args: &ThicknessArgs, dir: &Path, thickness_mm: f64) -> Result<Thicknes
             }
         }
     }
-    let mut set = args.set.clone();
+    let mut set = args.parameters.set.clone();
     set.push(format!("joint.adhesive_thickness_mm={thickness_mm}"));
-    let parameters = config::load(args.params.as_deref(), &set).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let parameters =
+        config::load(args.parameters.params.as_deref(), &set).map_err(|e| Failure::Input(e.into()))?.parameters;
     let options = EngineOptions {
         threads: Some(1),
         workdir: Some(dir.join(format!("engine_{thickness_mm:.2}"))),

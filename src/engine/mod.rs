@@ -26,6 +26,32 @@ pub struct InitialStretch {
 }
 
 impl Protocol {
+    /// A protocol with the stepping and solver settings every test shares,
+    /// no motions, probes or initial velocities yet, and `max_steps` 0.
+    pub fn with_stepping(
+        test: &str,
+        solver: &crate::config::SolverConfig,
+        scene: &Scene,
+        stepping: &crate::timestep::Stepping,
+    ) -> Protocol {
+        Protocol {
+            test: test.into(),
+            timestep_s: stepping.timestep_s,
+            mass_scale: stepping.mass_scale,
+            inertia_scale: stepping.inertia_scale.clone(),
+            local_damping: solver.local_damping,
+            bond_damping_ratio: solver.bond_damping_ratio,
+            skin_m: solver.skin_fraction * scene.min_radius_m(),
+            motions: Vec::new(),
+            initial_stretch: None,
+            initial_velocity_m_s: Vec::new(),
+            probes: Vec::new(),
+            sample_every_steps: 1,
+            frame_every_steps: None,
+            max_steps: 0,
+        }
+    }
+
     /// Initial velocity of free particle `i` at `x`.
     pub fn initial_velocity(&self, i: usize, x: [f64; 2]) -> [f64; 2] {
         match self.initial_velocity_m_s.get(i) {

@@ -176,18 +176,10 @@ impl VirtualTest for DoubleCantileverBeam {
         let stepping = timestep::choose(&scene, &solver, speed);
         let steps_per_mm = 1e-3 / (speed * stepping.timestep_s);
         let protocol = Protocol {
-            test: "dcb".into(),
-            timestep_s: stepping.timestep_s,
-            mass_scale: stepping.mass_scale,
-            inertia_scale: stepping.inertia_scale.clone(),
-            local_damping: parameters.solver.local_damping,
-            bond_damping_ratio: parameters.solver.bond_damping_ratio,
-            skin_m: parameters.solver.skin_fraction * scene.min_radius_m(),
             motions: vec![
                 GroupMotion { group: PIN_BOTTOM.into(), velocity_m_s: [0.0, -0.5 * speed] },
                 GroupMotion { group: PIN_TOP.into(), velocity_m_s: [0.0, 0.5 * speed] },
             ],
-            initial_stretch: None,
             initial_velocity_m_s: arm_velocities(&scene, &parameters, speed),
             probes: vec![PIN_BOTTOM.into(), PIN_TOP.into()],
             sample_every_steps: ((d.dcb_sample_opening_mm * steps_per_mm).round() as u64).max(1),
@@ -195,6 +187,7 @@ impl VirtualTest for DoubleCantileverBeam {
                 .frames
                 .map(|n| ((d.dcb_max_opening_mm * steps_per_mm / n.max(1) as f64).round() as u64).max(1)),
             max_steps: (1.05 * d.dcb_max_opening_mm * steps_per_mm).ceil() as u64,
+            ..Protocol::with_stepping("dcb", &parameters.solver, &scene, &stepping)
         };
         let mut gauge = LoadGauge {
             start: None,

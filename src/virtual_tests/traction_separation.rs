@@ -78,19 +78,11 @@ fn protocol(
     velocity[direction.axis()] = speed;
     let thickness = j.adhesive_thickness_mm * 1e-3;
     Protocol {
-        test: direction.test_name().into(),
-        timestep_s: stepping.timestep_s,
-        mass_scale: stepping.mass_scale,
-        inertia_scale: stepping.inertia_scale.clone(),
-        local_damping: parameters.solver.local_damping,
-        bond_damping_ratio: parameters.solver.bond_damping_ratio,
-        skin_m: parameters.solver.skin_fraction * scene.min_radius_m(),
         motions: vec![
             GroupMotion { group: ADHEREND_BOTTOM.into(), velocity_m_s: [0.0, 0.0] },
             GroupMotion { group: ADHEREND_TOP.into(), velocity_m_s: velocity },
         ],
         // Opening starts on the uniform stretching field; sliding has no diagonal field to start on.
-        initial_velocity_m_s: Vec::new(),
         initial_stretch: (direction == Direction::Normal)
             .then(|| InitialStretch { origin_m: [0.0, 0.0], rate_1_s: [0.0, speed / thickness] }),
         probes: vec![ADHEREND_BOTTOM.into(), ADHEREND_TOP.into()],
@@ -98,6 +90,7 @@ fn protocol(
         frame_every_steps: frames
             .map(|n| ((j.max_separation_mm * steps_per_mm / n.max(1) as f64).round() as u64).max(1)),
         max_steps: (j.max_separation_mm * steps_per_mm).ceil() as u64,
+        ..Protocol::with_stepping(direction.test_name(), &parameters.solver, scene, stepping)
     }
 }
 

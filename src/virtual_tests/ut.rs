@@ -93,18 +93,10 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
     let left_end = mean_position(scene, GRIP_LEFT)[0];
     let right_end = mean_position(scene, GRIP_RIGHT)[0];
     Protocol {
-        test: "ut".into(),
-        timestep_s: stepping.timestep_s,
-        mass_scale: stepping.mass_scale,
-        inertia_scale: stepping.inertia_scale.clone(),
-        local_damping: parameters.solver.local_damping,
-        bond_damping_ratio: parameters.solver.bond_damping_ratio,
-        skin_m: parameters.solver.skin_fraction * scene.min_radius_m(),
         motions: vec![
             GroupMotion { group: GRIP_LEFT.into(), velocity_m_s: [-0.5 * speed, 0.0] },
             GroupMotion { group: GRIP_RIGHT.into(), velocity_m_s: [0.5 * speed, 0.0] },
         ],
-        initial_velocity_m_s: Vec::new(),
         initial_stretch: Some(InitialStretch {
             origin_m: [0.5 * (left_end + right_end), 0.0],
             rate_1_s: [speed / (right_end - left_end), 0.0],
@@ -113,6 +105,7 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
         sample_every_steps: ((ut.sample_strain * steps_per_strain).round() as u64).max(1),
         frame_every_steps: frames.map(|n| ((ut.max_strain * steps_per_strain / n.max(1) as f64).round() as u64).max(1)),
         max_steps,
+        ..Protocol::with_stepping("ut", &parameters.solver, scene, stepping)
     }
 }
 
