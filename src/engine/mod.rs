@@ -45,11 +45,17 @@ impl Protocol {
             motions: Vec::new(),
             initial_stretch: None,
             initial_velocity_m_s: Vec::new(),
+            initial_spin_rad_s: Vec::new(),
             probes: Vec::new(),
             sample_every_steps: 1,
             frame_every_steps: None,
             max_steps: 0,
         }
+    }
+
+    /// Initial spin of free particle `i` (rad/s).
+    pub fn initial_spin(&self, i: usize) -> f64 {
+        self.initial_spin_rad_s.get(i).copied().unwrap_or(0.0)
     }
 
     /// Initial velocity of free particle `i` at `x`.
@@ -86,6 +92,9 @@ pub struct Protocol {
     /// Per particle, an initial velocity that replaces the stretching field
     /// (e.g. a beam's deflection shape); empty for none.
     pub initial_velocity_m_s: Vec<[f64; 2]>,
+    /// Per particle, an initial spin (rad/s), e.g. a bending beam's section
+    /// rotation rate; empty for none.
+    pub initial_spin_rad_s: Vec<f64>,
     /// Groups whose total interaction force and mean position each sample reports.
     pub probes: Vec<String>,
     pub sample_every_steps: u64,

@@ -58,6 +58,7 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
     for (i, p) in scene.particles.iter().enumerate() {
         let v = protocol.initial_velocity(i, p.position_m);
         particles.velocity[i] = Vect::new(v[0], v[1]);
+        particles.spin[i] = protocol.initial_spin(i);
     }
     for motion in &protocol.motions {
         for &i in scene.group(&motion.group) {

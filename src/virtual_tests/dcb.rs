@@ -5,10 +5,12 @@
 //! load–opening curve by the compliance-based beam method (CBBM), next to the
 //! interlaminar normal model's value for the same parameters.
 //!
-//! Work in progress, not in the registry: without density scaling a run is
-//! quasi-static (kinetic/strain energy ~2·10⁻³) but needs ~5·10⁵ steps per
-//! millimetre of opening; with the density scale the arms' bending period
-//! allows (×584 for the default geometry) the load is dominated by inertia.
+//! The arms start on the velocity and section spin of their static deflection
+//! shape, so the density scale that the arms' bending period allows (×584 for
+//! the default geometry) gives a quasi-static load. Still open (joints issue):
+//! the initial compliance is 14 % above the beam-on-foundation estimate (the
+//! foundation modulus is scaled from the Table 4 UT value, not measured), and
+//! the default 12 mm opening ends before the ductile adhesive lets go.
 
 use std::collections::BTreeMap;
 
@@ -175,12 +177,14 @@ impl VirtualTest for DoubleCantileverBeam {
         let speed = parameters.joint.load_speed_m_s;
         let stepping = timestep::choose(&scene, &solver, speed);
         let steps_per_mm = 1e-3 / (speed * stepping.timestep_s);
+        let (velocities, spins) = arm_motion(&scene, &parameters, speed);
         let protocol = Protocol {
             motions: vec![
                 GroupMotion { group: PIN_BOTTOM.into(), velocity_m_s: [0.0, -0.5 * speed] },
                 GroupMotion { group: PIN_TOP.into(), velocity_m_s: [0.0, 0.5 * speed] },
             ],
-            initial_velocity_m_s: arm_velocities(&scene, &parameters, speed),
+            initial_velocity_m_s: velocities,
+            initial_spin_rad_s: spins,
             probes: vec![PIN_BOTTOM.into(), PIN_TOP.into()],
             sample_every_steps: ((d.dcb_sample_opening_mm * steps_per_mm).round() as u64).max(1),
             frame_every_steps: ctx
@@ -301,7 +305,7 @@ impl VirtualTest for DoubleCantileverBeam {
 /// load-line force, φ(s) = s²(3a−s)/(2a³) with s measured from an effective
 /// clamp 1/λ beyond the crack tip (beam on elastic foundation): no inertial
 /// jolt when the pins start at full speed.
-fn arm_velocities(scene: &Scene, p: &Parameters, speed: f64) -> Vec<[f64; 2]> {
+fn arm_motion(scene: &Scene, p: &Parameters, speed: f64) -> (Vec<[f64; 2]>, Vec<f64>) {
     let d = &p.dcb;
     let (g, load_line) = geometry(p);
     let arm = adherend::material(p.joint.adherend_names().1).expect("checked when the scene was built");
@@ -312,13 +316,16 @@ fn arm_velocities(scene: &Scene, p: &Parameters, speed: f64) -> Vec<[f64; 2]> {
     let a = g.bond_from_m - load_line + 1.0 / lambda;
     let clamp = load_line + a;
     let mut v = vec![[0.0, 0.0]; scene.particles.len()];
+    let mut spin = vec![0.0; scene.particles.len()];
     for (group, sign) in [(ADHEREND_TOP, 1.0), (ADHEREND_BOTTOM, -1.0)] {
         for &i in scene.group(group) {
             let s = (clamp - scene.particles[i as usize].position_m[0]).clamp(0.0, a);
             v[i as usize] = [0.0, sign * 0.5 * speed * s * s * (3.0 * a - s) / (2.0 * a.powi(3))];
+            // Sections rotate with the slope rate: dφ/dx = −dφ/ds = −3s(2a − s)/(2a³).
+            spin[i as usize] = -sign * 0.5 * speed * 3.0 * s * (2.0 * a - s) / (2.0 * a.powi(3));
         }
     }
-    v
+    (v, spin)
 }
 
 /// The adhesive's small-strain modulus for the beam-on-foundation estimate:

@@ -2,7 +2,6 @@
 //! A test builds its scene, chooses the protocol, watches the engine's
 //! samples and turns them into a curve and properties. It never does I/O.
 
-// Not registered yet: mass-scaled runs are not quasi-static (see the module doc).
 pub mod dcb;
 pub mod interlaminar;
 pub mod normal;
@@ -107,8 +106,13 @@ pub trait VirtualTest {
 type Factory = fn() -> Box<dyn VirtualTest>;
 
 /// Tests by name. A new test is one file plus one line here.
-const REGISTRY: &[(&str, Factory)] =
-    &[("ut", ut::create), ("normal", normal::create), ("shear", shear::create), ("interlaminar", interlaminar::create)];
+const REGISTRY: &[(&str, Factory)] = &[
+    ("ut", ut::create),
+    ("normal", normal::create),
+    ("shear", shear::create),
+    ("interlaminar", interlaminar::create),
+    ("dcb", dcb::create),
+];
 
 pub fn names() -> Vec<&'static str> {
     REGISTRY.iter().map(|(n, _)| *n).collect()

@@ -161,13 +161,13 @@ fn initial_state(scene: &Scene, protocol: &Protocol) -> String {
     for (i, p) in scene.particles.iter().enumerate() {
         let mass = native_dem::dim::particle_mass(p.density_kg_m3, p.radius_m) * protocol.mass_scale;
         let scale = protocol.inertia_scale.get(i).copied().unwrap_or(1.0);
-        let v = if types[i] == 1 {
-            protocol.initial_velocity(i, p.position_m)
+        let (v, spin) = if types[i] == 1 {
+            (protocol.initial_velocity(i, p.position_m), protocol.initial_spin(i))
         } else {
-            protocol.motions[types[i] - 2].velocity_m_s
+            (protocol.motions[types[i] - 2].velocity_m_s, 0.0)
         };
         s.push_str(&format!(
-            "set atom {id} mass {mass:.17e} d_gepdem_inertia_scale {scale:.17e} vx {:.17e} vy {:.17e}\n",
+            "set atom {id} mass {mass:.17e} d_gepdem_inertia_scale {scale:.17e} vx {:.17e} vy {:.17e} omega 0 0 {spin:.17e}\n",
             v[0],
             v[1],
             id = i + 1
