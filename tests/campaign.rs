@@ -118,8 +118,14 @@ fn bad_campaign_input_is_refused_with_its_reason() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(needle), "{args:?}: {err}");
     }
-    // The interlaminar design needs the joint tests, which are not built yet.
-    let o = run(&["--samples", "4", "--design", "interlaminar"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("virtual test `normal`"));
+    // The interlaminar design runs both interlaminar models per sample.
+    let o = run(&["--samples", "3", "--design", "interlaminar"]);
+    ok(o);
+    let header = dataset(&out).lines().next().unwrap_or_default().to_string();
+    for column in
+        ["sb_kratio", "beta", "sb_ref_str_mpa", "mode_i_fracture_energy_n_per_mm", "mode_ii_fracture_energy_n_per_mm"]
+    {
+        assert!(header.contains(column), "{column} not in {header}");
+    }
+    assert_eq!(data_rows(&out), 3);
 }
