@@ -455,8 +455,8 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.rule(
         "dcb.dcb_crack_length_mm",
         d.dcb_crack_length_mm,
-        d.dcb_crack_length_mm > 0.0 && d.dcb_crack_length_mm < d.dcb_length_mm - 5.0 * j.adhesive_thickness_mm,
-        "must be > 0 and leave a bonded length of at least 5 adhesive thicknesses",
+        d.dcb_crack_length_mm > 0.0 && d.dcb_crack_length_mm < d.dcb_length_mm,
+        "must be > 0 and shorter than dcb.dcb_length_mm",
     )?;
     c.positive("dcb.dcb_width_mm", d.dcb_width_mm)?;
     c.rule(

@@ -67,7 +67,8 @@ fn adhesive_layer(
     let j = &parameters.joint;
     let thickness = j.adhesive_thickness_mm * 1e-3;
     if thickness >= length {
-        return Err(JointError::ThickerThanLong { thickness_mm: j.adhesive_thickness_mm, length_mm: length * 1e3 });
+        let length_mm = (length * 1e6).round() / 1e3;
+        return Err(JointError::ThickerThanLong { thickness_mm: j.adhesive_thickness_mm, length_mm });
     }
     let mut material = parameters.material.clone();
     material.rmin_mm = layer_rmin_mm(parameters)?;
