@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::dim::{self, Vect};
-use crate::laws::{BondResponse, BondState, SoftBond};
+use crate::laws::{BondHistory, BondResponse, BondState, SoftBond};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
 
@@ -341,7 +341,13 @@ impl Solver {
     fn bond_law(&mut self, dt: f64) {
         let p = &self.particles;
         let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
-        let one = |k: usize, kick: &mut Kick, hist: &mut _, resp: &mut BondResponse, change: &mut Option<BondState>| {
+        let one = |k: usize, kick: &mut Kick, hist: &mut BondHistory, resp: &mut BondResponse, change: &mut Option<BondState>| {
+            // A broken bond stays broken: skip its kinematics (a square root and a division).
+            if hist.state.is_broken() {
+                *kick = Kick::default();
+                *resp = BondResponse::default();
+                return;
+            }
             let bond = &law[k];
             let PairKinematics { n, t, distance, lever_i, lever_j, relative, slip, spin } =
                 PairKinematics::of(p, pair[k], bond.lever_i);

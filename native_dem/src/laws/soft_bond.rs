@@ -205,7 +205,7 @@ impl SoftBond {
     /// displacement of j relative to i at the bond point over the step (m).
     /// `rotation_increment`: (ω_j − ω_i)·Δt (rad).
     /// Returns the new state if the bond changed state this step.
-    #[inline]
+    #[inline(always)]
     pub fn update(
         &self,
         history: &mut BondHistory,
