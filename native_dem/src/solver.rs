@@ -341,7 +341,11 @@ impl Solver {
     fn bond_law(&mut self, dt: f64) {
         let p = &self.particles;
         let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
-        let one = |k: usize, kick: &mut Kick, hist: &mut BondHistory, resp: &mut BondResponse, change: &mut Option<BondState>| {
+        let one = |k: usize,
+                   kick: &mut Kick,
+                   hist: &mut BondHistory,
+                   resp: &mut BondResponse,
+                   change: &mut Option<BondState>| {
             // A broken bond stays broken: skip its kinematics (a square root and a division).
             if hist.state.is_broken() {
                 *kick = Kick::default();
