@@ -154,11 +154,10 @@ fn build_space(
     Ok(Space { names, ranges, base: base_values, free, refinable })
 }
 
-fn properties(file: &TargetsFile, chosen: &[&SavedModel], space: &Space, bias: &[f64]) -> Vec<Property> {
+fn properties(file: &TargetsFile, chosen: &[&SavedModel], space: &Space) -> Vec<Property> {
     chosen
         .iter()
-        .zip(bias)
-        .map(|(m, &b)| {
+        .map(|m| {
             let index: Vec<usize> =
                 m.inputs.iter().map(|i| space.names.iter().position(|n| n == i).expect("in the space")).collect();
             let tree = m.tree.clone();
@@ -172,8 +171,7 @@ fn properties(file: &TargetsFile, chosen: &[&SavedModel], space: &Space, bias: &
             let tree = m.tree.clone();
             Property {
                 name: m.target.clone(),
-                // The SR model is asked for the target less the DE model's known offset from it.
-                target: file.targets[&m.target] - b,
+                target: file.targets[&m.target],
                 predict: Box::new(move |x: &[f64]| {
                     let local: Vec<f64> = index.iter().map(|&i| x[i]).collect();
                     tree.evaluate(&local)
@@ -215,7 +213,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
         .with_context(|| format!("cannot create {}", args.out.display()))
         .map_err(Failure::Run)?;
 
-    let props = properties(&file, &chosen, &space, &vec![0.0; chosen.len()]);
+    let props = properties(&file, &chosen, &space);
     let order: Vec<String> = if file.order.is_empty() {
         let mut o: Vec<String> =
             PAPER_ORDER.iter().map(|s| s.to_string()).filter(|p| file.targets.contains_key(p)).collect();
@@ -279,7 +277,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
 
     let mut final_solution = best;
     if args.verify {
-        let (best_run, iterations) = verify(&args, &file, &chosen, &space, final_solution)?;
+        let (best_run, iterations) = verify(&args, &file, &chosen, &space, &props, final_solution)?;
         let relative: BTreeMap<String, f64> = chosen
             .iter()
             .map(|m| {
@@ -329,10 +327,10 @@ fn verify(
     file: &TargetsFile,
     chosen: &[&SavedModel],
     space: &Space,
+    props: &[Property],
     first: Solution,
 ) -> Result<(Verified, Vec<serde_json::Value>), Failure> {
-    let props = properties(file, chosen, space, &vec![0.0; chosen.len()]);
-    let mut refiner = calibration::Refiner::new(space, &props, &first.parameters);
+    let mut refiner = calibration::Refiner::new(space, props, &first.parameters);
     let mut records = Vec::new();
     let mut best: Option<Verified> = None;
     for iteration in 0..=args.max_refinements {
