@@ -88,6 +88,8 @@ pub fn lattice_bond(e_pa: f64, nu: f64) -> Result<SoftBondParams, AdherendError>
         friction_angle_rad: 0.0,
         softening_factor: 0.0,
         cut: 0.0,
+        compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
+        tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
         break_rule: BreakRule::Gamma,
     })
 }

@@ -58,6 +58,9 @@ impl Material {
             friction_angle_rad: self.sb_fa_deg.to_radians(),
             softening_factor: self.sb_soft,
             cut: self.sb_cut,
+            // The paper's law: no TOML key; the effects library sets these on a scene's bond materials.
+            compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
+            tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
             break_rule: self.sb_break,
         }
     }

@@ -142,6 +142,35 @@ fn two_and_ten_disc_systems_follow_the_same_trajectories_before_any_bond_breaks(
     }
 }
 
+/// The optional extensions of the soft bond (compression stiffening κ and
+/// large-strain tension stiffening h) on the bonds of the same two systems:
+/// both engines evaluate them through the one law, so the trajectories still agree.
+#[test]
+fn compression_and_tension_stiffening_follow_the_same_trajectories_on_both_engines() {
+    let stiffened = SoftBondParams { compression_ratio: 5.0, tension_stiffening: 2.0, ..table4() };
+    let pair = scene(&[([0.0, 0.0], 1.0e-4), ([1.6e-4, 1.5e-4], 1.3e-4)], &[[0, 1]], &[]);
+    let cluster = ten_disc_cluster();
+    for (name, paper) in [("pair", pair), ("cluster", cluster)] {
+        let s = Scene { bond_materials: vec![stiffened], ..paper.clone() };
+        let field = InitialStretch { origin_m: [0.0, 0.0], rate_1_s: [40.0, -25.0] };
+        let p = protocol(&s, 2.0e-7, 10_000, vec![], Some(field));
+        let (native, ns) = run("native", &s, &p);
+        let (lammps, ls) = run("lammps", &s, &p);
+        assert!(ns.first_break_step.is_none() && ls.first_break_step.is_none(), "{name}: a bond broke");
+        // The extensions must matter here, or agreement would prove nothing about them.
+        let (unextended, _) = run("native", &paper, &p);
+        let effect = worst_position_difference(&native, &unextended, 1.0e-4);
+        let worst = worst_position_difference(&native, &lammps, 1.0e-4);
+        println!(
+            "{name} (κ = 5, h = 2): worst position difference over 10⁴ steps = {worst:.2e} × r; \
+             the extensions moved it by {effect:.2e} × r"
+        );
+        // A thousand times the agreement asked for below.
+        assert!(effect > 1e-6, "{name}: the extensions changed the trajectory by only {effect:e} of a radius");
+        assert!(worst < 1e-9, "{name}: positions differ by {worst:e} of a radius");
+    }
+}
+
 #[test]
 fn softening_and_breakage_happen_on_the_same_step_on_both_engines() {
     // One bond pulled apart: disc 0 held, disc 1 dragged at 0.05 m/s until the bond snaps.

@@ -39,6 +39,19 @@ pub unsafe extern "C" fn gepdem_soft_bond_update(
     }
 }
 
+/// Elastic energy stored in one bond after `gepdem_soft_bond_update` produced `response` (J).
+///
+/// # Safety
+/// All pointers must be valid.
+#[no_mangle]
+pub unsafe extern "C" fn gepdem_soft_bond_stored_energy(
+    bond: *const SoftBond,
+    history: *const BondHistory,
+    response: *const BondResponse,
+) -> f64 {
+    (*bond).stored_energy(&*history, &*response)
+}
+
 /// The frictional contact of two discs whose bond is gone, or never was.
 ///
 /// # Safety

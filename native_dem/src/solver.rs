@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::dim::{self, Vect};
-use crate::laws::{BondHistory, BondResponse, BondState, SoftBond};
+use crate::laws::{BondHistory, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
 
@@ -504,7 +504,8 @@ impl Solver {
     /// Elastic energy stored in bonds and contacts (J).
     pub fn strain_energy(&self) -> f64 {
         let b = &self.bonds;
-        let bonds: f64 = b.history.iter().zip(&b.response).map(|(h, r)| SoftBond::stored_energy(h, r)).sum();
+        let bonds: f64 =
+            b.law.iter().zip(&b.history).zip(&b.response).map(|((law, h), r)| law.stored_energy(h, r)).sum();
         bonds + self.contacts.stored_energy.iter().sum::<f64>()
     }
 }

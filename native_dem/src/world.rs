@@ -82,7 +82,8 @@ impl ContactModel {
     pub fn between(&self, ri: f64, rj: f64) -> LinearContact {
         let as_bond = SoftBond::new(&self.bond, ri, rj, ri + rj);
         LinearContact {
-            normal_stiffness: as_bond.normal_stiffness(),
+            // The paper's symmetric k_n·A: a bond's optional extensions are not a contact's.
+            normal_stiffness: as_bond.linear_normal_stiffness(),
             shear_stiffness: as_bond.shear_stiffness(),
             friction: self.friction,
             lever_i: as_bond.lever_i,

@@ -201,5 +201,5 @@ fn stored_energy_matches_the_work_of_a_linear_spring() {
     let (u, s, th) = (0.3 * b.onset_stretch, 2e-8, 1e-3);
     b.update(&mut h, b.rest_length_m + u, s, th, &mut r);
     let expected = 0.5 * (b.kn * b.area * u * u + b.ks * b.area * s * s + b.kn * b.inertia * th * th);
-    assert!(close(SoftBond::stored_energy(&h, &r), expected, 1e-12));
+    assert!(close(b.stored_energy(&h, &r), expected, 1e-12));
 }

@@ -46,11 +46,15 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
             .bond_materials
             .get(b.material as usize)
             .ok_or_else(|| failed(format!("bond {}-{} refers to missing bond material {}", b.i, b.j, b.material)))?;
+        if let Some(message) = params.extensions_error() {
+            return Err(failed(message));
+        }
         let distance = (particles.position[j] - particles.position[i]).norm();
         let law = SoftBond::new(params, particles.radius[i], particles.radius[j], distance);
         let reduced_mass = particles.mass[i] * particles.mass[j] / (particles.mass[i] + particles.mass[j]);
         bonds.pair.push([b.i, b.j]);
-        bonds.dashpot.push(2.0 * protocol.bond_damping_ratio * (reduced_mass * law.normal_stiffness()).sqrt());
+        // The dashpot is sized on the paper's k_n·A, so the extensions leave damping as it was.
+        bonds.dashpot.push(2.0 * protocol.bond_damping_ratio * (reduced_mass * law.linear_normal_stiffness()).sqrt());
         bonds.law.push(law);
         bonds.history.push(BondHistory::default());
         bonds.response.push(BondResponse::default());

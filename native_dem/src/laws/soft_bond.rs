@@ -41,7 +41,67 @@ pub struct SoftBondParams {
     pub softening_factor: f64,
     /// γ, see [`BreakRule`].
     pub cut: f64,
+    /// κ, optional extension (compression stiffening, near-incompressibility): the
+    /// mean normal stress in compression (u_n < 0) is κ·k_n·u_n. Bending keeps k_n.
+    /// 1 is the paper's symmetric law; any κ > 0 is accepted.
+    #[serde(default = "paper_compression_ratio", skip_serializing_if = "is_paper_compression_ratio")]
+    pub compression_ratio: f64,
+    /// h ≥ 0, optional extension (large-strain stiffening): in tension (u_n > 0) the
+    /// mean normal stress is multiplied by (1 + h·u_n/d₀), on top of the secant damage.
+    /// The onset and break stretches do not change, so the bond becomes stiffer *and
+    /// stronger* at large strain: the force at the onset of softening rises by the
+    /// factor 1 + h·u_t/d₀, the softening branch by 1 + h·u_n/d₀. 0 is the paper's law.
+    #[serde(default, skip_serializing_if = "is_paper_tension_stiffening")]
+    pub tension_stiffening: f64,
     pub break_rule: BreakRule,
+}
+
+fn paper_compression_ratio() -> f64 {
+    SoftBondParams::PAPER_COMPRESSION_RATIO
+}
+
+fn is_paper_compression_ratio(c: &f64) -> bool {
+    *c == SoftBondParams::PAPER_COMPRESSION_RATIO
+}
+
+fn is_paper_tension_stiffening(h: &f64) -> bool {
+    *h == SoftBondParams::PAPER_TENSION_STIFFENING
+}
+
+impl SoftBondParams {
+    /// `compression_ratio` of the paper's law: the same k_n in tension and compression.
+    pub const PAPER_COMPRESSION_RATIO: f64 = 1.0;
+    /// `tension_stiffening` of the paper's law: none.
+    pub const PAPER_TENSION_STIFFENING: f64 = 0.0;
+
+    /// These parameters with both optional extensions switched off: the paper's law.
+    pub fn paper_law(self) -> SoftBondParams {
+        SoftBondParams {
+            compression_ratio: Self::PAPER_COMPRESSION_RATIO,
+            tension_stiffening: Self::PAPER_TENSION_STIFFENING,
+            ..self
+        }
+    }
+
+    /// Whether either optional extension is switched on.
+    pub fn has_extensions(&self) -> bool {
+        self.compression_ratio != Self::PAPER_COMPRESSION_RATIO
+            || self.tension_stiffening != Self::PAPER_TENSION_STIFFENING
+    }
+
+    /// Why the optional extensions are out of range, if they are.
+    pub fn extensions_error(&self) -> Option<String> {
+        if !(self.compression_ratio > 0.0 && self.compression_ratio.is_finite()) {
+            return Some(format!("soft bond compression_ratio must be finite and > 0, got {}", self.compression_ratio));
+        }
+        if !(self.tension_stiffening >= 0.0 && self.tension_stiffening.is_finite()) {
+            return Some(format!(
+                "soft bond tension_stiffening must be finite and ≥ 0, got {}",
+                self.tension_stiffening
+            ));
+        }
+        None
+    }
 }
 
 /// Why a bond changed state.
@@ -88,6 +148,10 @@ pub struct SoftBond {
     pub break_strength: f64,
     /// Fraction of the centre distance from i to the bond point: r_i/(r_i+r_j).
     pub lever_i: f64,
+    /// κ: the mean normal stress in compression is κ·k_n·u_n (1 for the paper's law).
+    pub compression_ratio: f64,
+    /// h/d₀ (1/m): in tension the mean normal stress is multiplied by 1 + (h/d₀)·u_n.
+    pub tension_stiffening_per_m: f64,
 }
 
 /// History carried by one bond between steps. Engines that migrate atoms must carry all four.
@@ -158,12 +222,35 @@ impl SoftBond {
             break_stretch,
             break_strength,
             lever_i: ri / (ri + rj),
+            compression_ratio: params.compression_ratio,
+            tension_stiffening_per_m: params.tension_stiffening / distance,
         }
     }
 
-    /// Axial force stiffness k_n·A (N/m).
-    pub fn normal_stiffness(&self) -> f64 {
+    /// Axial force stiffness of the paper's law, k_n·A (N/m): what an unbonded
+    /// contact between the same discs gets, and what the bond dashpot is scaled by.
+    pub fn linear_normal_stiffness(&self) -> f64 {
         self.kn * self.area
+    }
+
+    /// Largest tangent stiffness dF_n/du_n the bond can show (N/m), for the critical
+    /// timestep: k_n·A·max(κ, 1 + 2h·u_t/d₀). k_n·A for the paper's law.
+    ///
+    /// Compression and tension are separate branches, so the bound is the larger of
+    /// the two, not their product. In compression F_n = κ·k_n·A·u_n. In tension
+    /// F_n = s·k_n·A·u_n(1 + h·u_n/d₀), whose tangent s·k_n·A(1 + 2h·u_n/d₀) grows
+    /// with u_n ≤ u_max. While intact (u_max ≤ u_t, s = 1) it is largest at u_t.
+    /// Past u_t the secant s = σ_env(u_max)/(k_n·u_max) falls faster than the
+    /// stiffening rises: s·(1 + 2h·u_max/d₀) = σ_env(u_max)·(1/u_max + 2h/d₀)/k_n
+    /// is a product of two positive non-increasing functions, so it never exceeds its
+    /// value 1 + 2h·u_t/d₀ at the onset; the loading tangent on the softening branch,
+    /// A·(−k_u(1 + h·u/d₀) + σ_env·h/d₀), is smaller still. Using the break stretch
+    /// instead of u_t would be safe too, but needlessly small for ductile bonds.
+    /// On a bond that never softens in practice (an elastic adherend, u_t huge) any
+    /// h > 0 makes this bound, and so the timestep, very conservative: keep h = 0 there.
+    pub fn normal_stiffness(&self) -> f64 {
+        let tension = 1.0 + 2.0 * self.tension_stiffening_per_m * self.onset_stretch;
+        self.kn * self.area * self.compression_ratio.max(tension)
     }
 
     /// Shear force stiffness k_s·A (N/m).
@@ -176,12 +263,21 @@ impl SoftBond {
         self.kn * self.inertia
     }
 
-    /// Elastic energy stored in the bond after `update` produced `response` (J):
-    /// every force is linear in its displacement, secant-damaged or not.
-    pub fn stored_energy(history: &BondHistory, response: &BondResponse) -> f64 {
-        0.5 * (response.normal_force * response.stretch
-            - response.shear_force * history.shear_disp
-            - response.moment * history.rotation)
+    /// Elastic energy stored in the bond after `update` produced `response` (J): the
+    /// work the forces give back on unloading along the current (secant) branch.
+    ///
+    /// Shear, bending and compression are linear in their displacements, so each
+    /// stores ½·force·displacement. With tension stiffening the axial force is
+    /// F_n = s·k_n·A·u(1 + x), x = h·u/d₀, and the exact integral
+    /// ∫₀ᵘ s·k_n·A·v(1 + h·v/d₀)dv = s·k_n·A(u²/2 + h·u³/(3d₀)) = ½·F_n·u·(1 + 2x/3)/(1 + x).
+    /// No approximation: for h = 0 it is ½·F_n·u, bit for bit as before.
+    pub fn stored_energy(&self, history: &BondHistory, response: &BondResponse) -> f64 {
+        let mut axial_work = response.normal_force * response.stretch;
+        if response.stretch > 0.0 && self.tension_stiffening_per_m != 0.0 {
+            let x = self.tension_stiffening_per_m * response.stretch;
+            axial_work *= (1.0 + 2.0 * x / 3.0) / (1.0 + x);
+        }
+        0.5 * (axial_work - response.shear_force * history.shear_disp - response.moment * history.rotation)
     }
 
     /// Softening stiffness k_u = k_n/ζ (Pa/m); infinite for a brittle bond (ζ = 0).
@@ -240,7 +336,13 @@ impl SoftBond {
             1.0
         };
         // Stresses first: F_n/A and |M|·r̄/I follow without dividing by A or I.
-        let mean_stress = if stretch > 0.0 { secant } else { 1.0 } * self.kn * stretch;
+        // The optional extensions act on the mean stress only: κ in compression,
+        // (1 + h·u_n/d₀) in tension (both exactly 1 for the paper's law).
+        let mean_stress = if stretch > 0.0 {
+            secant * self.kn * stretch * (1.0 + self.tension_stiffening_per_m * stretch)
+        } else {
+            self.compression_ratio * self.kn * stretch
+        };
         let bending_stress = secant * self.kn * history.rotation.abs() * self.rbar;
         let edge_stress = mean_stress + bending_stress;
         let shear_stress = self.ks * history.shear_disp.abs();
@@ -255,5 +357,190 @@ impl SoftBond {
         }
         *response = BondResponse { normal_force, shear_force, moment, edge_stress, shear_stress, stretch };
         (history.state != previous).then_some(history.state)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const RI: f64 = 1.0e-4;
+    const RJ: f64 = 1.3e-4;
+
+    /// The Table 4 adhesive (SI units), as in the integration tests.
+    fn table4() -> SoftBondParams {
+        SoftBondParams {
+            emod_pa: 1.0e6,
+            kratio: 3.6,
+            rmul: 1.8,
+            ref_strength_pa: 2.1e6,
+            beta: 0.25,
+            friction_angle_rad: 30f64.to_radians(),
+            softening_factor: 100.0,
+            cut: 0.9,
+            compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
+            tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
+            break_rule: BreakRule::Gamma,
+        }
+    }
+
+    fn extended(c: f64, h: f64) -> SoftBondParams {
+        SoftBondParams { compression_ratio: c, tension_stiffening: h, ..table4() }
+    }
+
+    /// One step from a fresh bond to normal stretch `u`, shear `s` and rotation `th`.
+    fn one_step(b: &SoftBond, u: f64, s: f64, th: f64) -> (BondHistory, BondResponse, Option<BondState>) {
+        let mut h = BondHistory::default();
+        let mut r = BondResponse::default();
+        let changed = b.update(&mut h, b.rest_length_m + u, s, th, &mut r);
+        (h, r, changed)
+    }
+
+    fn close(a: f64, b: f64, rel: f64) -> bool {
+        (a - b).abs() <= rel * b.abs().max(f64::MIN_POSITIVE)
+    }
+
+    #[test]
+    fn a_compressed_bond_pushes_back_with_c_times_the_normal_stiffness() {
+        let c = 5.0;
+        let b = SoftBond::new(&extended(c, 2.0), RI, RJ, RI + RJ);
+        for target in [-1e-9, -0.3 * b.onset_stretch, -2.0 * b.onset_stretch] {
+            let (_, r, _) = one_step(&b, target, 0.0, 0.0);
+            let u = r.stretch; // d − d₀, as the bond computes it
+            assert!(close(u, target, 1e-6));
+            assert!(close(r.normal_force, c * b.kn * b.area * u, 1e-14), "u = {u}: {}", r.normal_force);
+            assert!(close(r.edge_stress, c * b.kn * u, 1e-14));
+        }
+        // Bending keeps k_n: a pure rotation gives the paper's moment whatever c and h are.
+        let th = 1e-4;
+        let (_, r, _) = one_step(&b, 0.0, 0.0, th);
+        assert!(close(r.moment, -b.kn * b.inertia * th, 1e-14));
+    }
+
+    #[test]
+    fn a_stretched_bond_stiffens_by_one_plus_h_times_the_strain() {
+        let h = 2.0;
+        let b = SoftBond::new(&extended(5.0, h), RI, RJ, RI + RJ);
+        let paper = SoftBond::new(&table4(), RI, RJ, RI + RJ);
+        // The extensions leave onset and break stretches where they were.
+        assert_eq!((b.onset_stretch, b.break_stretch), (paper.onset_stretch, paper.break_stretch));
+        for target in [1e-9, 0.3 * b.onset_stretch, 0.999 * b.onset_stretch] {
+            let (hist, r, _) = one_step(&b, target, 0.0, 0.0);
+            let u = r.stretch;
+            assert_eq!(hist.state, BondState::Intact);
+            let expected = b.kn * b.area * u * (1.0 + h * u / b.rest_length_m);
+            assert!(close(r.normal_force, expected, 1e-14), "u = {u}: {} vs {expected}", r.normal_force);
+        }
+        // On the softening branch the secant damage applies on top of the stiffening.
+        let (hist, r, _) = one_step(&b, 3.0 * b.onset_stretch, 0.0, 0.0);
+        let u = r.stretch;
+        assert_eq!(hist.state, BondState::Softening);
+        let secant = b.envelope(u) / (b.kn * u);
+        assert!(close(r.normal_force, secant * b.kn * b.area * u * (1.0 + h * u / b.rest_length_m), 1e-14));
+    }
+
+    #[test]
+    fn the_paper_defaults_give_bit_identical_responses() {
+        let b = SoftBond::new(&table4(), RI, RJ, RI + RJ);
+        assert_eq!((b.compression_ratio, b.tension_stiffening_per_m), (1.0, 0.0));
+        assert_eq!(b.normal_stiffness(), b.kn * b.area);
+        let ut = b.onset_stretch;
+        let states = [
+            (0.4 * ut, 1e-9, 2e-4),
+            (-0.7 * ut, -3e-9, -1e-4),
+            (0.0, 2e-9, 0.0),
+            (2.5 * ut, 0.0, 1e-5),
+            (-5.0 * ut, 1e-8, 3e-4),
+        ];
+        for (target, s, th) in states {
+            let (hist, r, _) = one_step(&b, target, s, th);
+            let u = (b.rest_length_m + target) - b.rest_length_m;
+            // The paper's law, written out as it was before the extensions.
+            let umax = (u + th.abs() * b.rbar).max(0.0);
+            let secant = if umax > ut { b.envelope(umax) / (b.kn * umax) } else { 1.0 };
+            let mean = if u > 0.0 { secant } else { 1.0 } * b.kn * u;
+            let before = BondResponse {
+                normal_force: mean * b.area,
+                shear_force: -b.ks * b.area * s,
+                moment: -secant * b.kn * b.inertia * th,
+                edge_stress: mean + secant * b.kn * th.abs() * b.rbar,
+                shear_stress: b.ks * s.abs(),
+                stretch: u,
+            };
+            assert_eq!(r, before, "state (u, s, θ) = ({u}, {s}, {th})");
+            let energy =
+                0.5 * (r.normal_force * r.stretch - r.shear_force * hist.shear_disp - r.moment * hist.rotation);
+            assert_eq!(b.stored_energy(&hist, &r).to_bits(), energy.to_bits());
+        }
+    }
+
+    #[test]
+    fn stored_energy_is_the_work_of_the_stiffened_axial_force() {
+        for (c, h) in [(5.0, 2.0), (0.5, 30.0)] {
+            let b = SoftBond::new(&extended(c, h), RI, RJ, RI + RJ);
+            for target in [0.9 * b.onset_stretch, -0.9 * b.onset_stretch, 4.0 * b.onset_stretch] {
+                // Drive the bond there in small steps (softening, if any, happens on the way),
+                // then integrate the force back down to zero along the current branch.
+                let mut hist = BondHistory::default();
+                let mut r = BondResponse::default();
+                let n = 20_000;
+                for k in 1..=n {
+                    b.update(&mut hist, b.rest_length_m + target * k as f64 / n as f64, 0.0, 0.0, &mut r);
+                }
+                let stored = b.stored_energy(&hist, &r);
+                let mut probe = hist;
+                let mut work = 0.0;
+                let mut previous = r.normal_force;
+                for k in (0..n).rev() {
+                    let mut q = BondResponse::default();
+                    b.update(&mut probe, b.rest_length_m + target * k as f64 / n as f64, 0.0, 0.0, &mut q);
+                    work += 0.5 * (previous + q.normal_force) * target / n as f64;
+                    previous = q.normal_force;
+                }
+                assert!(close(stored, work, 1e-7), "c = {c}, h = {h}, u = {target}: {stored} vs {work}");
+            }
+        }
+    }
+
+    #[test]
+    fn normal_stiffness_bounds_every_tangent_the_bond_shows() {
+        for (c, h) in [(5.0, 2.0), (1.0, 200.0), (0.5, 0.0)] {
+            let b = SoftBond::new(&extended(c, h), RI, RJ, RI + RJ);
+            let k = b.normal_stiffness();
+            let expected = b.kn * b.area * c.max(1.0 + 2.0 * h * b.onset_stretch / b.rest_length_m);
+            assert!(close(k, expected, 1e-14));
+            // Tangents on loading and on unloading from several maximum stretches.
+            let top = b.break_stretch;
+            let mut worst: f64 = 0.0;
+            for m in 1..=200 {
+                let umax = top * m as f64 / 201.0;
+                let mut hist = BondHistory::default();
+                let mut r = BondResponse::default();
+                b.update(&mut hist, b.rest_length_m + umax, 0.0, 0.0, &mut r);
+                for u in [-umax, -0.5 * umax, 0.25 * umax, 0.5 * umax, umax] {
+                    let du = 1e-6 * umax;
+                    let (mut h1, mut h2) = (hist, hist);
+                    let (mut r1, mut r2) = (BondResponse::default(), BondResponse::default());
+                    b.update(&mut h1, b.rest_length_m + u - du, 0.0, 0.0, &mut r1);
+                    b.update(&mut h2, b.rest_length_m + u, 0.0, 0.0, &mut r2);
+                    if !h2.state.is_broken() {
+                        worst = worst.max((r2.normal_force - r1.normal_force) / du);
+                    }
+                }
+            }
+            assert!(worst <= k * (1.0 + 1e-5), "c = {c}, h = {h}: tangent {worst:e} above the bound {k:e}");
+            assert!(worst >= 0.9 * k, "c = {c}, h = {h}: the bound {k:e} is loose ({worst:e})");
+        }
+    }
+
+    #[test]
+    fn out_of_range_extensions_are_named() {
+        assert!(table4().extensions_error().is_none());
+        assert!(!table4().has_extensions());
+        assert!(extended(5.0, 2.0).has_extensions());
+        assert_eq!(extended(5.0, 2.0).paper_law(), table4());
+        assert!(extended(0.0, 0.0).extensions_error().unwrap().contains("compression_ratio"));
+        assert!(extended(1.0, -1.0).extensions_error().unwrap().contains("tension_stiffening"));
+        assert!(extended(f64::NAN, 0.0).extensions_error().is_some());
     }
 }

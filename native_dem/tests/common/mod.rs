@@ -12,6 +12,8 @@ pub fn table4(rule: BreakRule) -> SoftBondParams {
         friction_angle_rad: 30f64.to_radians(),
         softening_factor: 100.0,
         cut: 0.9,
+        compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
+        tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
         break_rule: rule,
     }
 }

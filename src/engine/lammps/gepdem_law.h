@@ -6,12 +6,15 @@ extern "C" {
 
 struct GepdemSoftBondParams {
   double emod_pa, kratio, rmul, ref_strength_pa, beta, friction_angle_rad, softening_factor, cut;
+  double compression_ratio;     // κ: k_n in compression is κ·k_n; 1 is the paper's law (never leave it 0)
+  double tension_stiffening;    // h: tension stress × (1 + h·u/d₀); 0 is the paper's law
   int break_rule;    // 0: breaks at γ·σ_t, 1: at (1−γ)·σ_t
 };
 
 struct GepdemSoftBond {
   double rest_length_m, kn, ks, rbar, area, inertia, tensile_strength, cohesion, tan_friction;
   double onset_stretch, break_stretch, break_strength, lever_i;
+  double compression_ratio, tension_stiffening_per_m;
 };
 
 enum { GEPDEM_INTACT = 0, GEPDEM_SOFTENING = 1, GEPDEM_BROKEN_TENSION = 2, GEPDEM_BROKEN_SHEAR = 3 };
@@ -37,6 +40,8 @@ void gepdem_soft_bond_new(const GepdemSoftBondParams *params, double ri, double 
                           GepdemSoftBond *out);
 int gepdem_soft_bond_update(const GepdemSoftBond *bond, GepdemBondHistory *history, double distance,
                             double shear_increment, double rotation_increment, GepdemBondResponse *response);
+double gepdem_soft_bond_stored_energy(const GepdemSoftBond *bond, const GepdemBondHistory *history,
+                                      const GepdemBondResponse *response);
 void gepdem_linear_contact_update(const GepdemLinearContact *contact, double overlap, double *shear_disp,
                                   double shear_increment, GepdemContactResponse *response);
 }

@@ -31,8 +31,8 @@
 
 using namespace LAMMPS_NS;
 
-static_assert(sizeof(GepdemSoftBondParams) == 72, "SoftBondParams layout");
-static_assert(sizeof(GepdemSoftBond) == 104, "SoftBond layout");
+static_assert(sizeof(GepdemSoftBondParams) == 88, "SoftBondParams layout");
+static_assert(sizeof(GepdemSoftBond) == 120, "SoftBond layout");
 static_assert(sizeof(GepdemBondHistory) == 32, "BondHistory layout");
 static_assert(sizeof(GepdemBondResponse) == 48, "BondResponse layout");
 static_assert(sizeof(GepdemLinearContact) == 32, "LinearContact layout");
@@ -77,6 +77,7 @@ const int HISTORY_COLUMNS = 5;    // shear_disp, rotation, max_edge_stretch, sta
 double sign0(double x) { return (x > 0.0) - (x < 0.0); }
 
 // Contact stiffness is a soft bond's: `emod_pa kratio rmul` as style arguments.
+// Contacts stay symmetric: compression_ratio 1, no tension stiffening.
 GepdemSoftBondParams contact_stiffness(char **arg)
 {
   GepdemSoftBondParams p{};
@@ -84,6 +85,8 @@ GepdemSoftBondParams contact_stiffness(char **arg)
   p.kratio = std::atof(arg[1]);
   p.rmul = std::atof(arg[2]);
   p.ref_strength_pa = p.beta = p.cut = 1.0;
+  p.compression_ratio = 1.0;
+  p.tension_stiffening = 0.0;
   return p;
 }
 
@@ -111,10 +114,14 @@ class BondGepdemSoft : public Bond {
     friction = std::atof(arg[3]);
   }
 
-  // bond_coeff T emod_pa kratio rmul ref_strength_pa beta friction_angle_rad softening_factor cut break_rule
+  // bond_coeff T emod_pa kratio rmul ref_strength_pa beta friction_angle_rad softening_factor cut
+  //            compression_ratio tension_stiffening break_rule
   void coeff(int narg, char **arg) override
   {
-    if (narg != 10) error->all(FLERR, std::string("bond_coeff for gepdem/soft expects a type and 9 soft-bond parameters"));
+    if (narg != 12)
+      error->all(FLERR, std::string("bond_coeff for gepdem/soft expects a type and 11 soft-bond parameters: emod_pa kratio "
+                                    "rmul ref_strength_pa beta friction_angle_rad softening_factor cut compression_ratio "
+                                    "tension_stiffening break_rule"));
     if (!allocated) allocate();
     int type = std::atoi(arg[0]);
     if (type < 1 || type > atom->nbondtypes) error->all(FLERR, std::string("gepdem/soft: bond type out of range"));
@@ -127,7 +134,11 @@ class BondGepdemSoft : public Bond {
     p.friction_angle_rad = std::atof(arg[6]);
     p.softening_factor = std::atof(arg[7]);
     p.cut = std::atof(arg[8]);
-    p.break_rule = std::atoi(arg[9]);
+    p.compression_ratio = std::atof(arg[9]);
+    p.tension_stiffening = std::atof(arg[10]);
+    p.break_rule = std::atoi(arg[11]);
+    if (!(p.compression_ratio > 0.0) || !(p.tension_stiffening >= 0.0))
+      error->all(FLERR, std::string("gepdem/soft: compression_ratio must be > 0 and tension_stiffening >= 0"));
     setflag[type] = 1;
   }
 
@@ -185,7 +196,7 @@ class BondGepdemSoft : public Bond {
             fjy = -ny * r.normal_force + ty * r.shear_force;
             ti = -lever_i * r.shear_force - r.moment;
             tj = -lever_j * r.shear_force + r.moment;
-            e = 0.5 * (r.normal_force * r.stretch - r.shear_force * hist.shear_disp - r.moment * hist.rotation);
+            e = gepdem_soft_bond_stored_energy(&bond, &hist, &r);
             edge = r.edge_stress;
           } else {
             hist.shear_disp = 0.0;    // the contact that replaces it starts without history

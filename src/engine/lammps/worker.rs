@@ -205,6 +205,9 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         .with_context(|| format!("no LAMMPS input template for test `{}` in lammps_inputs/", protocol.test))?;
     let contact = scene.contact.context("the scene has no contact material")?;
     let (_, per_atom) = bond_slots(scene);
+    if let Some(message) = scene.bond_materials.iter().find_map(|p| p.extensions_error()) {
+        bail!("{message}");
+    }
     let longest = scene
         .bond_materials
         .iter()
@@ -220,7 +223,7 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         .enumerate()
         .map(|(k, p)| {
             format!(
-                "bond_coeff      {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {}",
+                "bond_coeff      {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {}",
                 k + 1,
                 p.emod_pa,
                 p.kratio,
@@ -230,6 +233,8 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
                 p.friction_angle_rad,
                 p.softening_factor,
                 p.cut,
+                p.compression_ratio,
+                p.tension_stiffening,
                 p.break_rule as i32
             )
         })
