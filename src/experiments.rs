@@ -56,8 +56,23 @@ pub struct TestEntry {
     pub adherends: Vec<String>,
     #[serde(default)]
     pub geometry: BTreeMap<String, f64>,
+    /// "monotonic" (the default): the abscissa may not go back; "cyclic" allows unloading.
+    #[serde(default)]
+    pub loading: Loading,
     pub specimens: Vec<PathBuf>,
 }
+
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Loading {
+    #[default]
+    Monotonic,
+    Cyclic,
+}
+
+/// A monotonic curve may step back by this fraction of its abscissa range
+/// (extensometer jitter) without being called non-monotonic.
+const MONOTONIC_TOLERANCE: f64 = 1e-3;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -93,6 +108,9 @@ pub struct Curve {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub time_s: Option<Vec<f64>>,
+    /// The file line of each point, for messages.
+    #[serde(skip)]
+    pub lines: Vec<usize>,
 }
 
 #[derive(Clone, Debug, Serialize)]
@@ -121,8 +139,8 @@ pub enum ExperimentError {
     Unreadable { path: String, message: String },
     #[error("{path}: {message}")]
     Manifest { path: String, message: String },
-    #[error("{path}: [tests.{test}] {message}")]
-    Entry { path: String, test: String, message: String },
+    #[error("{path}:{line}: [tests.{test}] {message}")]
+    Entry { path: String, line: usize, test: String, message: String },
     #[error("{path}:1: {message}")]
     Header { path: String, message: String },
     #[error("{path}:{line}, column `{column}`: {message}")]
@@ -151,7 +169,8 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
     let known = crate::virtual_tests::names();
     let mut tests = Vec::new();
     for (name, entry) in &manifest.tests {
-        let fail = |message: String| ExperimentError::Entry { path: shown.clone(), test: name.clone(), message };
+        let line = table_line(&text, name);
+        let fail = |message: String| ExperimentError::Entry { path: shown.clone(), line, test: name.clone(), message };
         if !known.contains(&entry.test.as_str()) {
             return Err(fail(format!(
                 "test = \"{}\": unknown virtual test; available: {}",
@@ -191,9 +210,51 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
                 other.x_quantity
             )));
         }
+        if entry.loading == Loading::Monotonic {
+            for c in &curves {
+                check_monotonic(c, name)?;
+            }
+        }
         tests.push(ExperimentTest { name: name.clone(), entry: entry.clone(), curves });
     }
+    if let Some(held) = tests.iter().find(|t| t.entry.role == Role::HeldOut) {
+        if !tests.iter().any(|t| t.entry.role == Role::Calibration) {
+            return Err(ExperimentError::Entry {
+                path: shown.clone(),
+                line: table_line(&text, &held.name),
+                test: held.name.clone(),
+                message: "is held out, but no test has role = \"calibration\": a held-out test is judged against a model fitted on calibration tests, so give at least one".into(),
+            });
+        }
+    }
     Ok(Experiments { dir: dir.to_path_buf(), description: manifest.description, tests })
+}
+
+/// The line of `[tests.NAME]` in the manifest (1 if it is written another way).
+fn table_line(text: &str, name: &str) -> usize {
+    let wanted = [format!("[tests.{name}]"), format!("[tests.\"{name}\"]")];
+    text.lines().position(|l| wanted.iter().any(|w| l.trim_start().starts_with(w.as_str()))).map_or(1, |i| i + 1)
+}
+
+/// A curve declared monotonic whose abscissa goes back fails at the line where it does.
+fn check_monotonic(c: &Curve, test: &str) -> Result<(), ExperimentError> {
+    let (lo, hi) = c.x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| (a.0.min(v), a.1.max(v)));
+    let tolerance = MONOTONIC_TOLERANCE * (hi - lo);
+    let mut reached = f64::NEG_INFINITY;
+    for (k, &x) in c.x.iter().enumerate() {
+        if x < reached - tolerance {
+            return Err(ExperimentError::Cell {
+                path: c.file.display().to_string(),
+                line: c.lines.get(k).copied().unwrap_or(0),
+                column: c.x_column.clone(),
+                message: format!(
+                    "the abscissa goes back ({x:e} after reaching {reached:e}, SI) but [tests.{test}] declares monotonic loading; set loading = \"cyclic\" in manifest.toml if the test unloads"
+                ),
+            });
+        }
+        reached = reached.max(x);
+    }
+    Ok(())
 }
 
 /// The TOML error with its line number, which `toml` gives as a span.
@@ -271,7 +332,7 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
     let (xk, yk) = (pick(true)?, pick(false)?);
     let (xq, xf) = classified[xk].expect("classified");
     let (yq, yf) = classified[yk].expect("classified");
-    let (mut x, mut y, mut t) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut x, mut y, mut t, mut lines) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for record in reader.records() {
         let record = record.map_err(|e| unreadable(&e))?;
         let line = record.position().map_or(0, |p| p.line() as usize);
@@ -284,6 +345,7 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
                 message: format!("`{raw}` is not a finite number"),
             })
         };
+        lines.push(line);
         x.push(cell(xk)? * xf);
         y.push(cell(yk)? * yf);
         if let Some(k) = time {
@@ -314,6 +376,7 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
         x,
         y,
         time_s: time.map(|_| t),
+        lines,
     })
 }
 

@@ -14,6 +14,8 @@ pub mod campaign;
 pub mod config;
 pub mod crosscheck;
 pub mod dataset;
+pub mod diagnosis;
+pub mod effects;
 pub mod engine;
 pub mod experiments;
 pub mod gep;

@@ -50,6 +50,16 @@ enum Command {
         #[arg(long)]
         experiments: PathBuf,
     },
+    /// Make synthetic experiments with withheld effects (manifest, CSVs, model.toml; truth.json apart).
+    Twin(commands::twin::TwinArgs),
+    /// Find where a calibrated model misses the experiments, which unmodelled effect explains it, and how far it closes the gap.
+    Diagnose(commands::diagnose::DiagnoseArgs),
+    /// List the unmodelled effects the gap diagnosis can switch on, with their parameters.
+    Effects {
+        /// Print a JSON list of {"name", "parameters": [{"name", "unit", "min", "max"}]}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Print the parameters that a file and overrides resolve to, as TOML.
     Params {
         #[arg(long)]
@@ -171,6 +181,9 @@ struct SimulateArgs {
     /// MPI ranks for the LAMMPS engine: runs its worker under `mpirun -np N`.
     #[arg(long)]
     mpi: Option<u32>,
+    /// Unmodelled effects to switch on, NAME=VALUE[,NAME=VALUE] (`gepdem effects` lists them).
+    #[arg(long, default_value = "")]
+    effects: String,
 }
 
 /// Exit status 2: the input was wrong; 1: the run itself failed.
@@ -194,6 +207,9 @@ fn main() -> ExitCode {
         #[cfg(feature = "lammps")]
         Command::LammpsWorker { job } => gepdem::engine::lammps::run_worker(&job).map_err(Failure::Run),
         Command::Experiments { experiments } => check_experiments(&experiments),
+        Command::Effects { json } => commands::effects::list(json),
+        Command::Twin(args) => commands::twin::run(args),
+        Command::Diagnose(args) => commands::diagnose::run(args),
         Command::Params { params, set } => {
             config::load(params.as_deref(), &set).map_err(|e| Failure::Input(e.into())).and_then(|l| {
                 print!("{}", toml::to_string(&l.parameters).map_err(|e| Failure::Run(e.into()))?);
@@ -246,6 +262,8 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     )
     .map_err(Failure::Input)?;
     let test = virtual_tests::create(&args.test).map_err(Failure::Input)?;
+    let effects = gepdem::effects::EffectSet::parse(&args.effects)
+        .map_err(|e| Failure::Input(anyhow::anyhow!("--effects: {e}")))?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create output directory {}", args.out.display()))
         .map_err(Failure::Input)?;
@@ -278,6 +296,7 @@ fn simulate(args: SimulateArgs) -> Result<(), Failure> {
     let mut ctx = TestContext {
         parameters: &loaded.parameters,
         seed: args.seed,
+        effects: &effects,
         frames: args.vtk.then_some(args.frames),
         on_frame: &mut on_frame,
         on_progress: &on_progress,
@@ -348,6 +367,7 @@ fn write_outcome(
         "engine": args.engine,
         "mpi_ranks": mpi_world_size().max(args.mpi.unwrap_or(1)),
         "seed": args.seed,
+        "effects": if args.effects.is_empty() { "none" } else { args.effects.as_str() },
         "parameters": parameters,
         "particles": o.particles,
         "bonds": o.bonds,

@@ -52,6 +52,31 @@ impl Scene {
         self.particles.iter().map(|p| p.radius_m).sum::<f64>() / self.particles.len().max(1) as f64
     }
 
+    /// Drops the particles flagged in `remove`, with their bonds, and renumbers
+    /// the rest (bonds and groups) in their original order.
+    pub fn remove_particles(&mut self, remove: &[bool]) {
+        let mut new_index = vec![u32::MAX; self.particles.len()];
+        let mut kept = Vec::with_capacity(self.particles.len());
+        for (i, p) in self.particles.drain(..).enumerate() {
+            if !remove.get(i).copied().unwrap_or(false) {
+                new_index[i] = kept.len() as u32;
+                kept.push(p);
+            }
+        }
+        self.particles = kept;
+        self.bonds.retain_mut(|b| {
+            let (i, j) = (new_index[b.i as usize], new_index[b.j as usize]);
+            (b.i, b.j) = (i, j);
+            i != u32::MAX && j != u32::MAX
+        });
+        for members in self.groups.values_mut() {
+            members.retain_mut(|m| {
+                *m = new_index[*m as usize];
+                *m != u32::MAX
+            });
+        }
+    }
+
     /// Per particle: 1 + the index (in name order) of the first group holding it, 0 for none.
     pub fn group_codes(&self) -> Vec<i32> {
         let mut code = vec![0; self.particles.len()];
@@ -61,5 +86,29 @@ impl Scene {
             }
         }
         code
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn removing_particles_renumbers_bonds_and_groups_and_drops_their_bonds() {
+        let particle = |x: f64| SceneParticle { position_m: [x, 0.0], radius_m: 0.5, density_kg_m3: 1.0 };
+        let mut scene = Scene {
+            particles: (0..4).map(|i| particle(i as f64)).collect(),
+            bonds: vec![
+                SceneBond { i: 0, j: 1, material: 0 },
+                SceneBond { i: 1, j: 2, material: 0 },
+                SceneBond { i: 2, j: 3, material: 0 },
+            ],
+            groups: [("end".to_string(), vec![0, 3])].into_iter().collect(),
+            ..Scene::default()
+        };
+        scene.remove_particles(&[false, true, false, false]);
+        assert_eq!(scene.particles.iter().map(|p| p.position_m[0]).collect::<Vec<_>>(), vec![0.0, 2.0, 3.0]);
+        assert_eq!(scene.bonds.iter().map(|b| [b.i, b.j]).collect::<Vec<_>>(), vec![[1, 2]]);
+        assert_eq!(scene.group("end"), &[0, 2]);
     }
 }

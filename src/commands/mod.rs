@@ -3,9 +3,12 @@
 //! touches files on their behalf.
 
 pub mod calibrate;
+pub mod diagnose;
+pub mod effects;
 pub mod regress;
 pub mod sensitivity;
 pub mod study;
+pub mod twin;
 
 /// `--params FILE` and `--set KEY=VALUE`, as every command that builds a parameter set takes them.
 #[derive(clap::Args)]

@@ -7,6 +7,28 @@ use native_dem::packing::{self, ExpansiveSpec, Packing};
 use crate::config::{Material, PackingConfig, PackingKind};
 use crate::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
 
+/// What a bond material is in every scene the specimens build: the index
+/// convention of `bond_materials` (the adhesive first, then the interlaminar
+/// interfaces, then the adherend lattices, then fixtures such as rollers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BondRole {
+    Adhesive,
+    Interface,
+    Adherend,
+    Fixture,
+}
+
+impl BondRole {
+    pub fn of(material: usize) -> BondRole {
+        match material as u16 {
+            0 => BondRole::Adhesive,
+            joint::INTERFACE_BOTTOM_BOND | joint::INTERFACE_TOP_BOND => BondRole::Interface,
+            joint::ADHEREND_BOTTOM_BOND | joint::ADHEREND_TOP_BOND => BondRole::Adherend,
+            _ => BondRole::Fixture,
+        }
+    }
+}
+
 /// A `width × height` block of bonded adhesive particles, lower-left corner at the origin.
 pub fn bonded_block(material: &Material, packing_cfg: &PackingConfig, width_m: f64, height_m: f64, seed: u64) -> Scene {
     let rmin = material.rmin_mm * 1e-3;

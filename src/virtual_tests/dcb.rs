@@ -228,7 +228,8 @@ impl VirtualTest for DoubleCantileverBeam {
             / (layer.stiffness_pa_per_m * beam.crack_tip_opening_m_per_n_per_m());
         let window_mm = (START_UP_FRACTION * compliance * elastic_load * 1e3, compliance * elastic_load * 1e3);
 
-        let scene = build_scene(&parameters, ctx.seed)?;
+        let mut scene = build_scene(&parameters, ctx.seed)?;
+        ctx.apply_effects(&mut scene, "dcb", super::joint_strain_rate(&parameters));
         let mut solver = parameters.solver.clone();
         if solver.density_scale.value().is_none() {
             solver.density_scale = crate::config::AutoOr::Value(density_scale(

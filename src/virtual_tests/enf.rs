@@ -347,10 +347,12 @@ fn interlaminar(
     engine: &mut dyn Engine,
     parameters: &Parameters,
     seed: u64,
+    effects: &crate::effects::EffectSet,
 ) -> Result<(TestOutcome, Option<properties::TractionSeparation>), TestError> {
     let mut on_frame = |_: &Frame| Ok(());
     let on_progress = |_| {};
-    let mut ctx = TestContext { parameters, seed, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
+    let mut ctx =
+        TestContext { parameters, seed, effects, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
     traction_separation::run(direction, engine, &mut ctx)
 }
 
@@ -369,15 +371,16 @@ impl VirtualTest for EndNotchedFlexure {
         let arm =
             adherend::material(parameters.joint.adherend_names().1).map_err(|e| TestError::Setup(e.to_string()))?;
         // The layer's stiffnesses first: the beam model and the initial field need them.
-        let (shear, ts) = interlaminar(Direction::Shear, engine, &parameters, ctx.seed)?;
-        let (normal, _) = interlaminar(Direction::Normal, engine, &parameters, ctx.seed)?;
+        let (shear, ts) = interlaminar(Direction::Shear, engine, &parameters, ctx.seed, ctx.effects)?;
+        let (normal, _) = interlaminar(Direction::Normal, engine, &parameters, ctx.seed, ctx.effects)?;
         let stiffness = |o: &TestOutcome, what: &str| {
             initial_stiffness_pa_per_m(&o.curve)
                 .ok_or_else(|| TestError::Setup(format!("the {what} interlaminar model gave no initial slope")))
         };
         let (k_s, k_n) = (stiffness(&shear, "shear")?, stiffness(&normal, "normal")?);
 
-        let scene = build_scene(&parameters, ctx.seed)?;
+        let mut scene = build_scene(&parameters, ctx.seed)?;
+        ctx.apply_effects(&mut scene, "enf", super::joint_strain_rate(&parameters));
         let model = interface_model(&parameters, &scene, k_s, k_n)?;
         let solution = properties::enf_compliance_on_interface(&model)
             .ok_or_else(|| TestError::Setup("the ENF beam model is singular".into()))?;

@@ -17,7 +17,9 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::config::Parameters;
+use crate::effects::{EffectSet, EffectSite};
 use crate::engine::{Engine, EngineError, Frame, RunSummary};
+use crate::scene::Scene;
 use crate::timestep::Stepping;
 
 /// Columns of a measured curve; headers carry their unit.
@@ -117,10 +119,27 @@ pub struct Progress {
 pub struct TestContext<'a> {
     pub parameters: &'a Parameters,
     pub seed: u64,
+    /// Unmodelled effects switched on (the gap diagnosis); empty for the base model.
+    pub effects: &'a EffectSet,
     /// Number of VTK frames wanted over the run, if any.
     pub frames: Option<u32>,
     pub on_frame: &'a mut (dyn FnMut(&Frame) -> anyhow::Result<()> + Send),
     pub on_progress: &'a (dyn Fn(Progress) + Sync),
+}
+
+impl TestContext<'_> {
+    /// Every test calls this on the scene it built, before it chooses the
+    /// timestep: `strain_rate_1_s` is its nominal adhesive strain rate.
+    pub fn apply_effects(&self, scene: &mut Scene, test: &str, strain_rate_1_s: f64) {
+        let site = EffectSite { test, parameters: self.parameters, seed: self.seed, strain_rate_1_s };
+        self.effects.apply(scene, &site);
+    }
+}
+
+/// Nominal strain rate of a joint's adhesive (1/s): the loading speed over
+/// the bond-line thickness, the shear rate of a lap joint's layer.
+pub fn joint_strain_rate(parameters: &Parameters) -> f64 {
+    parameters.joint.load_speed_m_s / (parameters.joint.adhesive_thickness_mm * 1e-3)
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -163,6 +182,20 @@ pub fn create(name: &str) -> anyhow::Result<Box<dyn VirtualTest>> {
         .ok_or_else(|| anyhow::anyhow!("--test {name}: unknown virtual test; available: {}", names().join(", ")))
 }
 
+/// The named particle groups of the scene `test` builds (without effects),
+/// e.g. to name the fixture nearest a place in a frame.
+pub fn scene_groups(test: &str, parameters: &Parameters, seed: u64) -> Result<BTreeMap<String, Vec<u32>>, TestError> {
+    let scene = match test {
+        "ut" => ut::build_scene(parameters, seed)?,
+        "dcb" => dcb::build_scene(parameters, seed)?,
+        "enf" => enf::build_scene(parameters, seed)?,
+        "slj" => slj::build_scene(parameters, seed)?,
+        "normal" | "shear" | "interlaminar" => traction_separation::build_scene(parameters, seed)?,
+        other => return Err(TestError::Setup(format!("no scene is known for test `{other}`"))),
+    };
+    Ok(scene.groups)
+}
+
 /// Runs `test` on a new `engine` without frames or progress: what campaigns,
 /// crosschecks and benchmarks need.
 pub fn run_quietly(
@@ -172,10 +205,23 @@ pub fn run_quietly(
     parameters: &Parameters,
     seed: u64,
 ) -> anyhow::Result<TestOutcome> {
+    run_with_effects(test, engine, options, parameters, seed, &EffectSet::none())
+}
+
+/// [`run_quietly`] with unmodelled effects switched on.
+pub fn run_with_effects(
+    test: &str,
+    engine: &str,
+    options: &crate::engine::EngineOptions,
+    parameters: &Parameters,
+    seed: u64,
+    effects: &EffectSet,
+) -> anyhow::Result<TestOutcome> {
     let mut engine = crate::engine::create(engine, options)?;
     let test = create(test)?;
     let mut on_frame = |_: &Frame| Ok(());
     let on_progress = |_| {};
-    let mut ctx = TestContext { parameters, seed, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
+    let mut ctx =
+        TestContext { parameters, seed, effects, frames: None, on_frame: &mut on_frame, on_progress: &on_progress };
     Ok(test.run(engine.as_mut(), &mut ctx)?)
 }

@@ -193,7 +193,8 @@ impl VirtualTest for SingleLapJoint {
             .expect("two adherends");
         let adhesion_bonds = [bottom_name, top_name]
             .map(|n| adherend::material(n).is_ok_and(|m| matches!(m.interface, adherend::Interface::Adhesive { .. })));
-        let scene = build_scene(&parameters, ctx.seed)?;
+        let mut scene = build_scene(&parameters, ctx.seed)?;
+        ctx.apply_effects(&mut scene, "slj", super::joint_strain_rate(&parameters));
         let mut solver = parameters.solver.clone();
         if solver.density_scale.value().is_none() {
             // A brittle (parallel-bond) interface lets go suddenly, and extra

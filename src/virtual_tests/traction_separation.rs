@@ -180,7 +180,8 @@ pub fn run(
     engine: &mut dyn Engine,
     ctx: &mut TestContext,
 ) -> Result<(TestOutcome, Option<TractionSeparation>), TestError> {
-    let scene = build_scene(ctx.parameters, ctx.seed)?;
+    let mut scene = build_scene(ctx.parameters, ctx.seed)?;
+    ctx.apply_effects(&mut scene, direction.test_name(), super::joint_strain_rate(ctx.parameters));
     run_scene(direction, engine, ctx, scene)
 }
 

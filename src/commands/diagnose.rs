@@ -1,0 +1,319 @@
+//! `gepdem diagnose`: runs the gap diagnosis of `gepdem::diagnosis` on an
+//! experiments folder. Every simulation it needs is kept in OUT/runs/ as it
+//! finishes (keyed by test, parameters, effects, seed and engine), so an
+//! interrupted diagnosis resumes without redoing them.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use anyhow::Context;
+use serde_json::json;
+
+use gepdem::config;
+use gepdem::diagnosis::{self, phases::PHASES, Case, Diagnosis, ModelCurve, Runner, Settings};
+use gepdem::effects::EffectSet;
+use gepdem::engine::{EngineOptions, Frame};
+use gepdem::experiments::{self, Experiments};
+use gepdem::output::{self, plot};
+use gepdem::virtual_tests::{self, TestContext};
+
+use crate::Failure;
+
+#[derive(clap::Args)]
+pub struct DiagnoseArgs {
+    /// The experiments folder (manifest.toml and curves, docs/experiments.md).
+    #[arg(long)]
+    pub experiments: PathBuf,
+    /// The calibrated model (a parameter file); default: EXPERIMENTS/model.toml.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[arg(long, default_value = "native")]
+    pub engine: String,
+    /// Packing seeds of the model, comma-separated: its own scatter.
+    #[arg(long, default_value = "1,2,3")]
+    pub seeds: String,
+    /// A gap counts when it exceeds this many combined scatters.
+    #[arg(long, default_value_t = 2.0)]
+    pub significance: f64,
+    /// Effects taken from screening to confirmation.
+    #[arg(long, default_value_t = 2)]
+    pub candidates: usize,
+    /// Parallel runs (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Runs virtual tests on one engine, one thread each, through the run cache.
+struct CachedRunner {
+    engine: String,
+    runs_dir: PathBuf,
+    started: std::time::Instant,
+    done: Mutex<usize>,
+}
+
+/// FNV-1a: a stable name for a run's cache file.
+fn fingerprint(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
+}
+
+impl CachedRunner {
+    fn options(&self) -> EngineOptions {
+        EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None }
+    }
+}
+
+impl Runner for CachedRunner {
+    fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
+        let parameters = toml::to_string(&case.parameters)?;
+        let key = format!("{}|{}|{}|{seed}|{}|{parameters}", case.test, self.engine, effects.describe(), case.name);
+        let path = self.runs_dir.join(format!("{}_{:016x}.json", case.name, fingerprint(&key)));
+        if let Ok(text) = std::fs::read_to_string(&path) {
+            if let Ok(curve) = serde_json::from_str::<ModelCurve>(&text) {
+                return Ok(curve);
+            }
+        }
+        let outcome = virtual_tests::run_with_effects(
+            &case.test,
+            &self.engine,
+            &self.options(),
+            &case.parameters,
+            seed,
+            effects,
+        )?;
+        let curve = diagnosis::model_curve(&outcome, case.x_quantity, case.y_quantity)?;
+        output::write_atomic(&path, serde_json::to_string(&curve)?.as_bytes())?;
+        let mut done = self.done.lock().expect("progress lock");
+        *done += 1;
+        eprintln!(
+            "  [{:>6.0} s] run {:>3}: {} effects {} seed {seed}",
+            self.started.elapsed().as_secs_f64(),
+            *done,
+            case.name,
+            effects.describe()
+        );
+        Ok(curve)
+    }
+
+    fn frames(&self, case: &Case, seed: u64) -> anyhow::Result<(ModelCurve, Vec<Frame>, BTreeMap<String, Vec<u32>>)> {
+        let mut engine = gepdem::engine::create(&self.engine, &self.options())?;
+        let test = virtual_tests::create(&case.test)?;
+        let frames = Mutex::new(Vec::new());
+        let mut on_frame = |f: &Frame| {
+            frames.lock().expect("frames lock").push(f.clone());
+            Ok(())
+        };
+        let on_progress = |_| {};
+        let none = EffectSet::none();
+        let mut ctx = TestContext {
+            parameters: &case.parameters,
+            seed,
+            effects: &none,
+            frames: Some(60),
+            on_frame: &mut on_frame,
+            on_progress: &on_progress,
+        };
+        let outcome = test.run(engine.as_mut(), &mut ctx)?;
+        let curve = diagnosis::model_curve(&outcome, case.x_quantity, case.y_quantity)?;
+        let groups = virtual_tests::scene_groups(&case.test, &case.parameters, seed)?;
+        Ok((curve, frames.into_inner().expect("frames lock"), groups))
+    }
+
+    fn progress(&self, message: &str) {
+        eprintln!("[{:>6.0} s] {message}", self.started.elapsed().as_secs_f64());
+    }
+}
+
+/// The `--set` overrides a manifest entry makes to the model: rate, adherends, geometry.
+fn entry_overrides(entry: &experiments::TestEntry) -> Vec<String> {
+    let mut o = vec![if entry.test == "ut" {
+        format!("ut.grip_speed_m_s={}", entry.loading_rate_m_s)
+    } else {
+        format!("joint.load_speed_m_s={}", entry.loading_rate_m_s)
+    }];
+    if let Some(bottom) = entry.adherends.first() {
+        o.push(format!("joint.adherend=\"{bottom}\""));
+        o.push(format!("joint.adherend_top=\"{}\"", entry.adherends.get(1).cloned().unwrap_or_default()));
+    }
+    o.extend(entry.geometry.iter().map(|(k, v)| format!("{k}={v}")));
+    o
+}
+
+/// Every manifest test as a case: the model with the test's overrides, and
+/// the phases of each specimen.
+fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> {
+    experiments
+        .tests
+        .iter()
+        .map(|t| {
+            let loaded = config::load(Some(model), &entry_overrides(&t.entry)).map_err(|e| {
+                Failure::Input(anyhow::anyhow!(
+                    "{} [tests.{}] applied to {}: {e}",
+                    experiments::MANIFEST,
+                    t.name,
+                    model.display()
+                ))
+            })?;
+            let experiment = t
+                .curves
+                .iter()
+                .map(|c| {
+                    diagnosis::phases::measure(&c.x, &c.y).ok_or_else(|| {
+                        Failure::Input(anyhow::anyhow!(
+                            "{}: the curve has no rising branch to measure phases on",
+                            c.file.display()
+                        ))
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok(Case {
+                name: t.name.clone(),
+                test: t.entry.test.clone(),
+                role: t.entry.role,
+                parameters: loaded.parameters,
+                x_quantity: t.curves[0].x_quantity,
+                y_quantity: t.curves[0].y_quantity,
+                experiment,
+            })
+        })
+        .collect()
+}
+
+pub fn run(args: DiagnoseArgs) -> Result<(), Failure> {
+    let input = Failure::Input;
+    let experiments = experiments::load(&args.experiments).map_err(|e| input(e.into()))?;
+    let model = args.model.clone().unwrap_or_else(|| args.experiments.join("model.toml"));
+    if !model.exists() {
+        return Err(input(anyhow::anyhow!(
+            "no --model given and {} does not exist: give the calibrated model's parameter file",
+            model.display()
+        )));
+    }
+    let seeds: Vec<u64> = args
+        .seeds
+        .split(',')
+        .map(|s| s.trim().parse::<u64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| input(anyhow::anyhow!("--seeds {}: {e}", args.seeds)))?;
+    if seeds.is_empty() || !(args.significance > 0.0) {
+        return Err(input(anyhow::anyhow!("--seeds needs at least one seed and --significance must be > 0")));
+    }
+    gepdem::engine::create(&args.engine, &EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None })
+        .map_err(input)?;
+    let cases = cases(&experiments, &model)?;
+    let runs_dir = args.out.join("runs");
+    std::fs::create_dir_all(&runs_dir)
+        .with_context(|| format!("cannot create {}", runs_dir.display()))
+        .map_err(input)?;
+    let runner =
+        CachedRunner { engine: args.engine.clone(), runs_dir, started: std::time::Instant::now(), done: Mutex::new(0) };
+    let settings =
+        Settings { seeds, significance: args.significance, candidates: args.candidates, ..Settings::default() };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.jobs.unwrap_or(0))
+        .build()
+        .map_err(|e| Failure::Run(e.into()))?;
+    let d = pool.install(|| diagnosis::diagnose(&cases, &runner, &settings)).map_err(Failure::Run)?;
+    let wall = runner.started.elapsed().as_secs_f64();
+    write_outputs(&args, &experiments, &cases, &d, &model, wall).map_err(Failure::Run)?;
+    println!("{}", d.summary);
+    if let Some(l) = &d.location {
+        println!("where: {}", l.summary);
+    }
+    println!("diagnosis written to {} ({wall:.0} s)", args.out.join("diagnosis.json").display());
+    Ok(())
+}
+
+fn write_outputs(
+    args: &DiagnoseArgs,
+    experiments: &Experiments,
+    cases: &[Case],
+    d: &Diagnosis,
+    model: &Path,
+    wall: f64,
+) -> anyhow::Result<()> {
+    let record = json!({
+        "experiments": args.experiments,
+        "model": model,
+        "engine": args.engine,
+        "wall_time_s": wall,
+        "verdict": d.verdict,
+        "summary": d.summary,
+        "gaps": d.gaps,
+        "ranking": d.ranking,
+        "screening": d.screening,
+        "location": d.location,
+        "seeds": d.seeds,
+        "significance": d.significance,
+    });
+    output::write_json(&args.out.join("diagnosis.json"), &record)?;
+    // The gap map: tests × phases, in scatters.
+    let rows: Vec<String> = cases.iter().map(|c| format!("{} ({})", c.name, c.role)).collect();
+    let cols: Vec<String> = PHASES.iter().map(|p| p.words().to_string()).collect();
+    let z = |gaps: &[gepdem::diagnosis::gaps::PhaseGap]| -> Vec<Vec<Option<f64>>> {
+        cases
+            .iter()
+            .map(|c| {
+                PHASES
+                    .iter()
+                    .map(|&p| gaps.iter().find(|g| g.test == c.name && g.phase == p).and_then(|g| g.z))
+                    .collect()
+            })
+            .collect()
+    };
+    plot::heat_map_svg(
+        &args.out.join("gap_map.svg"),
+        "Gap between experiment and model, in combined scatters (experiment − model)",
+        &rows,
+        &cols,
+        &z(&d.gaps),
+    )?;
+    if let Some(top) = d.ranking.first() {
+        plot::heat_map_svg(
+            &args.out.join(format!("gap_map_with_{}.svg", top.effect)),
+            &format!("Gap with {} switched on, in combined scatters", top.effect),
+            &rows,
+            &cols,
+            &z(&top.gaps_after),
+        )?;
+    }
+    // Per test: experiment band, base model, model with the top effect.
+    for (k, (c, t)) in cases.iter().zip(&experiments.tests).enumerate() {
+        let Some(band) = experiments::band(&t.curves, 120) else { continue };
+        let (xs, ys) = (axis_scale(c.x_quantity), axis_scale(c.y_quantity));
+        let scale = |curve: &ModelCurve| curve.x.iter().zip(&curve.y).map(|(a, b)| (a * xs.0, b * ys.0)).collect();
+        let mut series = vec![plot::Series { label: "base model".into(), points: scale(&d.base_curves[k]) }];
+        if let Some(top) = d.ranking.first() {
+            series.push(plot::Series { label: format!("with {}", top.effect), points: scale(&top.curves_after[k]) });
+        }
+        plot::band_plot_svg(
+            &args.out.join(format!("curves_{}.svg", c.name)),
+            &format!("{} ({}): experiment band against the model", c.name, c.role),
+            &format!("{} ({})", xs.1, xs.2),
+            &format!("{} ({})", ys.1, ys.2),
+            &band.x.iter().map(|v| v * xs.0).collect::<Vec<_>>(),
+            &band.min.iter().map(|v| v * ys.0).collect::<Vec<_>>(),
+            &band.max.iter().map(|v| v * ys.0).collect::<Vec<_>>(),
+            &band.mean.iter().map(|v| v * ys.0).collect::<Vec<_>>(),
+            series,
+        )?;
+    }
+    if let Some(frame) = &d.location_frame {
+        let mut w = output::vtk::FrameWriter::new(&args.out.join("where"))?;
+        w.write(frame)?;
+    }
+    Ok(())
+}
+
+/// Plot units: factor from SI, axis name, unit.
+fn axis_scale(q: experiments::Quantity) -> (f64, &'static str, &'static str) {
+    match q {
+        experiments::Quantity::Strain => (1.0, "strain", "-"),
+        experiments::Quantity::Displacement => (1e3, "displacement", "mm"),
+        experiments::Quantity::Stress => (1e-6, "stress", "MPa"),
+        experiments::Quantity::Load => (1.0, "load", "N"),
+        experiments::Quantity::LoadPerWidth => (1e-3, "load per width", "N/mm"),
+    }
+}

@@ -1,0 +1,290 @@
+//! Which effect explains a gap, and how far it closes it.
+//!
+//! Screening compares the pattern of the observed gaps over tests × phases
+//! (in scatters) with the pattern each effect produces when it is switched
+//! on: the effect whose pattern, scaled, best reproduces the gaps leads.
+//! Confirmation fits the leading effects' parameter on the calibration tests
+//! only, through a surrogate (the change each phase shows at the values run
+//! so far, interpolated), and then measures the gap on every test.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use super::phases::Phase;
+
+/// One test × phase that both the experiment and the model reach.
+#[derive(Clone, Debug)]
+pub struct Cell {
+    pub case: usize,
+    pub phase: Phase,
+    pub held_out: bool,
+    /// Per specimen.
+    pub experiment: Vec<f64>,
+    /// Per packing seed of the base model, the first seed first.
+    pub base: Vec<f64>,
+    pub scatter: f64,
+    pub significant: bool,
+}
+
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+impl Cell {
+    /// The gap in scatters, experiment − model.
+    pub fn z(&self) -> f64 {
+        (mean(&self.experiment) - mean(&self.base)) / self.scatter
+    }
+}
+
+/// How well one effect's pattern reproduces the observed gaps.
+#[derive(Clone, Debug, Serialize)]
+pub struct Screening {
+    pub effect: String,
+    /// Multiple of the screening change that best matches the gaps (≥ 0).
+    pub scale: f64,
+    /// Fraction of the squared gaps (in scatters) that the scaled pattern explains.
+    pub explained_fraction: f64,
+    /// Cells whose sign the effect gets right, among the significant ones.
+    pub sign_agreement: f64,
+}
+
+/// `delta[k]`: the change of cell k (model units) when the effect is on at its
+/// screening value, same seed as the base's first; `None` where it is not reached.
+pub fn screen(effect: &str, cells: &[Cell], delta: &[Option<f64>]) -> Screening {
+    let pairs: Vec<(f64, f64, bool)> =
+        cells.iter().zip(delta).filter_map(|(c, d)| d.map(|d| (c.z(), d / c.scatter, c.significant))).collect();
+    let zs: f64 = pairs.iter().map(|p| p.0 * p.1).sum();
+    let ss: f64 = pairs.iter().map(|p| p.1 * p.1).sum();
+    let zz: f64 = pairs.iter().map(|p| p.0 * p.0).sum();
+    let scale = if ss > 0.0 { (zs / ss).max(0.0) } else { 0.0 };
+    let residual: f64 = pairs.iter().map(|p| (p.0 - scale * p.1).powi(2)).sum();
+    let significant: Vec<_> = pairs.iter().filter(|p| p.2).collect();
+    let agree = significant.iter().filter(|p| p.0 * p.1 > 0.0).count();
+    Screening {
+        effect: effect.into(),
+        scale,
+        explained_fraction: if zz > 0.0 { 1.0 - residual / zz } else { 0.0 },
+        sign_agreement: if significant.is_empty() { 0.0 } else { agree as f64 / significant.len() as f64 },
+    }
+}
+
+/// Each cell's change against the effect's parameter, from the values run so
+/// far (the neutral value, where the change is zero, always among them).
+#[derive(Clone, Debug)]
+pub struct Surrogate {
+    pub points: Vec<(f64, Vec<Option<f64>>)>,
+}
+
+impl Surrogate {
+    pub fn new(neutral: f64, cells: usize) -> Surrogate {
+        Surrogate { points: vec![(neutral, vec![Some(0.0); cells])] }
+    }
+
+    pub fn add(&mut self, value: f64, delta: Vec<Option<f64>>) {
+        self.points.retain(|p| p.0 != value);
+        self.points.push((value, delta));
+        self.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+
+    /// Piecewise-linear through the points of cell `k`, extended linearly past the ends.
+    pub fn predict(&self, value: f64, k: usize) -> Option<f64> {
+        let pts: Vec<(f64, f64)> = self.points.iter().filter_map(|(v, d)| d[k].map(|d| (*v, d))).collect();
+        match pts.len() {
+            0 => None,
+            1 => Some(pts[0].1),
+            n => {
+                let i = pts.iter().position(|p| p.0 >= value).unwrap_or(n - 1).clamp(1, n - 1);
+                let ((v0, d0), (v1, d1)) = (pts[i - 1], pts[i]);
+                Some(d0 + (d1 - d0) * (value - v0) / (v1 - v0))
+            }
+        }
+    }
+}
+
+/// Grid points over a parameter's range when the surrogate's best value is sought.
+const FIT_GRID: usize = 801;
+
+/// The parameter value in `range` whose predicted changes best close the gaps
+/// of the cells `use_cell` selects (least squares in scatters), for the given
+/// experiment and base means per cell.
+pub fn fit(
+    surrogate: &Surrogate,
+    cells: &[Cell],
+    experiment_mean: &[f64],
+    base_mean: &[f64],
+    range: (f64, f64),
+    use_cell: impl Fn(&Cell) -> bool,
+) -> f64 {
+    let objective = |v: f64| -> f64 {
+        cells
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| use_cell(c))
+            .filter_map(|(k, c)| {
+                surrogate.predict(v, k).map(|d| ((experiment_mean[k] - base_mean[k] - d) / c.scatter).powi(2))
+            })
+            .sum()
+    };
+    (0..FIT_GRID)
+        .map(|i| range.0 + (range.1 - range.0) * i as f64 / (FIT_GRID - 1) as f64)
+        .map(|v| (v, objective(v)))
+        .fold((range.0, f64::INFINITY), |best, (v, j)| if j < best.1 { (v, j) } else { best })
+        .0
+}
+
+/// 1 − |gap after| / |gap before| over the significant cells `select` takes,
+/// each gap in the cell's scatter; `None` when there is no such cell.
+pub fn gap_closed(
+    cells: &[Cell],
+    experiment_mean: &[f64],
+    base_mean: &[f64],
+    after_mean: &[Option<f64>],
+    select: impl Fn(&Cell) -> bool,
+) -> Option<f64> {
+    let (mut before, mut after) = (0.0, 0.0);
+    let mut any = false;
+    for (k, c) in cells.iter().enumerate() {
+        if !(c.significant && select(c)) {
+            continue;
+        }
+        let Some(a) = after_mean[k] else { continue };
+        any = true;
+        before += ((experiment_mean[k] - base_mean[k]) / c.scatter).powi(2);
+        after += ((experiment_mean[k] - a) / c.scatter).powi(2);
+    }
+    (any && before > 0.0).then(|| 1.0 - (after / before).sqrt())
+}
+
+/// A confirmed candidate's figures, with bootstrap standard deviations.
+#[derive(Clone, Debug, Serialize)]
+pub struct Confirmation {
+    pub value: f64,
+    pub value_uncertainty: f64,
+    pub gap_closed_fraction: Option<f64>,
+    pub uncertainty: Option<f64>,
+    pub held_out_gap_closed_fraction: Option<f64>,
+    pub held_out_uncertainty: Option<f64>,
+}
+
+/// Resamples specimens and packing seeds (paired between the base and the
+/// model with the effect) `replicates` times and recomputes the fitted value
+/// and the gap closed on every replicate.
+pub fn bootstrap(
+    cells: &[Cell],
+    after: &[Vec<f64>],
+    surrogate: &Surrogate,
+    range: (f64, f64),
+    replicates: usize,
+    seed: u64,
+) -> Confirmation {
+    let means = |cells: &[Cell], pick_e: &dyn Fn(&Cell) -> Vec<f64>, pick_b: &dyn Fn(&Cell) -> Vec<f64>| {
+        (
+            cells.iter().map(|c| mean(&pick_e(c))).collect::<Vec<_>>(),
+            cells.iter().map(|c| mean(&pick_b(c))).collect::<Vec<_>>(),
+        )
+    };
+    let after_mean = |a: &[Vec<f64>]| a.iter().map(|v| (!v.is_empty()).then(|| mean(v))).collect::<Vec<_>>();
+    let calibration = |c: &Cell| !c.held_out;
+    let (e, b) = means(cells, &|c| c.experiment.clone(), &|c| c.base.clone());
+    let value = fit(surrogate, cells, &e, &b, range, calibration);
+    let closed = gap_closed(cells, &e, &b, &after_mean(after), |_| true);
+    let held_out = gap_closed(cells, &e, &b, &after_mean(after), |c| c.held_out);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let cases = cells.iter().map(|c| c.case).max().map_or(0, |m| m + 1);
+    let (mut values, mut closes, mut helds) = (vec![], vec![], vec![]);
+    for _ in 0..replicates {
+        // One draw per test, shared by its phases: a specimen is resampled whole.
+        let specimen_draw: Vec<Vec<usize>> = (0..cases)
+            .map(|case| {
+                let n = cells.iter().find(|c| c.case == case).map_or(0, |c| c.experiment.len());
+                (0..n).map(|_| rng.random_range(0..n)).collect()
+            })
+            .collect();
+        let seed_draw: Vec<Vec<usize>> = (0..cases)
+            .map(|case| {
+                let n = cells.iter().find(|c| c.case == case).map_or(0, |c| c.base.len());
+                (0..n).map(|_| rng.random_range(0..n)).collect()
+            })
+            .collect();
+        let pick = |v: &[f64], draw: &[usize]| -> Vec<f64> {
+            if v.len() == draw.len() {
+                draw.iter().map(|&i| v[i]).collect()
+            } else {
+                v.to_vec()
+            }
+        };
+        let (e, b) =
+            means(cells, &|c| pick(&c.experiment, &specimen_draw[c.case]), &|c| pick(&c.base, &seed_draw[c.case]));
+        let a: Vec<Vec<f64>> = cells.iter().zip(after).map(|(c, a)| pick(a, &seed_draw[c.case])).collect();
+        values.push(fit(surrogate, cells, &e, &b, range, calibration));
+        if let Some(x) = gap_closed(cells, &e, &b, &after_mean(&a), |_| true) {
+            closes.push(x);
+        }
+        if let Some(x) = gap_closed(cells, &e, &b, &after_mean(&a), |c| c.held_out) {
+            helds.push(x);
+        }
+    }
+    let sd = |v: &[f64]| {
+        (v.len() > 1).then(|| {
+            let m = mean(v);
+            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+        })
+    };
+    Confirmation {
+        value,
+        value_uncertainty: sd(&values).unwrap_or(0.0),
+        gap_closed_fraction: closed,
+        uncertainty: closed.and(sd(&closes)),
+        held_out_gap_closed_fraction: held_out,
+        held_out_uncertainty: held_out.and(sd(&helds)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cell(k: usize, experiment: f64, base: f64, held_out: bool) -> Cell {
+        Cell {
+            case: k,
+            phase: Phase::PeakLoad,
+            held_out,
+            experiment: vec![experiment - 0.1, experiment, experiment + 0.1],
+            base: vec![base, base],
+            scatter: 0.1,
+            significant: (experiment - base).abs() > 0.2,
+        }
+    }
+
+    #[test]
+    fn screening_prefers_the_effect_whose_pattern_matches_and_refuses_the_wrong_sign() {
+        let cells = vec![cell(0, 2.0, 1.0, false), cell(1, 1.0, 1.0, false), cell(2, 3.0, 1.0, true)];
+        let matching = screen("a", &cells, &[Some(0.5), Some(0.0), Some(1.0)]);
+        let elsewhere = screen("b", &cells, &[Some(0.0), Some(1.0), Some(0.0)]);
+        let opposite = screen("c", &cells, &[Some(-0.5), Some(0.0), Some(-1.0)]);
+        assert!((matching.scale - 2.0).abs() < 1e-9 && (matching.explained_fraction - 1.0).abs() < 1e-9);
+        assert!(elsewhere.explained_fraction <= 0.0 + 1e-12);
+        assert_eq!(opposite.scale, 0.0);
+        assert_eq!(opposite.sign_agreement, 0.0);
+    }
+
+    #[test]
+    fn the_fit_on_calibration_cells_recovers_a_linear_effect_and_closes_the_held_out_gap() {
+        // Each cell changes by slope·v; the experiment was made at v = 3.
+        let slopes = [0.5, 0.2, 1.0];
+        let cells: Vec<Cell> = slopes.iter().enumerate().map(|(k, s)| cell(k, 1.0 + 3.0 * s, 1.0, k == 2)).collect();
+        let mut surrogate = Surrogate::new(0.0, 3);
+        surrogate.add(1.0, slopes.iter().map(|s| Some(*s)).collect());
+        let e: Vec<f64> = cells.iter().map(|c| mean(&c.experiment)).collect();
+        let b: Vec<f64> = cells.iter().map(|c| mean(&c.base)).collect();
+        let v = fit(&surrogate, &cells, &e, &b, (0.0, 10.0), |c| !c.held_out);
+        assert!((v - 3.0).abs() < 0.02, "{v}");
+        let after: Vec<Vec<f64>> = slopes.iter().map(|s| vec![1.0 + v * s; 2]).collect();
+        let c = bootstrap(&cells, &after, &surrogate, (0.0, 10.0), 50, 1);
+        assert!(c.held_out_gap_closed_fraction.unwrap() > 0.95, "{c:?}");
+        assert!(c.gap_closed_fraction.unwrap() > 0.95, "{c:?}");
+        assert!(c.uncertainty.unwrap() < 0.1, "{c:?}");
+    }
+}

@@ -1,0 +1,490 @@
+//! Sim-to-real gap diagnosis: where a calibrated model misses the
+//! experiments (test × curve phase, beyond the scatter), which unmodelled
+//! effect explains it, and how far that effect closes it.
+//!
+//! The pipeline only sees the simulator through [`Runner`], so it works with
+//! any engine: the command behind `gepdem diagnose` supplies one that runs
+//! the virtual tests (and caches every run so that a diagnosis resumes).
+//!
+//! 1. base model on every test, several packing seeds → [`gaps::phase_gaps`];
+//! 2. screening: every effect at its screening value, first seed → [`attribution::screen`];
+//! 3. confirmation of the leading candidates: their parameter fitted on the
+//!    calibration tests through a [`attribution::Surrogate`] refined by runs;
+//! 4. verification at the fitted value on every test and seed, with a
+//!    bootstrap over specimens and seeds → the ranking and the verdict;
+//! 5. [`location::locate`] on the base model at the largest gap.
+
+pub mod attribution;
+pub mod gaps;
+pub mod location;
+pub mod phases;
+pub mod twin;
+
+use std::collections::BTreeMap;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::config::Parameters;
+use crate::effects::{self, Effect, EffectSet};
+use crate::engine::Frame;
+use crate::experiments::{Quantity, Role};
+use crate::virtual_tests::TestOutcome;
+use attribution::{Cell, Confirmation, Screening, Surrogate};
+use gaps::PhaseGap;
+use phases::{Phase, PhaseValues, PHASES};
+
+/// One test of the manifest, ready to simulate.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// The manifest's name for it.
+    pub name: String,
+    /// The virtual test.
+    pub test: String,
+    pub role: Role,
+    /// The calibrated model with this test's geometry, adherends and rate.
+    pub parameters: Parameters,
+    pub x_quantity: Quantity,
+    pub y_quantity: Quantity,
+    /// Per specimen.
+    pub experiment: Vec<PhaseValues>,
+}
+
+/// A simulated curve in the quantities (SI) of the experiment it is compared with.
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
+pub struct ModelCurve {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
+impl ModelCurve {
+    pub fn phases(&self) -> Option<PhaseValues> {
+        phases::measure(&self.x, &self.y)
+    }
+}
+
+/// The simulator, as the diagnosis sees it.
+pub trait Runner: Sync {
+    fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve>;
+    /// The base model's frames over the run and its scene's groups, for locating a gap.
+    fn frames(&self, case: &Case, seed: u64) -> anyhow::Result<(ModelCurve, Vec<Frame>, BTreeMap<String, Vec<u32>>)>;
+    /// Called as stages start and runs finish.
+    fn progress(&self, _message: &str) {}
+}
+
+pub fn si_unit(q: Quantity) -> &'static str {
+    match q {
+        Quantity::Strain => "-",
+        Quantity::Displacement => "m",
+        Quantity::Stress => "Pa",
+        Quantity::Load => "N",
+        Quantity::LoadPerWidth => "N/m",
+    }
+}
+
+/// The columns of a virtual test's curve that measure `x` and `y`, in SI.
+pub fn model_curve(outcome: &TestOutcome, x: Quantity, y: Quantity) -> anyhow::Result<ModelCurve> {
+    let headers = &outcome.curve.headers;
+    let pick = |q: Quantity| -> Option<(String, f64)> {
+        let find = |pred: &dyn Fn(&str) -> bool| headers.iter().find(|h| pred(h)).cloned();
+        match q {
+            Quantity::Strain => find(&|h| h == "eng_strain").map(|h| (h, 1.0)),
+            Quantity::Displacement => find(&|h| h.ends_with("_mm") && !h.contains("stress")).map(|h| (h, 1e-3)),
+            Quantity::Stress => find(&|h| h == "eng_stress_mpa" || h == "traction_mpa").map(|h| (h, 1e6)),
+            Quantity::Load => find(&|h| h == "load_n").map(|h| (h, 1.0)),
+            Quantity::LoadPerWidth => find(&|h| h == "load_n_per_mm").map(|h| (h, 1e3)),
+        }
+    };
+    let column = |q: Quantity| -> anyhow::Result<Vec<f64>> {
+        let (h, factor) = pick(q).ok_or_else(|| {
+            anyhow::anyhow!(
+                "the `{}` virtual test records no {} column (it has {}); the experiment measures {q:?}",
+                outcome.test,
+                si_unit(q),
+                headers.join(", ")
+            )
+        })?;
+        Ok(outcome.curve.column(&h).unwrap_or_default().iter().map(|v| v * factor).collect())
+    };
+    Ok(ModelCurve { x: column(x)?, y: column(y)? })
+}
+
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Packing seeds of the model (its own scatter); the first is the screening seed.
+    pub seeds: Vec<u64>,
+    /// A gap counts when it exceeds this many combined scatters.
+    pub significance: f64,
+    /// Effects carried from screening to confirmation.
+    pub candidates: usize,
+    /// Surrogate refinements (runs on the calibration tests) per candidate.
+    pub refinements: usize,
+    pub bootstrap: usize,
+    /// Seed of the bootstrap's resampling.
+    pub bootstrap_seed: u64,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            seeds: vec![1, 2, 3],
+            significance: 2.0,
+            candidates: 2,
+            refinements: 3,
+            bootstrap: 400,
+            bootstrap_seed: 1,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct RankedEffect {
+    pub effect: String,
+    /// Parameter name → fitted value.
+    pub parameters: BTreeMap<String, f64>,
+    pub parameter_uncertainty: f64,
+    /// Of the significant gaps on every test (in scatters).
+    pub gap_closed_fraction: Option<f64>,
+    pub uncertainty: Option<f64>,
+    /// Of the significant gaps on the held-out tests only.
+    pub held_out_gap_closed_fraction: Option<f64>,
+    pub held_out_uncertainty: Option<f64>,
+    /// The tests that fixed the parameter: "calibration", or "all" when the
+    /// calibration tests do not respond to the effect.
+    pub fitted_on: String,
+    /// Parameter values run while fitting.
+    pub values_run: Vec<f64>,
+    pub gaps_after: Vec<PhaseGap>,
+    #[serde(skip)]
+    pub curves_after: Vec<ModelCurve>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Diagnosis {
+    pub gaps: Vec<PhaseGap>,
+    pub screening: Vec<Screening>,
+    pub ranking: Vec<RankedEffect>,
+    /// The top effect's name, `none` when no gap exceeds the scatter, or
+    /// `unexplained` when no effect closes any of it.
+    pub verdict: String,
+    pub summary: String,
+    pub location: Option<location::Location>,
+    pub seeds: Vec<u64>,
+    pub significance: f64,
+    #[serde(skip)]
+    pub base_curves: Vec<ModelCurve>,
+    #[serde(skip)]
+    pub location_frame: Option<Frame>,
+}
+
+/// A candidate must close at least this much of the gap to be the verdict.
+const MIN_GAP_CLOSED: f64 = 0.2;
+/// Below this summed squared response (in scatters) on the calibration tests,
+/// an effect cannot be fitted there.
+const MIN_CALIBRATION_RESPONSE: f64 = 1.0;
+
+/// Runs `jobs` (case index, effects, seed) in parallel; results in job order.
+fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
+    jobs.par_iter()
+        .map(|(k, effects, seed)| {
+            let curve = runner.run(&cases[*k], effects, *seed).map_err(|e| {
+                anyhow::anyhow!(
+                    "{} (--test {}), effects {}, seed {seed}: {e:#}",
+                    cases[*k].name,
+                    cases[*k].test,
+                    effects.describe()
+                )
+            })?;
+            Ok(curve)
+        })
+        .collect()
+}
+
+/// The phase value of `curve` in cell `phase`, if measurable.
+fn value(curve: &ModelCurve, phase: Phase) -> Option<f64> {
+    curve.phases().and_then(|p| p.get(phase))
+}
+
+pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Result<Diagnosis> {
+    anyhow::ensure!(!s.seeds.is_empty(), "the diagnosis needs at least one packing seed");
+    let seeds = &s.seeds;
+    runner.progress(&format!("base model: {} tests × {} seeds", cases.len(), seeds.len()));
+    let jobs: Vec<_> =
+        (0..cases.len()).flat_map(|k| seeds.iter().map(move |&seed| (k, EffectSet::none(), seed))).collect();
+    let base_runs = run_all(cases, runner, &jobs)?;
+    let base: Vec<&[ModelCurve]> = base_runs.chunks(seeds.len()).collect();
+    let base_phases: Vec<Vec<PhaseValues>> =
+        base.iter().map(|runs| runs.iter().filter_map(ModelCurve::phases).collect()).collect();
+    let gaps: Vec<PhaseGap> = cases
+        .iter()
+        .zip(&base_phases)
+        .flat_map(|(c, m)| {
+            let units = (si_unit(c.x_quantity), si_unit(c.y_quantity));
+            gaps::phase_gaps(&c.name, c.role, units, &c.experiment, m, s.significance)
+        })
+        .collect();
+    let cells = cells_of(cases, &base, &gaps);
+    let mut d = Diagnosis {
+        gaps,
+        screening: vec![],
+        ranking: vec![],
+        verdict: "none".into(),
+        summary: String::new(),
+        location: None,
+        seeds: seeds.clone(),
+        significance: s.significance,
+        base_curves: base.iter().map(|r| r[0].clone()).collect(),
+        location_frame: None,
+    };
+    if !d.gaps.iter().any(|g| g.significant) {
+        d.summary = format!("no gap exceeds {} times the scatter on any test: verdict none", s.significance);
+        return Ok(d);
+    }
+
+    runner.progress(&format!("screening {} effects", effects::REGISTRY.len()));
+    let jobs: Vec<_> = effects::REGISTRY
+        .iter()
+        .flat_map(|e| {
+            let set = EffectSet::single(*e, e.parameter().screening);
+            (0..cases.len()).map(move |k| (k, set.clone(), seeds[0]))
+        })
+        .collect();
+    let screening_runs = run_all(cases, runner, &jobs)?;
+    let mut screened: Vec<(Screening, &'static dyn Effect, Vec<Option<f64>>)> = effects::REGISTRY
+        .iter()
+        .zip(screening_runs.chunks(cases.len()))
+        .map(|(e, runs)| {
+            let delta = deltas(&cells, &base, runs);
+            (attribution::screen(e.name(), &cells, &delta), *e, delta)
+        })
+        .collect();
+    screened.sort_by(|a, b| b.0.explained_fraction.total_cmp(&a.0.explained_fraction));
+    d.screening = screened.iter().map(|s| s.0.clone()).collect();
+
+    for (screening, effect, delta) in screened.iter().filter(|s| s.0.scale > 0.0).take(s.candidates) {
+        runner.progress(&format!(
+            "confirming {} (explains {:.0} % in screening)",
+            effect.name(),
+            100.0 * screening.explained_fraction
+        ));
+        d.ranking.push(confirm(cases, runner, s, &cells, &base, *effect, delta)?);
+    }
+    d.ranking.sort_by(|a, b| {
+        b.gap_closed_fraction
+            .unwrap_or(f64::NEG_INFINITY)
+            .total_cmp(&a.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY))
+    });
+    d.verdict = match d.ranking.first() {
+        Some(top) if top.gap_closed_fraction.is_some_and(|f| f >= MIN_GAP_CLOSED) => top.effect.clone(),
+        _ => "unexplained".into(),
+    };
+    d.summary = summary(&d);
+
+    // Where: the largest significant gap, held-out tests first.
+    let worst = d
+        .gaps
+        .iter()
+        .filter(|g| g.significant && g.z.is_some())
+        .max_by(|a, b| {
+            let key = |g: &PhaseGap| (g.role == Role::HeldOut, g.z.unwrap().abs());
+            key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal)
+        })
+        .cloned();
+    if let Some(g) = worst {
+        let k = cases.iter().position(|c| c.name == g.test).expect("gap of a case");
+        runner.progress(&format!("locating the {} gap of {}", g.phase.words(), g.test));
+        let (curve, frames, groups) = runner.frames(&cases[k], seeds[0])?;
+        let at = curve.phases().map(|p| p.at_x[g.phase as usize] + p.toe);
+        if let Some(frame) = at.and_then(|at| frame_at(&curve, &frames, &groups, at)) {
+            d.location = Some(location::locate(frame, &groups, &cases[k].name, g.phase.words()));
+            d.location_frame = Some(frame.clone());
+        }
+    }
+    Ok(d)
+}
+
+/// The frame of the run nearest the abscissa `at`: frames and curve share
+/// time, and only frames of the test's own scene count (a joint test may run
+/// an interlaminar model first).
+fn frame_at<'a>(
+    curve: &ModelCurve,
+    frames: &'a [Frame],
+    groups: &BTreeMap<String, Vec<u32>>,
+    at: f64,
+) -> Option<&'a Frame> {
+    let particles = groups.values().flatten().map(|&i| i as usize + 1).max()?;
+    let own: Vec<&Frame> = frames.iter().filter(|f| f.position_m.len() >= particles).collect();
+    let n = curve.x.len();
+    if own.is_empty() || n == 0 {
+        return None;
+    }
+    // The fraction of the run at which the curve first reaches `at`.
+    let i = curve.x.iter().position(|&v| v >= at).unwrap_or(n - 1);
+    let fraction = i as f64 / (n - 1).max(1) as f64;
+    Some(own[((fraction * (own.len() - 1) as f64).round() as usize).min(own.len() - 1)])
+}
+
+/// Attribution cells: test × phase where the experiment and every seed of the model have a value.
+fn cells_of(cases: &[Case], base: &[&[ModelCurve]], gaps: &[PhaseGap]) -> Vec<Cell> {
+    let mut cells = vec![];
+    for (k, case) in cases.iter().enumerate() {
+        for &phase in &PHASES {
+            let experiment: Vec<f64> = case.experiment.iter().filter_map(|p| p.get(phase)).collect();
+            let model: Vec<Option<f64>> = base[k].iter().map(|c| value(c, phase)).collect();
+            let g = gaps.iter().find(|g| g.test == case.name && g.phase == phase);
+            let (Some(g), false) = (g, experiment.is_empty()) else { continue };
+            let (Some(scatter), true) = (g.scatter, model.iter().all(Option::is_some)) else { continue };
+            cells.push(Cell {
+                case: k,
+                phase,
+                held_out: case.role == Role::HeldOut,
+                experiment,
+                base: model.into_iter().flatten().collect(),
+                scatter,
+                significant: g.significant,
+            });
+        }
+    }
+    cells
+}
+
+/// Per cell: the change from the base's first seed to `runs` (one per case, same seed).
+fn deltas(cells: &[Cell], base: &[&[ModelCurve]], runs: &[ModelCurve]) -> Vec<Option<f64>> {
+    cells
+        .iter()
+        .map(|c| value(&runs[c.case], c.phase).map(|v| v - value(&base[c.case][0], c.phase).unwrap_or(v)))
+        .collect()
+}
+
+fn confirm(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    cells: &[Cell],
+    base: &[&[ModelCurve]],
+    effect: &'static dyn Effect,
+    screening_delta: &[Option<f64>],
+) -> anyhow::Result<RankedEffect> {
+    let p = effect.parameter();
+    let range = (p.min, p.max);
+    let mut surrogate = Surrogate::new(p.neutral, cells.len());
+    surrogate.add(p.screening, screening_delta.to_vec());
+    let e: Vec<f64> = cells.iter().map(|c| attribution::mean(&c.experiment)).collect();
+    let b: Vec<f64> = cells.iter().map(|c| attribution::mean(&c.base)).collect();
+    let response: f64 = cells
+        .iter()
+        .zip(screening_delta)
+        .filter(|(c, _)| !c.held_out)
+        .filter_map(|(c, d)| d.map(|d| (d / c.scatter).powi(2)))
+        .sum();
+    let on_calibration = response >= MIN_CALIBRATION_RESPONSE;
+    let use_cell = |c: &Cell| !on_calibration || !c.held_out;
+    let calibration_cases: Vec<usize> =
+        (0..cases.len()).filter(|&k| !on_calibration || cases[k].role == Role::Calibration).collect();
+    let mut values_run = vec![p.screening];
+    for _ in 0..s.refinements {
+        let v = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
+        if surrogate.points.iter().any(|(u, _)| (u - v).abs() <= 0.01 * (range.1 - range.0)) {
+            break;
+        }
+        let set = single(effect, v)?;
+        let jobs: Vec<_> = calibration_cases.iter().map(|&k| (k, set.clone(), s.seeds[0])).collect();
+        let runs = run_all(cases, runner, &jobs)?;
+        let mut by_case = vec![ModelCurve::default(); cases.len()];
+        for (&k, r) in calibration_cases.iter().zip(runs) {
+            by_case[k] = r;
+        }
+        let delta = cells
+            .iter()
+            .zip(deltas(cells, base, &by_case))
+            .map(|(c, d)| if calibration_cases.contains(&c.case) { d } else { None })
+            .collect();
+        surrogate.add(v, delta);
+        values_run.push(v);
+    }
+    let fitted = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
+    runner.progress(&format!("verifying {}={fitted:.4} on every test", effect.name()));
+    let set = single(effect, fitted)?;
+    let jobs: Vec<_> = (0..cases.len())
+        .flat_map(|k| s.seeds.iter().map(move |&seed| (k, seed)))
+        .map(|(k, seed)| (k, set.clone(), seed))
+        .collect();
+    let runs = run_all(cases, runner, &jobs)?;
+    let after: Vec<&[ModelCurve]> = runs.chunks(s.seeds.len()).collect();
+    let after_cells: Vec<Vec<f64>> =
+        cells.iter().map(|c| after[c.case].iter().filter_map(|r| value(r, c.phase)).collect()).collect();
+    let after_cells: Vec<Vec<f64>> =
+        after_cells.into_iter().map(|v| if v.len() == s.seeds.len() { v } else { vec![] }).collect();
+    let mut confirmation: Confirmation =
+        attribution::bootstrap(cells, &after_cells, &surrogate, range, s.bootstrap, s.bootstrap_seed);
+    confirmation.value = fitted;
+    let gaps_after = cases
+        .iter()
+        .zip(&after)
+        .flat_map(|(c, runs)| {
+            let m: Vec<PhaseValues> = runs.iter().filter_map(ModelCurve::phases).collect();
+            gaps::phase_gaps(
+                &c.name,
+                c.role,
+                (si_unit(c.x_quantity), si_unit(c.y_quantity)),
+                &c.experiment,
+                &m,
+                s.significance,
+            )
+        })
+        .collect();
+    values_run.push(fitted);
+    Ok(RankedEffect {
+        effect: effect.name().into(),
+        parameters: [(p.name.to_string(), fitted)].into(),
+        parameter_uncertainty: confirmation.value_uncertainty,
+        gap_closed_fraction: confirmation.gap_closed_fraction,
+        uncertainty: confirmation.uncertainty,
+        held_out_gap_closed_fraction: confirmation.held_out_gap_closed_fraction,
+        held_out_uncertainty: confirmation.held_out_uncertainty,
+        fitted_on: if on_calibration { "calibration".into() } else { "all".into() },
+        values_run,
+        gaps_after,
+        curves_after: after.iter().map(|r| r[0].clone()).collect(),
+    })
+}
+
+fn single(effect: &'static dyn Effect, value: f64) -> anyhow::Result<EffectSet> {
+    let mut set = EffectSet::none();
+    set.push(effect, value)?;
+    Ok(set)
+}
+
+/// "compression_stiffening closes 78 % ± 6 % of the enf post-peak softening gap; ..."
+fn summary(d: &Diagnosis) -> String {
+    let flagged: Vec<&PhaseGap> = d.gaps.iter().filter(|g| g.significant).collect();
+    let worst = flagged.iter().filter(|g| g.z.is_some()).max_by(|a, b| {
+        let key = |g: &PhaseGap| (g.role == Role::HeldOut, g.z.unwrap().abs());
+        key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let mut parts: Vec<String> = vec![];
+    for (k, r) in d.ranking.iter().enumerate() {
+        let pct = |f: Option<f64>, u: Option<f64>| match (f, u) {
+            (Some(f), Some(u)) => format!("{:.0} % ± {:.0} %", 100.0 * f, 100.0 * u),
+            (Some(f), None) => format!("{:.0} %", 100.0 * f),
+            _ => "none".into(),
+        };
+        let (name, value) = r.parameters.iter().next().map(|(n, v)| (n.clone(), *v)).unwrap_or_default();
+        if k == 0 {
+            let place = worst.map_or(String::new(), |g| format!(" (largest: {} {})", g.test, g.phase.words()));
+            parts.push(format!(
+                "{} ({name} = {value:.3}) closes {} of the gaps beyond the scatter{place}, {} on the held-out tests",
+                r.effect,
+                pct(r.gap_closed_fraction, r.uncertainty),
+                pct(r.held_out_gap_closed_fraction, r.held_out_uncertainty)
+            ));
+        } else {
+            parts.push(format!("{} {}", r.effect, pct(r.gap_closed_fraction, r.uncertainty)));
+        }
+    }
+    let others = d.screening.len().saturating_sub(d.ranking.len());
+    if others > 0 {
+        parts.push(format!("the other {others} effects do not match the pattern in screening"));
+    }
+    format!("{} gaps beyond {} scatters; {}; verdict: {}", flagged.len(), d.significance, parts.join("; "), d.verdict)
+}
