@@ -124,6 +124,39 @@ fn bad_folders_are_refused_with_file_line_and_column() {
 }
 
 #[test]
+fn the_diagnosis_checks_are_refused_with_file_and_line() {
+    // An unknown test type names the manifest line of its table.
+    refused(
+        |d| write(d, "manifest.toml", &MANIFEST.replace("test = \"slj\"", "test = \"peel\"")),
+        &["manifest.toml:11", "[tests.slj]", "peel"],
+    );
+    // Missing columns: no ordinate at all.
+    refused(|d| write(d, "ut_1.csv", "time_s,strain_percent\n0,1\n"), &["ut_1.csv:1", "no ordinate"]);
+    // Missing units: a bare `load` header.
+    refused(|d| write(d, "ut_1.csv", "strain_percent,load\n0,1\n"), &["ut_1.csv:1", "`load`", "unit"]);
+    // Displacement going back under monotonic loading (the default), at the line it does.
+    let back = |d: &Path| {
+        let s = linear_csv(1.0, 21).replacen("0.8,40,0.4", "0.8,10,0.4", 1);
+        write(d, "ut_2.csv", &s)
+    };
+    refused(back, &["ut_2.csv:10", "strain_percent", "goes back", "monotonic"]);
+    // The same file is fine once the test declares cyclic loading.
+    let tmp = valid_dir();
+    back(tmp.path());
+    write(
+        tmp.path(),
+        "manifest.toml",
+        &MANIFEST.replace("geometry = { length_mm = 20.0 }", "geometry = { length_mm = 20.0 }\nloading = \"cyclic\""),
+    );
+    experiments::load(tmp.path()).expect("cyclic loading may go back");
+    // A held-out test with no calibration test at all.
+    refused(
+        |d| write(d, "manifest.toml", &MANIFEST.replace("role = \"calibration\"", "role = \"held_out\"")),
+        &["manifest.toml:11", "held out", "calibration"],
+    );
+}
+
+#[test]
 fn the_cli_checks_a_folder_and_fails_with_the_reason() {
     let tmp = valid_dir();
     let ok = std::process::Command::new(common::gepdem_bin())

@@ -1,5 +1,7 @@
 //! `gepdem effects`: the effects library, as a table or as JSON.
 
+use std::io::Write;
+
 use crate::Failure;
 use gepdem::effects::REGISTRY;
 
@@ -10,7 +12,8 @@ pub fn list(json: bool) -> Result<(), Failure> {
             .map(|e| serde_json::json!({ "name": e.name(), "summary": e.summary(), "parameters": [e.parameter()] }))
             .collect();
         let text = serde_json::to_string_pretty(&list).map_err(|e| Failure::Run(e.into()))?;
-        println!("{text}");
+        // A closed pipe (`| head`) ends the listing quietly.
+        let _ = writeln!(std::io::stdout().lock(), "{text}");
         return Ok(());
     }
     println!("{:<24} {:<28} {:>6} {:>9} {:>9}  what it adds", "effect", "parameter", "unit", "min", "max");

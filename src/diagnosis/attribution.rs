@@ -48,6 +48,18 @@ pub struct Screening {
     pub explained_fraction: f64,
     /// Cells whose sign the effect gets right, among the significant ones.
     pub sign_agreement: f64,
+    /// Per test and phase: the change the effect made at its screening value.
+    pub sensitivity: Vec<Sensitivity>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Sensitivity {
+    /// Index of the test among the diagnosis's cases.
+    pub case: usize,
+    pub phase: Phase,
+    /// Model units.
+    pub change: Option<f64>,
+    pub change_in_scatters: Option<f64>,
 }
 
 /// `delta[k]`: the change of cell k (model units) when the effect is on at its
@@ -67,6 +79,16 @@ pub fn screen(effect: &str, cells: &[Cell], delta: &[Option<f64>]) -> Screening 
         scale,
         explained_fraction: if zz > 0.0 { 1.0 - residual / zz } else { 0.0 },
         sign_agreement: if significant.is_empty() { 0.0 } else { agree as f64 / significant.len() as f64 },
+        sensitivity: cells
+            .iter()
+            .zip(delta)
+            .map(|(c, d)| Sensitivity {
+                case: c.case,
+                phase: c.phase,
+                change: *d,
+                change_in_scatters: d.map(|d| d / c.scatter),
+            })
+            .collect(),
     }
 }
 

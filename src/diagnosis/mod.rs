@@ -106,7 +106,13 @@ pub fn model_curve(outcome: &TestOutcome, x: Quantity, y: Quantity) -> anyhow::R
         })?;
         Ok(outcome.curve.column(&h).unwrap_or_default().iter().map(|v| v * factor).collect())
     };
-    Ok(ModelCurve { x: column(x)?, y: column(y)? })
+    let (mut xs, mut ys) = (column(x)?, column(y)?);
+    // A gauge springs back once the specimen has broken: like a lab file, the
+    // curve ends where its abscissa stops growing.
+    let end = xs.iter().enumerate().fold(0, |best, (i, v)| if *v > xs[best] { i } else { best });
+    xs.truncate(end + 1);
+    ys.truncate(end + 1);
+    Ok(ModelCurve { x: xs, y: ys })
 }
 
 #[derive(Clone, Debug)]
@@ -164,8 +170,9 @@ pub struct Diagnosis {
     pub gaps: Vec<PhaseGap>,
     pub screening: Vec<Screening>,
     pub ranking: Vec<RankedEffect>,
-    /// The top effect's name, `none` when no gap exceeds the scatter, or
-    /// `unexplained` when no effect closes any of it.
+    /// The top effect's name, or `none` when no gap exceeds the scatter or
+    /// no effect is confirmed (see [`confirmed`]); the summary then says
+    /// which gaps, if any, the library leaves unexplained.
     pub verdict: String,
     pub summary: String,
     pub location: Option<location::Location>,
@@ -177,11 +184,31 @@ pub struct Diagnosis {
     pub location_frame: Option<Frame>,
 }
 
+/// Screening carries an effect to confirmation only if its pattern explains
+/// at least this fraction of the gaps, and at least this share of the best's.
+const MIN_EXPLAINED: f64 = 0.1;
+const CANDIDATE_SHARE: f64 = 0.25;
+/// A confirmed effect sits at least this fraction of its range away from neutral.
+const MIN_DEPARTURE: f64 = 0.02;
 /// A candidate must close at least this much of the gap to be the verdict.
 const MIN_GAP_CLOSED: f64 = 0.2;
 /// Below this summed squared response (in scatters) on the calibration tests,
 /// an effect cannot be fitted there.
 const MIN_CALIBRATION_RESPONSE: f64 = 1.0;
+
+/// An effect is confirmed when it closes at least `MIN_GAP_CLOSED` of the
+/// gaps, by more than twice its bootstrap uncertainty, at a value that is
+/// not the neutral one: a spurious gap in the scatter's tail is fitted by a
+/// token amount of some effect, closing little and uncertainly.
+pub fn confirmed(r: &RankedEffect) -> bool {
+    let Some(closed) = r.gap_closed_fraction else { return false };
+    let effect = effects::find(&r.effect).ok();
+    let off_neutral = effect.is_some_and(|e| {
+        let p = e.parameter();
+        r.parameters.get(p.name).is_some_and(|v| (v - p.neutral).abs() >= MIN_DEPARTURE * (p.max - p.min))
+    });
+    closed >= MIN_GAP_CLOSED && closed > 2.0 * r.uncertainty.unwrap_or(0.0) && off_neutral
+}
 
 /// Runs `jobs` (case index, effects, seed) in parallel; results in job order.
 fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
@@ -261,7 +288,11 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     screened.sort_by(|a, b| b.0.explained_fraction.total_cmp(&a.0.explained_fraction));
     d.screening = screened.iter().map(|s| s.0.clone()).collect();
 
-    for (screening, effect, delta) in screened.iter().filter(|s| s.0.scale > 0.0).take(s.candidates) {
+    let best = screened.first().map_or(0.0, |s| s.0.explained_fraction);
+    let leading = screened
+        .iter()
+        .filter(|c| c.0.scale > 0.0 && c.0.explained_fraction >= MIN_EXPLAINED.max(CANDIDATE_SHARE * best));
+    for (screening, effect, delta) in leading.take(s.candidates) {
         runner.progress(&format!(
             "confirming {} (explains {:.0} % in screening)",
             effect.name(),
@@ -275,8 +306,8 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             .total_cmp(&a.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY))
     });
     d.verdict = match d.ranking.first() {
-        Some(top) if top.gap_closed_fraction.is_some_and(|f| f >= MIN_GAP_CLOSED) => top.effect.clone(),
-        _ => "unexplained".into(),
+        Some(top) if confirmed(top) => top.effect.clone(),
+        _ => "none".into(),
     };
     d.summary = summary(&d);
 
@@ -485,6 +516,9 @@ fn summary(d: &Diagnosis) -> String {
     let others = d.screening.len().saturating_sub(d.ranking.len());
     if others > 0 {
         parts.push(format!("the other {others} effects do not match the pattern in screening"));
+    }
+    if d.verdict == "none" {
+        parts.push("no effect is confirmed (closing ≥ 20 % of the gaps, beyond twice its uncertainty, away from neutral): the library leaves these gaps unexplained".into());
     }
     format!("{} gaps beyond {} scatters; {}; verdict: {}", flagged.len(), d.significance, parts.join("; "), d.verdict)
 }

@@ -15,7 +15,7 @@ pub enum Phase {
     PrePeakNonlinearity,
     PeakLoad,
     DisplacementAtPeak,
-    /// Abscissa travelled from the peak until the load has fallen to half of it.
+    /// Abscissa travelled from the peak until the load has fallen to 80 % of it.
     PostPeakSoftening,
     /// Area under the curve up to failure (load below a fifth of the peak) or the curve's end.
     EnergyToFailure,
@@ -68,15 +68,16 @@ impl Phase {
 
 /// Points of the rising branch used for the initial slope, as fractions of the peak.
 const LINEAR_WINDOW: (f64, f64) = (0.1, 0.4);
-/// The post-peak softening ends where the load has fallen to this fraction of the peak.
-const SOFTENING_END: f64 = 0.5;
+/// The post-peak softening ends where the load has fallen to this fraction of
+/// the peak: early enough that a test stopped soon after its peak reaches it.
+const SOFTENING_END: f64 = 0.8;
 /// Failure, for the energy: the load has fallen below this fraction of the peak.
 const FAILURE_FRACTION: f64 = 0.2;
 /// Points of the centred moving average that takes measurement noise off a curve.
 const SMOOTHING_POINTS: usize = 5;
 
 /// One curve's phases; `None` where the curve does not reach the phase
-/// (e.g. no softening to half the peak before it ends).
+/// (e.g. no softening to 80 % of the peak before it ends).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PhaseValues {
     pub values: [Option<f64>; 6],
@@ -234,8 +235,8 @@ mod tests {
         assert!(close(p.get(Phase::PeakLoad).unwrap(), peak, 0.01), "{p:?}");
         assert!(close(p.get(Phase::DisplacementAtPeak).unwrap(), dp, 0.03), "{p:?}");
         assert!(p.get(Phase::PrePeakNonlinearity).unwrap().abs() < 0.02, "{p:?}");
-        // Half the peak is reached halfway down the falling branch.
-        assert!(close(p.get(Phase::PostPeakSoftening).unwrap(), 0.5 * (fall_to - dp), 0.02), "{p:?}");
+        // 80 % of the peak is reached a fifth of the way down the falling branch.
+        assert!(close(p.get(Phase::PostPeakSoftening).unwrap(), 0.2 * (fall_to - dp), 0.02), "{p:?}");
         // Area to a fifth of the peak: the whole triangle less the last small one.
         let tail = 0.5 * 0.2 * peak * 0.2 * (fall_to - dp);
         assert!(close(p.get(Phase::EnergyToFailure).unwrap(), 0.5 * peak * fall_to - tail, 0.02), "{p:?}");

@@ -1,0 +1,190 @@
+//! Blind benchmark of the gap diagnosis: synthetic twins made with withheld
+//! effects (each effect at two magnitudes, pairs of effects, and a null twin
+//! with none), each diagnosed blind by `gepdem diagnose`, which reads only
+//! the experiments folder and its model.toml. Prints per case the truth, the
+//! verdict, the recovered magnitude and the held-out gap closed, then:
+//! top-1 identification accuracy, the false-positive rate on the null twin,
+//! the error in the recovered magnitude, and the mean fraction of the gap
+//! closed on held-out tests.
+//!
+//! `cargo bench --bench diagnosis_blind` (about 15–25 minutes on two cores;
+//! `-- --only NAME` runs the cases whose name contains NAME). Runs are
+//! cached under target/diagnosis-blind/, so a rerun resumes.
+//!
+//! Tests: UT, the normal interlaminar model and an AL–AL single-lap joint
+//! (calibration), the shear interlaminar model (held out), on
+//! data/diagnosis_quick.toml. Adherend plasticity shows in the SLJ only (the
+//! interlaminar models' adherends are rigid), so its held-out gap is nil.
+//!
+//! `GEPDEM_BIN=/path/to/gepdem` runs that binary instead of the one cargo built.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+struct Case {
+    name: &'static str,
+    effects: &'static str,
+}
+
+const CASES: &[Case] = &[
+    Case { name: "null", effects: "" },
+    Case { name: "compression_lo", effects: "compression_stiffening=5" },
+    Case { name: "compression_hi", effects: "compression_stiffening=15" },
+    Case { name: "plasticity_lo", effects: "adherend_plasticity=80" },
+    Case { name: "plasticity_hi", effects: "adherend_plasticity=40" },
+    Case { name: "rate_lo", effects: "strain_rate=0.05" },
+    Case { name: "rate_hi", effects: "strain_rate=0.15" },
+    Case { name: "voids_lo", effects: "voids=0.08" },
+    Case { name: "voids_hi", effects: "voids=0.2" },
+    Case { name: "interface_lo", effects: "interface_degradation=0.7" },
+    Case { name: "interface_hi", effects: "interface_degradation=0.4" },
+    Case { name: "stiffening_lo", effects: "large_strain_stiffening=0.8" },
+    Case { name: "stiffening_hi", effects: "large_strain_stiffening=2.5" },
+    Case { name: "pair_voids_interface", effects: "voids=0.15,interface_degradation=0.6" },
+    Case { name: "pair_rate_stiffening", effects: "strain_rate=0.1,large_strain_stiffening=1.5" },
+    Case { name: "pair_compression_plasticity", effects: "compression_stiffening=10,adherend_plasticity=60" },
+];
+
+const TESTS: &str = "ut,normal,shear,slj";
+const HELD_OUT: &str = "shear";
+
+fn gepdem(args: &[&str]) -> Result<String, String> {
+    // GEPDEM_BIN runs a copy, so that rebuilding during a long suite cannot change it midway.
+    let bin = std::env::var("GEPDEM_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_gepdem").to_string());
+    let out = Command::new(bin).args(args).output().map_err(|e| e.to_string())?;
+    if out.status.success() {
+        Ok(String::from_utf8_lossy(&out.stdout).to_string())
+    } else {
+        Err(String::from_utf8_lossy(&out.stderr).to_string())
+    }
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_default()).unwrap_or(serde_json::Value::Null)
+}
+
+struct Outcome {
+    correct: bool,
+    magnitude_error: Option<f64>,
+    held_out_closed: Option<f64>,
+}
+
+fn run_case(root: &Path, model: &Path, k: usize, case: &Case) -> Result<Outcome, String> {
+    let dir = root.join(case.name);
+    let (twin, diag) = (dir.join("twin"), dir.join("diagnosis"));
+    let seed = (100 + k).to_string();
+    if !twin.join("truth.json").exists() {
+        gepdem(&[
+            "twin",
+            "--effects",
+            case.effects,
+            "--tests",
+            TESTS,
+            "--held-out",
+            HELD_OUT,
+            "--specimens",
+            "4",
+            "--noise",
+            "0.01",
+            "--seed",
+            &seed,
+            "--params",
+            model.to_str().unwrap(),
+            "--out",
+            twin.to_str().unwrap(),
+        ])?;
+    }
+    let started = Instant::now();
+    gepdem(&["diagnose", "--experiments", twin.to_str().unwrap(), "--seeds", "1,2", "--out", diag.to_str().unwrap()])?;
+    let wall = started.elapsed().as_secs_f64();
+    let truth = read_json(&twin.join("truth.json"));
+    let d = read_json(&diag.join("diagnosis.json"));
+    let verdict = d["verdict"].as_str().unwrap_or("?").to_string();
+    let withheld: Vec<(String, String, f64)> = truth["effects"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|e| {
+                    (
+                        e["effect"].as_str().unwrap_or("").to_string(),
+                        e["parameter"].as_str().unwrap_or("").to_string(),
+                        e["value"].as_f64().unwrap_or(f64::NAN),
+                    )
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let correct = if withheld.is_empty() { verdict == "none" } else { withheld.iter().any(|w| w.0 == verdict) };
+    let top = &d["ranking"][0];
+    let (mut magnitude_error, mut recovered) = (None, None);
+    if let [(effect, parameter, value)] = withheld.as_slice() {
+        if *effect == verdict {
+            let v = top["parameters"][parameter.as_str()].as_f64();
+            recovered = v;
+            magnitude_error = v.map(|v| (v - value).abs() / value.abs());
+        }
+    }
+    let held_out_closed =
+        if correct && !withheld.is_empty() { top["held_out_gap_closed_fraction"].as_f64() } else { None };
+    println!(
+        "{:<28} {:<52} {:<24} {:>10} {:>8} {:>10} {:>7.0}",
+        case.name,
+        if case.effects.is_empty() { "(none)" } else { case.effects },
+        verdict,
+        recovered.map_or("-".into(), |v| format!("{v:.3}")),
+        magnitude_error.map_or("-".into(), |e| format!("{:.0} %", 100.0 * e)),
+        held_out_closed.map_or("-".into(), |c| format!("{:.0} %", 100.0 * c)),
+        wall
+    );
+    Ok(Outcome { correct, magnitude_error, held_out_closed })
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let only = args.iter().position(|a| a == "--only").and_then(|i| args.get(i + 1)).cloned();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/diagnosis-blind");
+    let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/diagnosis_quick.toml");
+    println!(
+        "blind diagnosis benchmark: tests {TESTS} (held out: {HELD_OUT}), 4 specimens, 1 % noise, model seeds 1,2"
+    );
+    println!(
+        "{:<28} {:<52} {:<24} {:>10} {:>8} {:>10} {:>7}",
+        "case", "withheld", "verdict", "recovered", "error", "held-out", "wall s"
+    );
+    let started = Instant::now();
+    let mut outcomes = vec![];
+    for (k, case) in CASES.iter().enumerate() {
+        if only.as_ref().is_some_and(|o| !case.name.contains(o.as_str())) {
+            continue;
+        }
+        match run_case(&root, &model, k, case) {
+            Ok(o) => outcomes.push((case, o)),
+            Err(e) => println!("{:<28} failed: {}", case.name, e.lines().last().unwrap_or("")),
+        }
+    }
+    let n = outcomes.len().max(1) as f64;
+    let correct = outcomes.iter().filter(|o| o.1.correct).count();
+    let nulls: Vec<_> = outcomes.iter().filter(|o| o.0.effects.is_empty()).collect();
+    let false_positive = nulls.iter().filter(|o| !o.1.correct).count();
+    let errors: Vec<f64> = outcomes.iter().filter_map(|o| o.1.magnitude_error).collect();
+    let closed: Vec<f64> = outcomes.iter().filter_map(|o| o.1.held_out_closed).collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    println!("\ncases: {}   wall time: {:.0} s", outcomes.len(), started.elapsed().as_secs_f64());
+    println!("top-1 identification: {correct}/{} = {:.0} %  (goal ≥ 90 %)", outcomes.len(), 100.0 * correct as f64 / n);
+    println!("false positives on the null twin: {false_positive}/{}  (goal 0)", nulls.len());
+    println!(
+        "recovered magnitude error (single effects identified): mean {:.0} %, worst {:.0} %, within 25 %: {}/{}",
+        100.0 * mean(&errors),
+        100.0 * errors.iter().cloned().fold(0.0, f64::max),
+        errors.iter().filter(|e| **e <= 0.25).count(),
+        errors.len()
+    );
+    println!(
+        "held-out gap closed (correctly identified): mean {:.0} %, worst {:.0} %, ≥ 70 %: {}/{}",
+        100.0 * mean(&closed),
+        100.0 * closed.iter().cloned().fold(f64::INFINITY, f64::min),
+        closed.iter().filter(|c| **c >= 0.7).count(),
+        closed.len()
+    );
+}

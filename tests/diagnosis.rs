@@ -1,0 +1,219 @@
+//! The gap diagnosis end to end on cheap tests (bulk UT and the two
+//! interlaminar models on a coarse packing): the effects library's physics,
+//! synthetic twins that keep their truth apart, and a blind diagnosis that
+//! must name the withheld effect, recover its size and close the held-out
+//! gap, or answer `none` when nothing was withheld.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use gepdem::effects::EffectSet;
+use gepdem::engine::EngineOptions;
+use gepdem::virtual_tests;
+
+const COARSE: &str = "material.rmin_mm=0.2";
+
+fn run_with(test: &str, overrides: &[&str], effects: &str) -> gepdem::virtual_tests::TestOutcome {
+    let p = common::parameters(overrides);
+    let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
+    let effects = EffectSet::parse(effects).unwrap();
+    virtual_tests::run_with_effects(test, "native", &options, &p, 1, &effects).unwrap()
+}
+
+fn property(o: &gepdem::virtual_tests::TestOutcome, name: &str) -> f64 {
+    o.properties[name].unwrap_or_else(|| panic!("{name} missing"))
+}
+
+#[test]
+fn effects_are_listed_as_json_with_parameter_names_units_and_ranges() {
+    let out = Command::new(common::gepdem_bin()).args(["effects", "--json"]).output().unwrap();
+    assert!(out.status.success());
+    let list: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let list = list.as_array().unwrap();
+    assert_eq!(list.len(), gepdem::effects::REGISTRY.len());
+    for e in list {
+        let p = &e["parameters"][0];
+        assert!(e["name"].is_string() && p["name"].is_string() && p["unit"].is_string(), "{e}");
+        assert!(p["min"].as_f64().unwrap() < p["max"].as_f64().unwrap(), "{e}");
+    }
+    let names: Vec<&str> = list.iter().map(|e| e["name"].as_str().unwrap()).collect();
+    for wanted in [
+        "compression_stiffening",
+        "adherend_plasticity",
+        "strain_rate",
+        "voids",
+        "interface_degradation",
+        "large_strain_stiffening",
+    ] {
+        assert!(names.contains(&wanted), "{names:?}");
+    }
+}
+
+#[test]
+fn strain_rate_scales_the_joint_layer_by_the_rate_law_and_leaves_the_bulk_test_alone() {
+    let n = 0.1;
+    let base = run_with("normal", &[], "");
+    let fast = run_with("normal", &[], &format!("strain_rate={n}"));
+    let p = common::parameters(&[]);
+    // Layer: v/t = 0.05/0.56e-3; bulk: 0.1/20e-3.
+    let expected = ((p.joint.load_speed_m_s / (p.joint.adhesive_thickness_mm * 1e-3))
+        / (p.ut.grip_speed_m_s / (p.ut.length_mm * 1e-3)))
+        .powf(n);
+    let ratio = property(&fast, "peak_traction_mpa") / property(&base, "peak_traction_mpa");
+    assert!((ratio / expected - 1.0).abs() < 0.03, "peak traction ×{ratio:.4}, the rate law gives ×{expected:.4}");
+    let ut = run_with("ut", &[COARSE], "");
+    let ut_fast = run_with("ut", &[COARSE], &format!("strain_rate={n}"));
+    assert_eq!(ut.properties, ut_fast.properties, "the calibration's own rate must be unchanged");
+}
+
+#[test]
+fn a_degraded_adhesive_interface_fails_at_the_degraded_strength() {
+    let ppa = ["joint.adherend=ppa"];
+    let base = run_with("normal", &ppa, "");
+    let weak = run_with("normal", &ppa, "interface_degradation=0.5");
+    let ratio = property(&weak, "peak_traction_mpa") / property(&base, "peak_traction_mpa");
+    // PPA lets go at the interface (Table 5): the peak follows its strength.
+    assert!((ratio - 0.5).abs() < 0.04, "peak traction ×{ratio:.3} for an interface at half strength");
+}
+
+#[test]
+fn voids_soften_and_weaken_the_bulk_and_stiffening_effects_stiffen_it() {
+    let base = run_with("ut", &[COARSE], "");
+    let porous = run_with("ut", &[COARSE], "voids=0.2");
+    assert!(porous.particles < base.particles);
+    let removed = (base.particles - porous.particles) as f64 / base.particles as f64;
+    assert!(removed > 0.1 && removed < 0.2, "removed {removed:.3} of the particles (grips and gauges stay)");
+    let e = |o| property(o, "initial_modulus_mpa");
+    assert!(e(&porous) < 0.9 * e(&base), "{} vs {}", e(&porous), e(&base));
+    assert!(property(&porous, "tensile_strength_mpa") < property(&base, "tensile_strength_mpa"));
+    let stiff = run_with("ut", &[COARSE], "large_strain_stiffening=1.5");
+    assert!(property(&stiff, "tensile_strength_mpa") > 1.1 * property(&base, "tensile_strength_mpa"));
+}
+
+fn gepdem(args: &[&str], dir: Option<&Path>) -> std::process::Output {
+    let mut c = Command::new(common::gepdem_bin());
+    c.args(args);
+    if let Some(d) = dir {
+        c.current_dir(d);
+    }
+    c.output().unwrap()
+}
+
+fn ok(out: &std::process::Output) -> String {
+    assert!(out.status.success(), "{}\n{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    String::from_utf8_lossy(&out.stderr).to_string()
+}
+
+fn twin(dir: &Path, effects: &str) {
+    let d = dir.to_str().unwrap();
+    ok(&gepdem(
+        &[
+            "twin",
+            "--effects",
+            effects,
+            "--tests",
+            "ut,normal,shear",
+            "--held-out",
+            "shear",
+            "--specimens",
+            "3",
+            "--noise",
+            "0.01",
+            "--seed",
+            "5",
+            "--set",
+            COARSE,
+            "--out",
+            d,
+        ],
+        None,
+    ));
+}
+
+fn diagnose(experiments: &Path, out: &Path) -> (serde_json::Value, String) {
+    let stderr = ok(&gepdem(
+        &["diagnose", "--experiments", experiments.to_str().unwrap(), "--seeds", "1,2", "--out", out.to_str().unwrap()],
+        None,
+    ));
+    let d = serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
+    (d, stderr)
+}
+
+#[test]
+fn a_twin_keeps_its_truth_apart_and_the_blind_diagnosis_finds_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (exp, out) = (tmp.path().join("twin"), tmp.path().join("diagnosis"));
+    twin(&exp, "interface_degradation=0.5");
+    // Nothing diagnose reads names the effect or its value.
+    for entry in std::fs::read_dir(&exp).unwrap() {
+        let path = entry.unwrap().path();
+        if path.file_name().unwrap() == "truth.json" {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        for e in gepdem::effects::REGISTRY {
+            for word in [e.name(), e.parameter().name] {
+                assert!(!text.contains(word), "{} mentions `{word}`", path.display());
+            }
+        }
+    }
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(exp.join("truth.json")).unwrap()).unwrap();
+    assert_eq!(truth["effects"][0]["value"], 0.5);
+    // model.toml is the base model, without the effect.
+    let model = gepdem::config::load(Some(&exp.join("model.toml")), &[]).unwrap().parameters;
+    assert_eq!(model, common::parameters(&[COARSE]));
+
+    let (d, _) = diagnose(&exp, &out);
+    assert_eq!(d["verdict"], "interface_degradation", "{}", d["summary"]);
+    let top = &d["ranking"][0];
+    let value = top["parameters"]["interface_strength_factor"].as_f64().unwrap();
+    assert!((value / 0.5 - 1.0).abs() < 0.25, "recovered {value}, withheld 0.5");
+    let closed = top["held_out_gap_closed_fraction"].as_f64().unwrap();
+    assert!(closed >= 0.7, "closes {closed} of the held-out gap");
+    assert!(top["held_out_uncertainty"].as_f64().unwrap() < 0.2);
+    assert!(d["gaps"].as_array().unwrap().iter().any(|g| g["significant"] == true && g["role"] == "held_out"));
+    for file in ["gap_map.svg", "curves_shear.svg", "gap_map_with_interface_degradation.svg"] {
+        assert!(out.join(file).exists(), "{file}");
+    }
+    assert!(d["location"]["summary"].as_str().unwrap().contains("shear"), "{}", d["location"]);
+    // A second run resumes from the run cache: no simulation is redone.
+    let (again, stderr) = diagnose(&exp, &out);
+    assert!(!stderr.contains("] run "), "reran simulations:\n{stderr}");
+    assert_eq!(again["ranking"][0]["parameters"], top["parameters"]);
+}
+
+#[test]
+fn a_null_twin_gives_the_verdict_none() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (exp, out) = (tmp.path().join("twin"), tmp.path().join("diagnosis"));
+    twin(&exp, "");
+    let (d, _) = diagnose(&exp, &out);
+    assert_eq!(d["verdict"], "none", "{}", d["summary"]);
+    let summary = d["summary"].as_str().unwrap();
+    assert!(summary.contains("no gap exceeds") || summary.contains("no effect is confirmed"), "{summary}");
+}
+
+#[test]
+fn bad_diagnosis_input_fails_at_once_with_the_reason() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("twin");
+    let bad = gepdem(&["twin", "--effects", "squeeze=2", "--out", exp.to_str().unwrap()], None);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("unknown effect `squeeze`"));
+    let bad = gepdem(&["twin", "--effects", "voids=0.9", "--out", exp.to_str().unwrap()], None);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("void_fraction"));
+    let bad = gepdem(&["twin", "--tests", "ut", "--held-out", "ut", "--out", exp.to_str().unwrap()], None);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("calibration test"));
+    // An experiments folder without model.toml and no --model.
+    twin(&exp, "");
+    std::fs::remove_file(exp.join("model.toml")).unwrap();
+    let bad = gepdem(
+        &["diagnose", "--experiments", exp.to_str().unwrap(), "--out", tmp.path().join("d").to_str().unwrap()],
+        None,
+    );
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("model.toml"), "{}", String::from_utf8_lossy(&bad.stderr));
+}
