@@ -31,8 +31,8 @@ const CASES: &[Case] = &[
     Case { name: "null", effects: "" },
     Case { name: "compression_lo", effects: "compression_stiffening=5" },
     Case { name: "compression_hi", effects: "compression_stiffening=15" },
-    Case { name: "plasticity_lo", effects: "adherend_plasticity=80" },
-    Case { name: "plasticity_hi", effects: "adherend_plasticity=40" },
+    Case { name: "plasticity_lo", effects: "adherend_plasticity=35" },
+    Case { name: "plasticity_hi", effects: "adherend_plasticity=25" },
     Case { name: "rate_lo", effects: "strain_rate=0.05" },
     Case { name: "rate_hi", effects: "strain_rate=0.15" },
     Case { name: "voids_lo", effects: "voids=0.08" },
@@ -43,7 +43,7 @@ const CASES: &[Case] = &[
     Case { name: "stiffening_hi", effects: "large_strain_stiffening=2.5" },
     Case { name: "pair_voids_interface", effects: "voids=0.15,interface_degradation=0.6" },
     Case { name: "pair_rate_stiffening", effects: "strain_rate=0.1,large_strain_stiffening=1.5" },
-    Case { name: "pair_compression_plasticity", effects: "compression_stiffening=10,adherend_plasticity=60" },
+    Case { name: "pair_compression_plasticity", effects: "compression_stiffening=6,adherend_plasticity=30" },
 ];
 
 const TESTS: &str = "ut,normal,shear,slj";
@@ -74,6 +74,18 @@ fn run_case(root: &Path, model: &Path, k: usize, case: &Case) -> Result<Outcome,
     let dir = root.join(case.name);
     let (twin, diag) = (dir.join("twin"), dir.join("diagnosis"));
     let seed = (100 + k).to_string();
+    // A twin left by an earlier suite with other effects under this name is remade.
+    let made: Vec<String> = read_json(&twin.join("truth.json"))["effects"]
+        .as_array()
+        .map(|a| a.iter().map(|e| format!("{}={}", e["effect"].as_str().unwrap_or(""), e["value"])).collect())
+        .unwrap_or_default();
+    let wanted: Vec<String> = case.effects.split(',').filter(|s| !s.is_empty()).map(|s| {
+        let (n, v) = s.split_once('=').unwrap_or((s, ""));
+        format!("{n}={}", v.parse::<f64>().map_or(serde_json::Value::Null, |v| serde_json::json!(v)))
+    }).collect();
+    if twin.join("truth.json").exists() && made != wanted {
+        let _ = std::fs::remove_dir_all(&dir);
+    }
     if !twin.join("truth.json").exists() {
         gepdem(&[
             "twin",

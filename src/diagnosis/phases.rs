@@ -1,7 +1,11 @@
 //! The phases of a load–displacement (or stress–strain) curve, each reduced
 //! to one number so that a model and an experiment can be compared phase by
 //! phase. Curves are aligned first: the toe (slack, seating) is removed by
-//! extending the initial linear part to zero load, as ASTM D638 does.
+//! extending the initial linear part to zero load, as ASTM D638 does, but
+//! never past the point where the curve first carries 2 % of its peak: a
+//! specimen that is soft at first because its adhesive squeezes (the ENF
+//! under its load nose) carries load there, and that softness is physics,
+//! not slack.
 
 use serde::Serialize;
 
@@ -9,7 +13,7 @@ use serde::Serialize;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Serialize, Hash)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
-    /// Slope of the linear part (ordinate unit per abscissa unit).
+    /// Secant slope from the aligned origin to 40 % of the peak (ordinate unit per abscissa unit).
     InitialStiffness,
     /// 1 − secant stiffness at the peak / initial stiffness (–): 0 is linear to the peak.
     PrePeakNonlinearity,
@@ -66,8 +70,11 @@ impl Phase {
     }
 }
 
-/// Points of the rising branch used for the initial slope, as fractions of the peak.
+/// Points of the rising branch the toe line is fitted through, as fractions
+/// of the peak; the initial stiffness is the secant to the upper one.
 const LINEAR_WINDOW: (f64, f64) = (0.1, 0.4);
+/// Load below which the start of a curve counts as slack.
+const TOE_LOAD_FRACTION: f64 = 0.02;
 /// The post-peak softening ends where the load has fallen to this fraction of
 /// the peak: early enough that a test stopped soon after its peak reaches it.
 const SOFTENING_END: f64 = 0.8;
@@ -126,12 +133,15 @@ pub fn measure(x: &[f64], y: &[f64]) -> Option<PhaseValues> {
     } else {
         (0..=peak_index).filter(|&i| y[i] <= LINEAR_WINDOW.1 * peak).map(|i| (x[i], y[i])).collect()
     };
-    let (slope, intercept) = line_fit(&window)?;
-    if !(slope > 0.0) {
+    let (line_slope, intercept) = line_fit(&window)?;
+    if !(line_slope > 0.0) {
         return None;
     }
-    let toe = -intercept / slope;
+    let first_load = (0..=peak_index).find(|&i| y[i] >= TOE_LOAD_FRACTION * peak).map_or(x[0], |i| x[i]);
+    let toe = (-intercept / line_slope).min(first_load);
     let at_peak = x[peak_index] - toe;
+    let linear_end = (0..=peak_index).find(|&i| y[i] >= LINEAR_WINDOW.1 * peak).unwrap_or(peak_index);
+    let slope = if x[linear_end] > toe { y[linear_end] / (x[linear_end] - toe) } else { line_slope };
     let after = peak_index..x.len();
     let drop_to = |fraction: f64| {
         after.clone().find(|&i| y[i] <= fraction * peak).map(|i| {
@@ -156,10 +166,9 @@ pub fn measure(x: &[f64], y: &[f64]) -> Option<PhaseValues> {
         softening_end.map(|e| e - x[peak_index]),
         Some(energy),
     ];
-    let linear_end = toe + LINEAR_WINDOW.1 * peak / slope;
     let at_x = [
-        linear_end,
-        0.5 * (linear_end + x[peak_index]),
+        x[linear_end],
+        0.5 * (x[linear_end] + x[peak_index]),
         x[peak_index],
         x[peak_index],
         softening_end.unwrap_or(failure),
@@ -232,6 +241,16 @@ mod tests {
         let close = |a: f64, b: f64, tol: f64| (a - b).abs() <= tol * b.abs();
         assert!(close(p.get(Phase::InitialStiffness).unwrap(), k, 1e-3), "{p:?}");
         assert!((p.toe - toe).abs() < 1e-5, "{p:?}");
+        // A soft start that carries load is not a toe: only the slack part goes.
+        // Half the slope for the first 3 mm-equivalent, then the full slope: it carries load from the start.
+        let x: Vec<f64> = (0..=2000).map(|i| 0.03 * i as f64 / 2000.0).collect();
+        let squeezed: Vec<f64> = x
+            .iter()
+            .map(|&u| if u < 0.012 { (0.5 * k * u).max(k * u - 0.0015 * k).min(peak) } else { (peak * (0.03 - u) / 0.018).max(0.0) })
+            .collect();
+        let s = measure(&x, &squeezed).unwrap();
+        assert!(s.toe <= 2e-4, "{s:?}");
+        assert!(s.get(Phase::InitialStiffness).unwrap() < 0.9 * k, "{s:?}");
         assert!(close(p.get(Phase::PeakLoad).unwrap(), peak, 0.01), "{p:?}");
         assert!(close(p.get(Phase::DisplacementAtPeak).unwrap(), dp, 0.03), "{p:?}");
         assert!(p.get(Phase::PrePeakNonlinearity).unwrap().abs() < 0.02, "{p:?}");

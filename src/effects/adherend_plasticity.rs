@@ -19,7 +19,9 @@ const PARAMETER: EffectParameter = EffectParameter {
     min: 20.0,
     max: 1000.0,
     neutral: 1000.0,
-    screening: 100.0,
+    // Low enough to yield a thin lap joint's adherends (their bond edge
+    // stresses stay near 40 MPa); an ENF's arms yield well above it.
+    screening: 30.0,
 };
 
 /// ζ = k_n/k_u of the plastic branch: the stress falls by 1/ζ of the elastic
