@@ -31,8 +31,8 @@ const CASES: &[Case] = &[
     Case { name: "null", effects: "" },
     Case { name: "compression_lo", effects: "compression_stiffening=5" },
     Case { name: "compression_hi", effects: "compression_stiffening=15" },
-    Case { name: "plasticity_lo", effects: "adherend_plasticity=35" },
-    Case { name: "plasticity_hi", effects: "adherend_plasticity=25" },
+    Case { name: "plasticity_lo", effects: "adherend_plasticity=120" },
+    Case { name: "plasticity_hi", effects: "adherend_plasticity=60" },
     Case { name: "rate_lo", effects: "strain_rate=0.05" },
     Case { name: "rate_hi", effects: "strain_rate=0.15" },
     Case { name: "voids_lo", effects: "voids=0.08" },
@@ -43,9 +43,12 @@ const CASES: &[Case] = &[
     Case { name: "stiffening_hi", effects: "large_strain_stiffening=2.5" },
     Case { name: "pair_voids_interface", effects: "voids=0.15,interface_degradation=0.6" },
     Case { name: "pair_rate_stiffening", effects: "strain_rate=0.1,large_strain_stiffening=1.5" },
-    Case { name: "pair_compression_plasticity", effects: "compression_stiffening=6,adherend_plasticity=30" },
+    Case { name: "pair_compression_plasticity", effects: "compression_stiffening=6,adherend_plasticity=80" },
 ];
 
+/// The default test set; `-- --tests LIST --held-out NAME` chooses another
+/// (`ut,normal,shear,slj,enf` lets adherend plasticity show: the ENF's arms
+/// yield, a lap joint's adherends barely do).
 const TESTS: &str = "ut,normal,shear,slj";
 const HELD_OUT: &str = "shear";
 
@@ -70,7 +73,7 @@ struct Outcome {
     held_out_closed: Option<f64>,
 }
 
-fn run_case(root: &Path, model: &Path, k: usize, case: &Case) -> Result<Outcome, String> {
+fn run_case(root: &Path, model: &Path, k: usize, case: &Case, tests: &str, held_out: &str) -> Result<Outcome, String> {
     let dir = root.join(case.name);
     let (twin, diag) = (dir.join("twin"), dir.join("diagnosis"));
     let seed = (100 + k).to_string();
@@ -79,10 +82,15 @@ fn run_case(root: &Path, model: &Path, k: usize, case: &Case) -> Result<Outcome,
         .as_array()
         .map(|a| a.iter().map(|e| format!("{}={}", e["effect"].as_str().unwrap_or(""), e["value"])).collect())
         .unwrap_or_default();
-    let wanted: Vec<String> = case.effects.split(',').filter(|s| !s.is_empty()).map(|s| {
-        let (n, v) = s.split_once('=').unwrap_or((s, ""));
-        format!("{n}={}", v.parse::<f64>().map_or(serde_json::Value::Null, |v| serde_json::json!(v)))
-    }).collect();
+    let wanted: Vec<String> = case
+        .effects
+        .split(',')
+        .filter(|s| !s.is_empty())
+        .map(|s| {
+            let (n, v) = s.split_once('=').unwrap_or((s, ""));
+            format!("{n}={}", v.parse::<f64>().map_or(serde_json::Value::Null, |v| serde_json::json!(v)))
+        })
+        .collect();
     if twin.join("truth.json").exists() && made != wanted {
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -92,9 +100,9 @@ fn run_case(root: &Path, model: &Path, k: usize, case: &Case) -> Result<Outcome,
             "--effects",
             case.effects,
             "--tests",
-            TESTS,
+            tests,
             "--held-out",
-            HELD_OUT,
+            held_out,
             "--specimens",
             "4",
             "--noise",
@@ -154,11 +162,15 @@ fn run_case(root: &Path, model: &Path, k: usize, case: &Case) -> Result<Outcome,
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let only = args.iter().position(|a| a == "--only").and_then(|i| args.get(i + 1)).cloned();
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/diagnosis-blind");
+    let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
+    let only = flag("--only");
+    let tests = flag("--tests").unwrap_or_else(|| TESTS.to_string());
+    let held_out = flag("--held-out").unwrap_or_else(|| HELD_OUT.to_string());
+    let root =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("target/diagnosis-blind/{}", tests.replace(',', "-")));
     let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/diagnosis_quick.toml");
     println!(
-        "blind diagnosis benchmark: tests {TESTS} (held out: {HELD_OUT}), 4 specimens, 1 % noise, model seeds 1,2"
+        "blind diagnosis benchmark: tests {tests} (held out: {held_out}), 4 specimens, 1 % noise, model seeds 1,2"
     );
     println!(
         "{:<28} {:<52} {:<24} {:>10} {:>8} {:>10} {:>7}",
@@ -170,7 +182,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| !case.name.contains(o.as_str())) {
             continue;
         }
-        match run_case(&root, &model, k, case) {
+        match run_case(&root, &model, k, case, &tests, &held_out) {
             Ok(o) => outcomes.push((case, o)),
             Err(e) => println!("{:<28} failed: {}", case.name, e.lines().last().unwrap_or("")),
         }

@@ -246,7 +246,13 @@ mod tests {
         let x: Vec<f64> = (0..=2000).map(|i| 0.03 * i as f64 / 2000.0).collect();
         let squeezed: Vec<f64> = x
             .iter()
-            .map(|&u| if u < 0.012 { (0.5 * k * u).max(k * u - 0.0015 * k).min(peak) } else { (peak * (0.03 - u) / 0.018).max(0.0) })
+            .map(|&u| {
+                if u < 0.012 {
+                    (0.5 * k * u).max(k * u - 0.0015 * k).min(peak)
+                } else {
+                    (peak * (0.03 - u) / 0.018).max(0.0)
+                }
+            })
             .collect();
         let s = measure(&x, &squeezed).unwrap();
         assert!(s.toe <= 2e-4, "{s:?}");

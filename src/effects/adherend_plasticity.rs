@@ -19,17 +19,19 @@ const PARAMETER: EffectParameter = EffectParameter {
     min: 20.0,
     max: 1000.0,
     neutral: 1000.0,
-    // Low enough to yield a thin lap joint's adherends (their bond edge
-    // stresses stay near 40 MPa); an ENF's arms yield well above it.
-    screening: 30.0,
+    // An ENF's 3 mm aluminium arms reach bond edge stresses near 90 MPa;
+    // a lap joint's 1.6 mm adherends stay near 40 MPa and barely yield.
+    screening: 60.0,
 };
 
 /// ζ = k_n/k_u of the plastic branch: the stress falls by 1/ζ of the elastic
-/// slope, 0.5 % here, close to perfectly plastic.
-const PLASTIC_SOFTENING_FACTOR: f64 = 200.0;
-/// The bond gives out once softened to this fraction of the yield stress:
-/// after a plastic stretch of ζ·(1−γ) = 20 yield stretches.
-const PLASTIC_CUT: f64 = 0.9;
+/// slope, 0.01 % here, perfectly plastic for any purpose.
+const PLASTIC_SOFTENING_FACTOR: f64 = 1e4;
+/// The bond would give out once softened to this fraction of the yield
+/// stress, after ζ·(1−γ) = 5000 yield stretches: never, in a joint test. A
+/// lattice bond that broke would hand its load to the soft contact law and
+/// let the adherend's discs overlap, which a metal adherend does not do.
+const PLASTIC_CUT: f64 = 0.5;
 
 impl Effect for AdherendPlasticity {
     fn name(&self) -> &'static str {
