@@ -413,9 +413,14 @@ fn confirm(
     let calibration_cases: Vec<usize> =
         (0..cases.len()).filter(|&k| !on_calibration || cases[k].role == Role::Calibration).collect();
     let mut values_run = vec![p.screening];
-    for _ in 0..s.refinements {
-        let v = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
-        if surrogate.points.iter().any(|(u, _)| (u - v).abs() <= 0.01 * (range.1 - range.0)) {
+    // The first refinement runs halfway from neutral to the screening value:
+    // responses that saturate (or set in late) are curved there, and a
+    // straight line from neutral to the screening value would misplace a
+    // magnitude below it, with every later refinement starting from there.
+    let halfway = 0.5 * (p.neutral + p.screening);
+    for refinement in 0..s.refinements + 1 {
+        let v = if refinement == 0 { halfway } else { attribution::fit(&surrogate, cells, &e, &b, range, use_cell) };
+        if refinement > 0 && surrogate.points.iter().any(|(u, _)| (u - v).abs() <= 0.01 * (range.1 - range.0)) {
             break;
         }
         let set = single(effect, v)?;
