@@ -107,29 +107,7 @@ fn ok(out: &std::process::Output) -> String {
 }
 
 fn twin(dir: &Path, effects: &str) {
-    let d = dir.to_str().unwrap();
-    ok(&gepdem(
-        &[
-            "twin",
-            "--effects",
-            effects,
-            "--tests",
-            "ut,normal,shear",
-            "--held-out",
-            "shear",
-            "--specimens",
-            "3",
-            "--noise",
-            "0.01",
-            "--seed",
-            "5",
-            "--set",
-            COARSE,
-            "--out",
-            d,
-        ],
-        None,
-    ));
+    ok(&common::cheap_twin(dir, effects));
 }
 
 fn diagnose(experiments: &Path, out: &Path) -> (serde_json::Value, String) {

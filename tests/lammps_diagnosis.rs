@@ -16,25 +16,7 @@ fn gepdem(args: &[&str]) -> std::process::Output {
 fn a_native_twin_diagnosed_on_lammps_names_the_withheld_effect() {
     let tmp = tempfile::tempdir().unwrap();
     let (exp, out) = (tmp.path().join("twin"), tmp.path().join("diagnosis"));
-    let twin = gepdem(&[
-        "twin",
-        "--effects",
-        "interface_degradation=0.5",
-        "--tests",
-        "ut,normal,shear",
-        "--held-out",
-        "shear",
-        "--specimens",
-        "3",
-        "--noise",
-        "0.01",
-        "--seed",
-        "5",
-        "--set",
-        "material.rmin_mm=0.2",
-        "--out",
-        exp.to_str().unwrap(),
-    ]);
+    let twin = common::cheap_twin(&exp, "interface_degradation=0.5");
     assert!(twin.status.success(), "{}", String::from_utf8_lossy(&twin.stderr));
     let d = gepdem(&[
         "diagnose",

@@ -19,3 +19,15 @@ pub fn run(test: &str, parameters: &Parameters, seed: u64) -> TestOutcome {
 pub fn gepdem_bin() -> std::path::PathBuf {
     std::path::PathBuf::from(env!("CARGO_BIN_EXE_gepdem"))
 }
+
+/// `gepdem twin` of the cheap diagnosis set (UT and the two interlaminar
+/// models on a coarse packing, shear held out, 3 specimens, 1 % noise) with
+/// `effects` withheld, into `dir`.
+pub fn cheap_twin(dir: &std::path::Path, effects: &str) -> std::process::Output {
+    std::process::Command::new(gepdem_bin())
+        .args(["twin", "--effects", effects, "--tests", "ut,normal,shear", "--held-out", "shear"])
+        .args(["--specimens", "3", "--noise", "0.01", "--seed", "5", "--set", "material.rmin_mm=0.2", "--out"])
+        .arg(dir)
+        .output()
+        .unwrap()
+}
