@@ -2,7 +2,7 @@
 # The README's test command. On a fresh Debian 12 machine it installs what the
 # tests need (python3-vtk9 to read the VTK output back, python3-numpy to run exported formulas; LAMMPS, Open MPI,
 # libclang and fmt for the LAMMPS engine), then builds and runs every test:
-# once with the default features (native engine only), once with `lammps`.
+# once with the default features (native engine only), then the LAMMPS tests with `lammps`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,4 +21,9 @@ fi
 
 cargo build --release --all-targets
 cargo test --release --workspace
-cargo test --release --workspace --features lammps
+# The second pass runs only what the feature adds: the unit tests of the LAMMPS
+# engine and the test files gated on it. The native tests already ran above, and
+# rerunning them would cost CI about five minutes for nothing.
+lammps_tests=()
+for f in tests/lammps_*.rs; do lammps_tests+=(--test "$(basename "$f" .rs)"); done
+cargo test --release --features lammps --lib "${lammps_tests[@]}"

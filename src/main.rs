@@ -39,6 +39,8 @@ enum Command {
     Sensitivity(commands::sensitivity::SensitivityArgs),
     /// Find parameters whose SR predictions hit target properties; --verify runs the DE model on them.
     Calibrate(commands::calibrate::CalibrateArgs),
+    /// The paper's calibration end to end (campaigns, GEP, calibration, validation, thickness, diagnosis) and OUT/report.html.
+    Reproduce(commands::reproduce::ReproduceArgs),
     /// Parameter studies of the paper's §4.4 (`study thickness`).
     #[command(subcommand)]
     Study(commands::study::Study),
@@ -202,6 +204,7 @@ fn main() -> ExitCode {
         Command::Sensitivity(args) => commands::sensitivity::run(args),
         Command::Calibrate(args) => commands::calibrate::run(args),
         Command::Study(s) => commands::study::run(s),
+        Command::Reproduce(args) => commands::reproduce::run(args),
         #[cfg(feature = "lammps")]
         Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
         #[cfg(feature = "lammps")]

@@ -295,8 +295,8 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
         final_solution = best_run.solution;
     }
     output::write_json(&args.out.join("calibration.json"), &record).map_err(Failure::Run)?;
-    output::write_atomic(&args.out.join("params.toml"), params_toml(&space, &final_solution.parameters).as_bytes())
-        .map_err(Failure::Run)?;
+    let params_file = params_toml(&args, &space, &final_solution.parameters)?;
+    output::write_atomic(&args.out.join("params.toml"), params_file.as_bytes()).map_err(Failure::Run)?;
     println!("wrote {} and {}", args.out.join("calibration.json").display(), args.out.join("params.toml").display());
     if args.verify && record["verified"] != json!(true) {
         return Err(Failure::Run(anyhow::anyhow!(
@@ -385,10 +385,7 @@ fn run_de(
     x: &[f64],
     iteration: usize,
 ) -> Result<BTreeMap<String, Option<f64>>, Failure> {
-    let mut overrides = args.parameters.set.clone();
-    overrides.extend(space.names.iter().zip(x).map(|(n, v)| format!("{n}={v}")));
-    let parameters =
-        config::load(args.parameters.params.as_deref(), &overrides).map_err(|e| Failure::Input(e.into()))?.parameters;
+    let parameters = calibrated_parameters(args, space, x)?;
     let dir = args.out.join("verify").join(format!("run_{iteration}"));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display())).map_err(Failure::Run)?;
     let options = EngineOptions { threads: None, workdir: Some(dir.join("engine")), mpi_ranks: None };
@@ -403,18 +400,19 @@ fn run_de(
     Ok(outcome.properties.into_iter().collect())
 }
 
-/// A parameter file with the calibrated values, for `gepdem simulate --params`.
-fn params_toml(space: &Space, x: &[f64]) -> String {
-    let mut sections: BTreeMap<String, Vec<String>> = BTreeMap::new();
-    for (n, v) in space.names.iter().zip(x) {
-        sections
-            .entry(config::section_of_key(n).unwrap_or_else(|| "material".into()))
-            .or_default()
-            .push(format!("{n} = {v}"));
-    }
-    let mut s = String::from("# Calibrated by gepdem calibrate; overlays the built-in defaults.\n");
-    for (section, lines) in sections {
-        s.push_str(&format!("\n[{section}]\n{}\n", lines.join("\n")));
-    }
-    s
+/// The base parameters (`--params`, `--set`) with the calibrated values of `x` on top.
+fn calibrated_parameters(args: &CalibrateArgs, space: &Space, x: &[f64]) -> Result<config::Parameters, Failure> {
+    let mut overrides = args.parameters.set.clone();
+    overrides.extend(space.names.iter().zip(x).map(|(n, v)| format!("{n}={v}")));
+    Ok(config::load(args.parameters.params.as_deref(), &overrides).map_err(|e| Failure::Input(e.into()))?.parameters)
+}
+
+/// The whole resolved parameter set, calibrated values included, so that
+/// `gepdem simulate --params` and the next calibration stage reproduce the run
+/// without knowing which base file and overrides it started from.
+fn params_toml(args: &CalibrateArgs, space: &Space, x: &[f64]) -> Result<String, Failure> {
+    let parameters = calibrated_parameters(args, space, x)?;
+    let calibrated: Vec<String> = space.names.iter().zip(x).map(|(n, v)| format!("{n} = {v}")).collect();
+    let body = toml::to_string(&parameters).map_err(|e| Failure::Run(e.into()))?;
+    Ok(format!("# Calibrated by gepdem calibrate: {}. Every parameter is resolved.\n\n{body}", calibrated.join(", ")))
 }

@@ -6,6 +6,7 @@ pub mod calibrate;
 pub mod diagnose;
 pub mod effects;
 pub mod regress;
+pub mod reproduce;
 pub mod sensitivity;
 pub mod study;
 pub mod twin;

@@ -35,8 +35,44 @@ pub struct ThicknessArgs {
     pub part: String,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Adhesive thicknesses of the fracture part, mm (default: the paper's 0.1–1.0 mm in 0.1 mm steps).
+    #[arg(long, value_delimiter = ',', value_name = "MM,...")]
+    pub fracture_thicknesses_mm: Option<Vec<f64>>,
+    /// Adhesive thicknesses of the SLJ part, mm (default: 0.1, 0.4, 0.9, 1.2, 1.4).
+    #[arg(long, value_delimiter = ',', value_name = "MM,...")]
+    pub slj_thicknesses_mm: Option<Vec<f64>>,
+    /// Adherend Young's moduli of the SLJ part, GPa (default: 70, 10, 200).
+    #[arg(long, value_delimiter = ',', value_name = "GPA,...")]
+    pub slj_moduli_gpa: Option<Vec<f64>>,
     #[arg(long)]
     pub out: PathBuf,
+}
+
+impl ThicknessArgs {
+    fn fracture_thicknesses(&self) -> Vec<f64> {
+        self.fracture_thicknesses_mm.clone().unwrap_or_else(|| study::FRACTURE_THICKNESSES_MM.to_vec())
+    }
+    fn slj_cases(&self) -> Vec<(f64, f64)> {
+        let thicknesses = self.slj_thicknesses_mm.clone().unwrap_or_else(|| study::SLJ_THICKNESSES_MM.to_vec());
+        let moduli = self.slj_moduli_gpa.clone().unwrap_or_else(|| study::SLJ_ADHEREND_MODULI_GPA.to_vec());
+        moduli.iter().flat_map(|&e| thicknesses.iter().map(move |&t| (e, t))).collect()
+    }
+    /// Thicknesses and moduli must be positive and finite; a list is checked before any run.
+    fn check_lists(&self) -> Result<(), Failure> {
+        let lists = [
+            ("--fracture-thicknesses-mm", &self.fracture_thicknesses_mm),
+            ("--slj-thicknesses-mm", &self.slj_thicknesses_mm),
+            ("--slj-moduli-gpa", &self.slj_moduli_gpa),
+        ];
+        for (flag, list) in lists {
+            if let Some(values) = list {
+                if let Some(bad) = values.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                    return Err(Failure::Input(anyhow::anyhow!("{flag}: {bad} is not a positive number")));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 pub fn run(study: Study) -> Result<(), Failure> {
@@ -51,6 +87,7 @@ pub fn run(study: Study) -> Result<(), Failure> {
             )))
         }
     };
+    args.check_lists()?;
     // Check the parameters once, up front, rather than in every point.
     config::load(args.parameters.params.as_deref(), &args.parameters.set).map_err(|e| Failure::Input(e.into()))?;
     let points_dir = args.out.join("points");
@@ -112,8 +149,9 @@ fn resumable<T: serde::Serialize + serde::de::DeserializeOwned>(
 }
 
 fn run_fracture(args: &ThicknessArgs, points_dir: &Path) -> Result<(), Failure> {
-    let bar = progress(study::FRACTURE_THICKNESSES_MM.len(), "thickness study, interlaminar models");
-    let points: Vec<Result<ThicknessPoint, Failure>> = study::FRACTURE_THICKNESSES_MM
+    let thicknesses = args.fracture_thicknesses();
+    let bar = progress(thicknesses.len(), "thickness study, interlaminar models");
+    let points: Vec<Result<ThicknessPoint, Failure>> = thicknesses
         .par_iter()
         .map(|&t| {
             let p = fracture_point(args, points_dir, t);
@@ -155,10 +193,7 @@ fn fracture_point(args: &ThicknessArgs, dir: &Path, thickness_mm: f64) -> Result
 }
 
 fn run_slj(args: &ThicknessArgs, points_dir: &Path) -> Result<(), Failure> {
-    let cases: Vec<(f64, f64)> = study::SLJ_ADHEREND_MODULI_GPA
-        .iter()
-        .flat_map(|&e| study::SLJ_THICKNESSES_MM.iter().map(move |&t| (e, t)))
-        .collect();
+    let cases = args.slj_cases();
     let bar = progress(cases.len(), "thickness study, single-lap joints");
     let points: Vec<Result<SljPoint, Failure>> = cases
         .par_iter()
@@ -205,7 +240,13 @@ fn slj_point(args: &ThicknessArgs, dir: &Path, modulus_gpa: f64, thickness_mm: f
 
 fn write_slj(out: &Path, points: &[SljPoint]) -> anyhow::Result<()> {
     output::write_atomic(&out.join("slj_thickness.csv"), study::slj_csv(points).as_bytes())?;
-    let mut series: Vec<plot::Series> = study::SLJ_ADHEREND_MODULI_GPA
+    let mut moduli: Vec<f64> = Vec::new();
+    for p in points {
+        if !moduli.contains(&p.adherend_modulus_gpa) {
+            moduli.push(p.adherend_modulus_gpa);
+        }
+    }
+    let mut series: Vec<plot::Series> = moduli
         .iter()
         .map(|&e| plot::Series {
             label: format!("adherend E = {e} GPa"),
@@ -229,7 +270,7 @@ fn write_slj(out: &Path, points: &[SljPoint]) -> anyhow::Result<()> {
             series,
         },
     )?;
-    for &e in &study::SLJ_ADHEREND_MODULI_GPA {
+    for &e in &moduli {
         let curves = points
             .iter()
             .filter(|p| p.adherend_modulus_gpa == e)
@@ -245,7 +286,7 @@ fn write_slj(out: &Path, points: &[SljPoint]) -> anyhow::Result<()> {
             },
         )?;
     }
-    let flatness: serde_json::Map<String, serde_json::Value> = study::SLJ_ADHEREND_MODULI_GPA
+    let flatness: serde_json::Map<String, serde_json::Value> = moduli
         .iter()
         .map(|&e| (format!("{e}"), json!(study::slj_flatness(points, e))))
         .collect();

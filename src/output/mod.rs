@@ -2,6 +2,7 @@
 //! Writes go to a temporary file first and are renamed into place, so an
 //! interrupted run never leaves a half-written result that looks finished.
 
+pub mod html;
 pub mod plot;
 pub mod vtk;
 

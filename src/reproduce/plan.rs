@@ -1,0 +1,541 @@
+//! What `gepdem reproduce` runs: the paper's calibration as eleven stages of
+//! gepdem commands, for a quick or a full budget. Pure data: the runner
+//! executes it, the report reads what it wrote.
+//!
+//! Every path in a stage is relative to the output folder, and every command
+//! runs with the output folder as its working directory, so that a finished
+//! folder can be moved and still resumes.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::paper;
+
+/// What the user asked for; a rerun in the same folder must ask for the same.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    pub quick: bool,
+    pub engine: String,
+    /// Absolute path of the user's experiments folder, if any.
+    pub experiments: Option<PathBuf>,
+}
+
+/// Sizes of the campaigns, regressions, specimens and studies.
+#[derive(Clone, Debug)]
+pub struct Budget {
+    pub label: &'static str,
+    pub bulk_samples: usize,
+    pub interlaminar_samples: usize,
+    pub gep_preset: &'static str,
+    pub gep_generations: usize,
+    /// Overrides every run starts from (coarser packings in the quick budget).
+    pub model: Vec<String>,
+    /// Minimum-radius range of the bulk campaign, mm (Table 2: 0.05–0.2).
+    pub bulk_rmin_range_mm: (f64, f64),
+    /// Joint geometry of the validation runs and the gap diagnosis.
+    pub joints: Vec<String>,
+    /// Extra overrides of the PPA joints, whose brittle interface the automatic density scaling leaves at 1.
+    pub brittle_joints: Vec<String>,
+    pub fracture_thicknesses_mm: Vec<f64>,
+    pub slj_thicknesses_mm: Vec<f64>,
+    pub slj_moduli_gpa: Vec<f64>,
+    pub twin_tests: &'static str,
+    pub twin_held_out: &'static str,
+    pub twin_specimens: usize,
+    pub diagnosis_seeds: &'static str,
+}
+
+/// The effect the default diagnosis withholds from its synthetic experiments:
+/// the paper's own explanation of its ENF gap (§4.3), the soft bond's missing
+/// compressive stiffness.
+pub const DEFAULT_WITHHELD_EFFECT: &str = "compression_stiffening=8";
+
+fn strings(items: &[&str]) -> Vec<String> {
+    items.iter().map(|s| s.to_string()).collect()
+}
+
+impl Budget {
+    /// About two minutes on two cores: coarse packings (r_min 0.2 mm, three
+    /// layers through the bond line), a faster quasi-static loading, short
+    /// joints and small campaigns. Labelled as such in the report.
+    pub fn quick() -> Budget {
+        Budget {
+            label: "quick (coarse packings, small campaigns, short joints; not the paper's resolution)",
+            bulk_samples: 40,
+            interlaminar_samples: 40,
+            gep_preset: "thorough",
+            gep_generations: 100,
+            model: strings(&["material.rmin_mm=0.2", "solver.quasi_static_mach=0.05", "joint.min_layers=3"]),
+            bulk_rmin_range_mm: (0.15, 0.3),
+            joints: strings(&[
+                "slj.slj_free_length_mm=20",
+                "slj.slj_adherend_rows=3",
+                "dcb.dcb_length_mm=50",
+                "dcb.dcb_crack_length_mm=15",
+                "dcb.dcb_adherend_rows=4",
+                "dcb.dcb_max_opening_mm=6",
+                "enf.enf_half_span_mm=30",
+                "enf.enf_crack_length_mm=15",
+                "enf.enf_adherend_rows=4",
+                "enf.enf_max_deflection_mm=5.5",
+            ]),
+            // Measured on the quick PPA–PPA joint: peak load +9 %, kinetic/strain energy before the peak 0.02, 5× faster.
+            brittle_joints: strings(&["solver.density_scale=10"]),
+            fracture_thicknesses_mm: vec![0.1, 0.4, 0.7, 1.0],
+            slj_thicknesses_mm: vec![0.3, 0.9],
+            slj_moduli_gpa: vec![70.0, 10.0, 200.0],
+            twin_tests: "ut,normal,shear",
+            twin_held_out: "shear",
+            twin_specimens: 3,
+            diagnosis_seeds: "1,2",
+        }
+    }
+
+    /// The paper's resolution (Table 4 packings, five layers through the
+    /// bond line), its 100-sample interlaminar campaign, half its 300-sample
+    /// bulk campaign, and the joints shortened to where their peaks lie so
+    /// that the whole run fits in half an hour on two cores.
+    pub fn full() -> Budget {
+        Budget {
+            label: "full (paper resolution; 150 of the paper's 300 bulk samples)",
+            bulk_samples: 150,
+            interlaminar_samples: 100,
+            gep_preset: "thorough",
+            gep_generations: 400,
+            model: Vec::new(),
+            bulk_rmin_range_mm: (0.05, 0.2),
+            joints: strings(&[
+                "dcb.dcb_length_mm=60",
+                "dcb.dcb_crack_length_mm=20",
+                "dcb.dcb_max_opening_mm=12",
+                "enf.enf_half_span_mm=30",
+                "enf.enf_crack_length_mm=15",
+                "enf.enf_max_deflection_mm=8",
+            ]),
+            brittle_joints: Vec::new(),
+            fracture_thicknesses_mm: paper::FRACTURE_THICKNESSES_MM.to_vec(),
+            slj_thicknesses_mm: vec![0.1, 0.5, 0.9, 1.4],
+            slj_moduli_gpa: vec![70.0, 10.0, 200.0],
+            twin_tests: "ut,normal,slj,shear",
+            twin_held_out: "shear",
+            twin_specimens: 3,
+            diagnosis_seeds: "1,2",
+        }
+    }
+
+    pub fn of(settings: &Settings) -> Budget {
+        if settings.quick {
+            Budget::quick()
+        } else {
+            Budget::full()
+        }
+    }
+}
+
+/// One `gepdem` command line, without the program name.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Invocation {
+    pub args: Vec<String>,
+    /// Appended when this path already exists: how a command resumes its own partial work.
+    pub resume: Option<(PathBuf, String)>,
+}
+
+impl Invocation {
+    pub fn new(args: Vec<String>) -> Invocation {
+        Invocation { args, resume: None }
+    }
+    fn resuming(mut self, when_exists: &str, flag: &str) -> Invocation {
+        self.resume = Some((PathBuf::from(when_exists), flag.into()));
+        self
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Step {
+    Run(Invocation),
+    /// Independent runs, as many at once as there are jobs.
+    Parallel(Vec<Invocation>),
+    /// Try each in turn until one succeeds; if none does and the last wrote
+    /// `output`, keep it and record the miss (a calibration that missed its
+    /// tolerance is still the best the models could do, and the report says so).
+    FirstOf { alternatives: Vec<(Invocation, String)>, output: PathBuf },
+    Write { path: PathBuf, text: String },
+    /// A targets file from the properties of a finished run's result.json.
+    TargetsFromRun { result: PathBuf, properties: Vec<String>, comment: String, path: PathBuf },
+    Report,
+}
+
+#[derive(Clone, Debug)]
+pub struct Stage {
+    pub folder: &'static str,
+    pub title: &'static str,
+    pub steps: Vec<Step>,
+    /// Files a finished stage must have; a stage marked done without them is corrupt.
+    pub outputs: Vec<PathBuf>,
+    /// Rough wall time on two cores, for the ETA (s).
+    pub nominal_s: f64,
+}
+
+pub const BULK_PROPERTIES: [&str; 3] = ["tensile_strength_mpa", "peak_strain", "secant_modulus_mpa"];
+pub const FRACTURE_PROPERTIES: [&str; 2] = ["mode_i_fracture_energy_n_per_mm", "mode_ii_fracture_energy_n_per_mm"];
+
+/// The validation runs of stage 8: (folder, test, extra overrides, label).
+pub const VALIDATION_RUNS: [(&str, &str, &str, &str); 6] = [
+    ("ut", "ut", "", "UT (Fig. 9)"),
+    ("dcb", "dcb", "", "DCB, AL–AL (Fig. 14a)"),
+    ("enf", "enf", "", "ENF, AL–AL (Fig. 14b)"),
+    ("slj_al_al", "slj", "", "SLJ, AL–AL (Fig. 15)"),
+    ("slj_al_ppa", "slj", "joint.adherend_top=ppa", "SLJ, AL–PPA (Fig. 17a)"),
+    ("slj_ppa_ppa", "slj", "joint.adherend=ppa", "SLJ, PPA–PPA (Fig. 17b)"),
+];
+
+pub const BULK_CAMPAIGN: &str = "01_bulk_campaign";
+pub const BULK_MODELS: &str = "02_bulk_models";
+pub const SENSITIVITY: &str = "03_sensitivity";
+pub const BULK_CALIBRATION: &str = "04_bulk_calibration";
+pub const INTERLAMINAR_CAMPAIGN: &str = "05_interlaminar_campaign";
+pub const INTERLAMINAR_MODELS: &str = "06_interlaminar_models";
+pub const INTERLAMINAR_CALIBRATION: &str = "07_interlaminar_calibration";
+pub const VALIDATION: &str = "08_validation";
+pub const THICKNESS: &str = "09_thickness_study";
+pub const DIAGNOSIS: &str = "10_gap_diagnosis";
+pub const REPORT: &str = "11_report";
+
+/// Where the user's targets come from, worked out before any run.
+#[derive(Clone, Debug, Default)]
+pub struct UserTargets {
+    /// Bulk properties from the experiments' UT curves, if there are any.
+    pub bulk: Option<Vec<(String, f64)>>,
+    /// Fracture energies (N/mm) from the experiments' traction–separation curves.
+    pub fracture: Vec<(String, f64)>,
+}
+
+fn path(parts: &[&str]) -> String {
+    parts.iter().collect::<PathBuf>().to_string_lossy().into_owned()
+}
+
+fn with_overrides(mut args: Vec<String>, overrides: &[String]) -> Vec<String> {
+    for o in overrides {
+        args.push("--set".into());
+        args.push(o.clone());
+    }
+    args
+}
+
+fn targets_toml(comment: &str, test: Option<&str>, targets: &[(String, f64)]) -> String {
+    let mut s = format!("# {comment}\n");
+    if let Some(t) = test {
+        s.push_str(&format!("test = \"{t}\"\n"));
+    }
+    s.push_str("[targets]\n");
+    for (k, v) in targets {
+        s.push_str(&format!("{k} = {v}\n"));
+    }
+    s
+}
+
+fn regress(data: &str, target: &str, budget: &Budget, out: &str) -> Invocation {
+    Invocation::new(strings(&[
+        "regress",
+        "--data",
+        data,
+        "--target",
+        target,
+        "--preset",
+        budget.gep_preset,
+        "--generations",
+        &budget.gep_generations.to_string(),
+        "--out",
+        &path(&[out, target]),
+    ]))
+}
+
+fn bulk_design(budget: &Budget) -> String {
+    let (lo, hi) = budget.bulk_rmin_range_mm;
+    format!(
+        "# The paper's Table 2 ranges, with r_min over {lo}–{hi} mm.\n[bulk]\n\
+         description = \"Paper Table 2, r_min {lo}–{hi} mm\"\ntest = \"ut\"\nparameters = [\n\
+         {{ key = \"sb_emod_mpa\", min = 1.0, max = 6.0 }},\n\
+         {{ key = \"sb_kratio\", min = 1.0, max = 10.0 }},\n\
+         {{ key = \"sb_rmul\", min = 0.2, max = 2.0 }},\n\
+         {{ key = \"sb_ref_str_mpa\", min = 1.0, max = 10.0 }},\n\
+         {{ key = \"rmin_mm\", min = {lo}, max = {hi} }},\n\
+         {{ key = \"alpha_a\", min = 1.0, max = 1.5 }},\n\
+         {{ key = \"beta\", min = 0.1, max = 1.0 }},\n]\n"
+    )
+}
+
+fn list(values: &[f64]) -> String {
+    values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",")
+}
+
+/// The eleven stages for these settings.
+pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
+    let budget = Budget::of(settings);
+    let engine = settings.engine.as_str();
+    let bulk_params = path(&[BULK_CALIBRATION, "calibration", "params.toml"]);
+    let calibrated = path(&[INTERLAMINAR_CALIBRATION, "calibration", "params.toml"]);
+    let campaign = |design: &str, samples: usize, folder: &str, extra: Vec<String>| {
+        let out = path(&[folder, "campaign"]);
+        let mut args = strings(&["campaign", "--design", design, "--samples", &samples.to_string()]);
+        args.extend(strings(&["--seed", "2026", "--engine", engine, "--out", &out]));
+        args.extend(extra);
+        Invocation::new(args).resuming(&path(&[folder, "campaign", "campaign.json"]), "--resume")
+    };
+
+    let design_file = path(&[BULK_CAMPAIGN, "designs.toml"]);
+    let bulk_campaign = Stage {
+        folder: BULK_CAMPAIGN,
+        title: "bulk campaign (UT, Latin hypercube over Table 2)",
+        steps: vec![
+            Step::Write { path: design_file.clone().into(), text: bulk_design(&budget) },
+            Step::Run(campaign(
+                "bulk",
+                budget.bulk_samples,
+                BULK_CAMPAIGN,
+                with_overrides(strings(&["--design-file", &design_file]), &budget.model),
+            )),
+        ],
+        outputs: vec![path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]).into()],
+        nominal_s: if settings.quick { 8.0 } else { 520.0 },
+    };
+
+    let bulk_data = path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]);
+    let bulk_models = Stage {
+        folder: BULK_MODELS,
+        title: "GEP models of f_t, ε_p and E_s",
+        steps: vec![Step::Parallel(BULK_PROPERTIES.iter().map(|t| regress(&bulk_data, t, &budget, BULK_MODELS)).collect())],
+        outputs: BULK_PROPERTIES.iter().map(|t| path(&[BULK_MODELS, t, "model.json"]).into()).collect(),
+        nominal_s: if settings.quick { 8.0 } else { 25.0 },
+    };
+
+    let sensitivity = Stage {
+        folder: SENSITIVITY,
+        title: "sensitivity (Fig. 8 sweeps, Sobol indices)",
+        steps: vec![Step::Run(Invocation::new(strings(&[
+            "sensitivity",
+            "--models",
+            BULK_MODELS,
+            "--out",
+            &path(&[SENSITIVITY, "sensitivity"]),
+        ])))],
+        outputs: vec![path(&[SENSITIVITY, "sensitivity", "sensitivity.json"]).into()],
+        nominal_s: 3.0,
+    };
+
+    let bulk_targets_file = path(&[BULK_CALIBRATION, "targets.toml"]);
+    let table4_run = path(&[BULK_CALIBRATION, "table4_ut"]);
+    let mut bulk_steps = Vec::new();
+    match &targets.bulk {
+        Some(t) => bulk_steps.push(Step::Write {
+            path: bulk_targets_file.clone().into(),
+            text: targets_toml("bulk targets from the experiments' UT curves", None, t),
+        }),
+        None => {
+            let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &table4_run]);
+            args = with_overrides(args, &budget.model);
+            bulk_steps.push(Step::Run(Invocation::new(args)));
+            bulk_steps.push(Step::TargetsFromRun {
+                result: path(&[&table4_run, "result.json"]).into(),
+                properties: strings(&BULK_PROPERTIES),
+                comment: "bulk targets: what the paper's calibrated Table 4 set produces in this model \
+                          (the paper's UT data are confidential)"
+                    .into(),
+                path: bulk_targets_file.clone().into(),
+            });
+        }
+    }
+    let calibrate = |targets_file: &str, models: &str, out: &str, base: Option<&str>| {
+        let mut args = strings(&["calibrate", "--targets", targets_file, "--models", models, "--verify"]);
+        args.extend(strings(&["--engine", engine, "--out", out]));
+        if let Some(b) = base {
+            args.extend(strings(&["--params", b]));
+        }
+        Invocation::new(with_overrides(args, &budget.model))
+    };
+    let bulk_out = path(&[BULK_CALIBRATION, "calibration"]);
+    bulk_steps.push(Step::FirstOf {
+        alternatives: vec![(
+            calibrate(&bulk_targets_file, BULK_MODELS, &bulk_out, None),
+            "f_t, ε_p and E_s together".into(),
+        )],
+        output: bulk_params.clone().into(),
+    });
+    let bulk_calibration = Stage {
+        folder: BULK_CALIBRATION,
+        title: "bulk calibration (verified by the DE model)",
+        steps: bulk_steps,
+        outputs: vec![bulk_params.clone().into(), path(&[&bulk_out, "calibration.json"]).into()],
+        nominal_s: if settings.quick { 6.0 } else { 45.0 },
+    };
+
+    let interlaminar_campaign = Stage {
+        folder: INTERLAMINAR_CAMPAIGN,
+        title: "interlaminar campaign (K, f_r, β; E_m and m from the bulk calibration)",
+        steps: vec![Step::Run(campaign(
+            "interlaminar",
+            budget.interlaminar_samples,
+            INTERLAMINAR_CAMPAIGN,
+            with_overrides(strings(&["--params", &bulk_params]), &budget.model),
+        ))],
+        outputs: vec![path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]).into()],
+        nominal_s: if settings.quick { 8.0 } else { 60.0 },
+    };
+
+    let inter_data = path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]);
+    let interlaminar_models = Stage {
+        folder: INTERLAMINAR_MODELS,
+        title: "GEP models of G_IC and G_IIC",
+        steps: vec![Step::Parallel(
+            FRACTURE_PROPERTIES.iter().map(|t| regress(&inter_data, t, &budget, INTERLAMINAR_MODELS)).collect(),
+        )],
+        outputs: FRACTURE_PROPERTIES.iter().map(|t| path(&[INTERLAMINAR_MODELS, t, "model.json"]).into()).collect(),
+        nominal_s: if settings.quick { 6.0 } else { 20.0 },
+    };
+
+    let fracture_targets: Vec<(String, f64)> = if targets.fracture.is_empty() {
+        vec![
+            (FRACTURE_PROPERTIES[0].into(), paper::TABLE5_AL_MODE_I_N_PER_MM),
+            (FRACTURE_PROPERTIES[1].into(), paper::TABLE5_AL_MODE_II_N_PER_MM),
+        ]
+    } else {
+        targets.fracture.clone()
+    };
+    let source = if targets.fracture.is_empty() {
+        "Table 5, AL–AL (measured)"
+    } else {
+        "the experiments' traction–separation curves"
+    };
+    let both = path(&[INTERLAMINAR_CALIBRATION, "targets.toml"]);
+    let mut inter_steps = vec![Step::Write {
+        path: both.clone().into(),
+        text: targets_toml(&format!("fracture-energy targets: {source}"), Some("interlaminar"), &fracture_targets),
+    }];
+    let inter_out = path(&[INTERLAMINAR_CALIBRATION, "calibration"]);
+    let mut alternatives =
+        vec![(calibrate(&both, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)), "G_IC and G_IIC together".into())];
+    if fracture_targets.len() > 1 {
+        // The models may not reach both at once (they did not with the paper's
+        // ranges: docs/interlaminar.md); mode I, the DCB's, is then kept.
+        let mode_i = path(&[INTERLAMINAR_CALIBRATION, "targets_mode_i.toml"]);
+        inter_steps.push(Step::Write {
+            path: mode_i.clone().into(),
+            text: targets_toml(&format!("G_IC alone: {source}"), Some("interlaminar"), &fracture_targets[..1]),
+        });
+        alternatives
+            .push((calibrate(&mode_i, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)), "G_IC alone".into()));
+    }
+    inter_steps.push(Step::FirstOf { alternatives, output: calibrated.clone().into() });
+    let interlaminar_calibration = Stage {
+        folder: INTERLAMINAR_CALIBRATION,
+        title: "interlaminar calibration (verified by the DE model)",
+        steps: inter_steps,
+        outputs: vec![calibrated.clone().into(), path(&[&inter_out, "calibration.json"]).into()],
+        nominal_s: if settings.quick { 6.0 } else { 20.0 },
+    };
+
+    let validation = Stage {
+        folder: VALIDATION,
+        title: "validation runs: UT, DCB, ENF, SLJ AL–AL, AL–PPA, PPA–PPA",
+        steps: vec![Step::Parallel(
+            VALIDATION_RUNS
+                .iter()
+                .map(|(folder, test, extra, _)| {
+                    let mut args = strings(&["simulate", "--test", test, "--engine", engine, "--threads", "1"]);
+                    args.extend(strings(&["--params", &calibrated, "--out", &path(&[VALIDATION, folder])]));
+                    let mut overrides = budget.joints.clone();
+                    if !extra.is_empty() {
+                        overrides.push(extra.to_string());
+                    }
+                    if extra.contains("ppa") {
+                        overrides.extend(budget.brittle_joints.iter().cloned());
+                    }
+                    Invocation::new(with_overrides(args, &overrides))
+                })
+                .collect(),
+        )],
+        outputs: VALIDATION_RUNS.iter().map(|(f, ..)| path(&[VALIDATION, f, "result.json"]).into()).collect(),
+        nominal_s: if settings.quick { 45.0 } else { 330.0 },
+    };
+
+    let thickness_out = path(&[THICKNESS, "study"]);
+    let mut thickness_args = strings(&["study", "thickness", "--engine", engine, "--params", &calibrated]);
+    thickness_args.extend(strings(&[
+        "--fracture-thicknesses-mm",
+        &list(&budget.fracture_thicknesses_mm),
+        "--slj-thicknesses-mm",
+        &list(&budget.slj_thicknesses_mm),
+        "--slj-moduli-gpa",
+        &list(&budget.slj_moduli_gpa),
+        "--out",
+        &thickness_out,
+    ]));
+    let slj_joint: Vec<String> = budget.joints.iter().filter(|o| o.starts_with("slj.")).cloned().collect();
+    let thickness = Stage {
+        folder: THICKNESS,
+        title: "adhesive-thickness study (Figs. 18–19)",
+        steps: vec![Step::Run(Invocation::new(with_overrides(thickness_args, &slj_joint)))],
+        outputs: vec![
+            path(&[&thickness_out, "thickness.json"]).into(),
+            path(&[&thickness_out, "slj_thickness.json"]).into(),
+        ],
+        nominal_s: if settings.quick { 20.0 } else { 420.0 },
+    };
+
+    let diagnosis_out = path(&[DIAGNOSIS, "diagnosis"]);
+    let mut diagnosis_steps = Vec::new();
+    let experiments = match &settings.experiments {
+        Some(dir) => dir.to_string_lossy().into_owned(),
+        None => {
+            let twin = path(&[DIAGNOSIS, "experiments"]);
+            let mut args = strings(&["twin", "--effects", DEFAULT_WITHHELD_EFFECT, "--tests", budget.twin_tests]);
+            args.extend(strings(&["--held-out", budget.twin_held_out, "--specimens"]));
+            args.extend(strings(&[&budget.twin_specimens.to_string(), "--noise", "0.01", "--seed", "5"]));
+            args.extend(strings(&["--engine", engine, "--params", &calibrated, "--out", &twin]));
+            diagnosis_steps.push(Step::Run(Invocation::new(with_overrides(args, &budget.joints))));
+            twin
+        }
+    };
+    let model = match &settings.experiments {
+        Some(_) => calibrated.clone(),
+        None => path(&[&experiments, "model.toml"]),
+    };
+    let mut args = strings(&["diagnose", "--experiments", &experiments, "--model", &model, "--engine", engine]);
+    args.extend(strings(&["--seeds", budget.diagnosis_seeds, "--out", &diagnosis_out]));
+    diagnosis_steps.push(Step::Run(Invocation::new(args)));
+    let diagnosis = Stage {
+        folder: DIAGNOSIS,
+        title: "gap diagnosis",
+        steps: diagnosis_steps,
+        outputs: vec![path(&[&diagnosis_out, "diagnosis.json"]).into()],
+        nominal_s: if settings.quick { 35.0 } else { 400.0 },
+    };
+
+    let report = Stage {
+        folder: REPORT,
+        title: "report",
+        steps: vec![Step::Report],
+        outputs: vec![PathBuf::from("report.html")],
+        nominal_s: 1.0,
+    };
+
+    vec![
+        bulk_campaign,
+        bulk_models,
+        sensitivity,
+        bulk_calibration,
+        interlaminar_campaign,
+        interlaminar_models,
+        interlaminar_calibration,
+        validation,
+        thickness,
+        diagnosis,
+        report,
+    ]
+}
+
+/// The stage folder a relative output path belongs to.
+pub fn stage_of(output: &Path) -> Option<String> {
+    output.components().next().map(|c| c.as_os_str().to_string_lossy().into_owned())
+}

@@ -1,0 +1,390 @@
+//! Runs a plan's stages as child `gepdem` processes, records which are done,
+//! and resumes at the first that is not. Each stage writes `stage.json` when
+//! all its steps succeeded; each step leaves a marker too, so a rerun of an
+//! interrupted stage skips the steps that finished.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use serde_json::json;
+
+use super::plan::{Invocation, Settings, Stage, Step};
+use crate::output;
+
+/// Problems found before any work starts.
+#[derive(Debug, thiserror::Error)]
+pub enum PrepareError {
+    #[error("--out {path}: {reason}")]
+    Unwritable { path: PathBuf, reason: String },
+    #[error("{path} is corrupt ({reason}); delete it (or its stage folder) and run again to redo that stage")]
+    Corrupt { path: PathBuf, reason: String },
+    #[error(
+        "{out} holds a run made with {made}, but this run asks for {asked}; use another --out, or delete {out} to start over"
+    )]
+    OtherSettings { out: PathBuf, made: String, asked: String },
+}
+
+#[derive(Serialize, Deserialize)]
+struct RunRecord {
+    settings: Settings,
+    gepdem_version: String,
+}
+
+#[derive(Serialize, Deserialize)]
+pub struct StageRecord {
+    pub stage: String,
+    pub status: String,
+    pub fingerprint: String,
+    pub wall_s: f64,
+    #[serde(default)]
+    pub notes: Vec<String>,
+}
+
+fn describe(s: &Settings) -> String {
+    let mut d = format!("{} --engine {}", if s.quick { "--quick" } else { "the full budget" }, s.engine);
+    if let Some(e) = &s.experiments {
+        d.push_str(&format!(" --experiments {}", e.display()));
+    }
+    d
+}
+
+/// FNV-1a over the text, as hex: stable across runs and platforms.
+fn fingerprint(text: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+fn stage_fingerprint(stage: &Stage) -> String {
+    fingerprint(&format!("{:?}", stage.steps))
+}
+
+fn step_marker(out: &Path, stage: &Stage, index: usize) -> PathBuf {
+    out.join(stage.folder).join(".steps").join(format!("{index}.json"))
+}
+
+/// Checks `out` is writable, was made with the same settings, and that no
+/// finished stage is damaged. Returns the index of the first unfinished stage.
+pub fn prepare(out: &Path, settings: &Settings, stages: &[Stage]) -> Result<usize, PrepareError> {
+    let unwritable = |reason: String| PrepareError::Unwritable { path: out.to_path_buf(), reason };
+    std::fs::create_dir_all(out).map_err(|e| unwritable(format!("cannot create it: {e}")))?;
+    let probe = out.join(".write-test");
+    std::fs::write(&probe, b"").map_err(|e| unwritable(format!("cannot write in it: {e}")))?;
+    let _ = std::fs::remove_file(&probe);
+
+    let record_path = out.join("reproduce.json");
+    if let Ok(text) = std::fs::read_to_string(&record_path) {
+        let made: RunRecord = serde_json::from_str(&text)
+            .map_err(|e| PrepareError::Corrupt { path: record_path.clone(), reason: e.to_string() })?;
+        if &made.settings != settings {
+            return Err(PrepareError::OtherSettings {
+                out: out.to_path_buf(),
+                made: describe(&made.settings),
+                asked: describe(settings),
+            });
+        }
+    }
+    let mut first_unfinished = stages.len();
+    for (i, stage) in stages.iter().enumerate() {
+        match read_stage_record(out, stage)? {
+            Some(_) => {}
+            None => first_unfinished = first_unfinished.min(i),
+        }
+    }
+    Ok(first_unfinished)
+}
+
+/// The stage's record if it is done and intact; None if it has not finished.
+fn read_stage_record(out: &Path, stage: &Stage) -> Result<Option<StageRecord>, PrepareError> {
+    let path = out.join(stage.folder).join("stage.json");
+    let Ok(text) = std::fs::read_to_string(&path) else { return Ok(None) };
+    let corrupt = |reason: String| PrepareError::Corrupt { path: path.clone(), reason };
+    let record: StageRecord = serde_json::from_str(&text).map_err(|e| corrupt(e.to_string()))?;
+    if record.status != "done" {
+        return Err(corrupt(format!("status `{}`, expected `done`", record.status)));
+    }
+    if record.fingerprint != stage_fingerprint(stage) {
+        return Err(corrupt("it was made by other settings or another gepdem version".into()));
+    }
+    for output in &stage.outputs {
+        let file = out.join(output);
+        let text = std::fs::read_to_string(&file).map_err(|_| {
+            corrupt(format!("the stage is marked done but {} is missing or unreadable", file.display()))
+        })?;
+        let damaged = match file.extension().and_then(|e| e.to_str()) {
+            Some("json") => serde_json::from_str::<serde_json::Value>(&text).err().map(|e| e.to_string()),
+            Some("toml") => toml::from_str::<toml::Value>(&text).err().map(|e| e.to_string()),
+            _ => text.is_empty().then(|| "empty".to_string()),
+        };
+        if let Some(reason) = damaged {
+            return Err(PrepareError::Corrupt { path: file, reason });
+        }
+    }
+    Ok(Some(record))
+}
+
+/// What happened to the stages of one run.
+pub struct Outcome {
+    pub resumed_at: usize,
+    pub ran: Vec<(String, f64)>,
+}
+
+pub struct Runner<'a> {
+    pub out: &'a Path,
+    pub exe: &'a Path,
+    pub jobs: usize,
+    pub settings: &'a Settings,
+    pub report: &'a dyn Fn(&Path) -> anyhow::Result<()>,
+}
+
+fn clock(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    format!("{}:{:02}", s / 60, s % 60)
+}
+
+impl Runner<'_> {
+    pub fn run(&self, stages: &[Stage]) -> anyhow::Result<Outcome> {
+        let start = prepare(self.out, self.settings, stages)?;
+        output::write_json(
+            &self.out.join("reproduce.json"),
+            &json!({ "settings": self.settings, "gepdem_version": env!("CARGO_PKG_VERSION") }),
+        )?;
+        let n = stages.len();
+        if start == n {
+            println!("every stage in {} is done; nothing to run", self.out.display());
+            return Ok(Outcome { resumed_at: n, ran: Vec::new() });
+        }
+        if start > 0 {
+            println!(
+                "resuming at stage {}/{n} ({}): stages 1–{start} are done in {}",
+                start + 1,
+                stages[start].title,
+                self.out.display()
+            );
+        }
+        // A stage that runs again may change what later stages read.
+        for later in &stages[start..] {
+            let _ = std::fs::remove_file(self.out.join(later.folder).join("stage.json"));
+        }
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(ProgressStyle::with_template("{spinner} {msg}").expect("valid template"));
+        bar.enable_steady_tick(Duration::from_millis(500));
+        let run_start = Instant::now();
+        let (mut spent, mut nominal_done) = (0.0f64, 0.0f64);
+        let mut ran = Vec::new();
+        for (i, stage) in stages.iter().enumerate().skip(start) {
+            let stage_start = Instant::now();
+            let speed = if nominal_done > 0.0 { (spent / nominal_done).clamp(0.3, 5.0) } else { 1.0 };
+            let remaining_after: f64 = stages[i + 1..].iter().map(|s| s.nominal_s).sum::<f64>() * speed;
+            let progress = |step: usize| {
+                let in_stage = stage_start.elapsed().as_secs_f64();
+                let eta = (stage.nominal_s * speed - in_stage).max(0.0) + remaining_after;
+                format!(
+                    "stage {}/{n} {} · step {}/{} · elapsed {} · ETA {}",
+                    i + 1,
+                    stage.title,
+                    step + 1,
+                    stage.steps.len(),
+                    clock(run_start.elapsed().as_secs_f64()),
+                    clock(eta)
+                )
+            };
+            let dir = self.out.join(stage.folder);
+            std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            let mut notes = Vec::new();
+            for (k, step) in stage.steps.iter().enumerate() {
+                bar.set_message(progress(k));
+                let marker = step_marker(self.out, stage, k);
+                let step_print = fingerprint(&format!("{step:?}"));
+                let done = std::fs::read_to_string(&marker)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                    .filter(|v| v["fingerprint"] == step_print);
+                if let Some(v) = done {
+                    if let Some(note) = v["note"].as_str() {
+                        notes.push(note.to_string());
+                    }
+                    continue;
+                }
+                let note = self
+                    .step(stage, k, step, &|| bar.set_message(progress(k)))
+                    .with_context(|| format!("stage {}/{n} ({}) failed", i + 1, stage.title))?;
+                if let Some(n) = &note {
+                    notes.push(n.clone());
+                }
+                if let Some(parent) = marker.parent() {
+                    std::fs::create_dir_all(parent)?;
+                }
+                output::write_json(&marker, &json!({ "fingerprint": step_print, "note": note }))?;
+            }
+            let wall = stage_start.elapsed().as_secs_f64();
+            let record = StageRecord {
+                stage: stage.folder.into(),
+                status: "done".into(),
+                fingerprint: stage_fingerprint(stage),
+                wall_s: wall,
+                notes: notes.clone(),
+            };
+            output::write_json(&dir.join("stage.json"), &serde_json::to_value(&record)?)?;
+            bar.suspend(|| println!("done stage {}/{n} {} ({wall:.1} s){}", i + 1, stage.title, note_suffix(&notes)));
+            spent += wall;
+            nominal_done += stage.nominal_s;
+            ran.push((stage.folder.to_string(), wall));
+        }
+        bar.finish_and_clear();
+        println!("finished in {:.1} s; report: {}", run_start.elapsed().as_secs_f64(), self.out.join("report.html").display());
+        Ok(Outcome { resumed_at: start, ran })
+    }
+
+    /// Runs one step; returns a note for the stage record (which alternative was kept, a miss).
+    fn step(&self, stage: &Stage, k: usize, step: &Step, tick: &dyn Fn()) -> anyhow::Result<Option<String>> {
+        let logs = self.out.join(stage.folder).join("logs");
+        std::fs::create_dir_all(&logs)?;
+        let log = |j: usize| logs.join(format!("step{k}_{j}.txt"));
+        match step {
+            Step::Run(inv) => {
+                self.spawn_all(&[inv.clone()], &[log(0)], tick)?.remove(0).into_result()?;
+                Ok(None)
+            }
+            Step::Parallel(invs) => {
+                let files: Vec<PathBuf> = (0..invs.len()).map(log).collect();
+                let results = self.spawn_all(invs, &files, tick)?;
+                for r in results {
+                    r.into_result()?;
+                }
+                Ok(None)
+            }
+            Step::FirstOf { alternatives, output } => {
+                let mut last = None;
+                for (j, (inv, what)) in alternatives.iter().enumerate() {
+                    let r = self.spawn_all(&[inv.clone()], &[log(j)], tick)?.remove(0);
+                    if r.status == Some(0) {
+                        return Ok(Some(if j == 0 {
+                            format!("calibrated to {what}")
+                        } else {
+                            format!("calibrated to {what} (the earlier targets were out of the models' reach)")
+                        }));
+                    }
+                    last = Some((r, what.clone()));
+                }
+                let (r, what) = last.expect("at least one alternative");
+                if self.out.join(output).exists() && r.status == Some(1) {
+                    Ok(Some(format!("calibrated to {what}, but the DE run missed the tolerance: {}", r.tail_line())))
+                } else {
+                    Err(r.into_result().expect_err("a failed alternative"))
+                }
+            }
+            Step::Write { path, text } => {
+                output::write_atomic(&self.out.join(path), text.as_bytes())?;
+                Ok(None)
+            }
+            Step::TargetsFromRun { result, properties, comment, path } => {
+                let file = self.out.join(result);
+                let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
+                let value: serde_json::Value =
+                    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", file.display()))?;
+                let mut toml = format!("# {comment}\n[targets]\n");
+                for p in properties {
+                    let v = value["properties"][p]
+                        .as_f64()
+                        .with_context(|| format!("{} has no property `{p}`", file.display()))?;
+                    toml.push_str(&format!("{p} = {v}\n"));
+                }
+                output::write_atomic(&self.out.join(path), toml.as_bytes())?;
+                Ok(None)
+            }
+            Step::Report => {
+                (self.report)(self.out)?;
+                Ok(None)
+            }
+        }
+    }
+
+    /// Runs the invocations, `jobs` at a time, each logging to its file.
+    fn spawn_all(&self, invs: &[Invocation], logs: &[PathBuf], tick: &dyn Fn()) -> anyhow::Result<Vec<Finished>> {
+        let mut results: Vec<Option<Finished>> = (0..invs.len()).map(|_| None).collect();
+        let mut running: Vec<(usize, std::process::Child)> = Vec::new();
+        let mut next = 0;
+        while next < invs.len() || !running.is_empty() {
+            while next < invs.len() && running.len() < self.jobs.max(1) {
+                let inv = &invs[next];
+                let mut args = inv.args.clone();
+                if let Some((when, flag)) = &inv.resume {
+                    if self.out.join(when).exists() {
+                        args.push(flag.clone());
+                    }
+                }
+                let file = std::fs::File::create(&logs[next])
+                    .with_context(|| format!("cannot create {}", logs[next].display()))?;
+                let child = Command::new(self.exe)
+                    .args(&args)
+                    .current_dir(self.out)
+                    .stdin(Stdio::null())
+                    .stdout(file.try_clone()?)
+                    .stderr(file)
+                    .spawn()
+                    .with_context(|| format!("cannot start {}", self.exe.display()))?;
+                running.push((next, child));
+                next += 1;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+            tick();
+            let mut still = Vec::new();
+            for (j, mut child) in running {
+                match child.try_wait()? {
+                    Some(status) => {
+                        results[j] =
+                            Some(Finished { args: invs[j].args.clone(), status: status.code(), log: logs[j].clone() })
+                    }
+                    None => still.push((j, child)),
+                }
+            }
+            running = still;
+        }
+        Ok(results.into_iter().map(|r| r.expect("every child finished")).collect())
+    }
+}
+
+fn note_suffix(notes: &[String]) -> String {
+    if notes.is_empty() {
+        String::new()
+    } else {
+        format!(": {}", notes.join("; "))
+    }
+}
+
+struct Finished {
+    args: Vec<String>,
+    status: Option<i32>,
+    log: PathBuf,
+}
+
+impl Finished {
+    fn tail(&self, lines: usize) -> String {
+        let text = std::fs::read_to_string(&self.log).unwrap_or_default();
+        let all: Vec<&str> = text.lines().filter(|l| !l.trim().is_empty()).collect();
+        all[all.len().saturating_sub(lines)..].join("\n")
+    }
+    fn tail_line(&self) -> String {
+        self.tail(1)
+    }
+    fn into_result(self) -> anyhow::Result<()> {
+        if self.status == Some(0) {
+            return Ok(());
+        }
+        let code = self.status.map_or("a signal".to_string(), |c| format!("exit status {c}"));
+        Err(anyhow::anyhow!(
+            "`gepdem {}` ended with {code}; the end of its log ({}):\n{}",
+            self.args.join(" "),
+            self.log.display(),
+            self.tail(12)
+        ))
+    }
+}
