@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # The README's test command. On a fresh Debian 12 machine it installs what the
 # tests need (python3-vtk9 to read the VTK output back, python3-numpy to run exported formulas; LAMMPS, Open MPI,
-# libclang and fmt for the LAMMPS engine), then builds and runs every test:
+# libclang and fmt for the LAMMPS engine; Chromium to load the reproduce report headless), then builds and runs every test:
 # once with the default features (native engine only), then the LAMMPS tests with `lammps`.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 need_apt=()
 /usr/bin/python3 -c "import vtk, numpy" 2>/dev/null || need_apt+=(python3-vtk9 python3-numpy)
-for pkg in liblammps-dev lammps libclang-dev libfmt-dev openmpi-bin libopenmpi-dev pkg-config; do
+for pkg in liblammps-dev lammps libclang-dev libfmt-dev openmpi-bin libopenmpi-dev pkg-config chromium; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need_apt+=("$pkg")
 done
 if [ ${#need_apt[@]} -gt 0 ]; then

@@ -40,16 +40,14 @@ pub struct Budget {
     pub fracture_thicknesses_mm: Vec<f64>,
     pub slj_thicknesses_mm: Vec<f64>,
     pub slj_moduli_gpa: Vec<f64>,
+    /// The effect the default diagnosis withholds from its synthetic experiments, and why that one.
+    pub withheld_effect: &'static str,
+    pub withheld_because: &'static str,
     pub twin_tests: &'static str,
     pub twin_held_out: &'static str,
     pub twin_specimens: usize,
     pub diagnosis_seeds: &'static str,
 }
-
-/// The effect the default diagnosis withholds from its synthetic experiments:
-/// the paper's own explanation of its ENF gap (§4.3), the soft bond's missing
-/// compressive stiffness.
-pub const DEFAULT_WITHHELD_EFFECT: &str = "compression_stiffening=8";
 
 fn strings(items: &[&str]) -> Vec<String> {
     items.iter().map(|s| s.to_string()).collect()
@@ -85,6 +83,11 @@ impl Budget {
             fracture_thicknesses_mm: vec![0.1, 0.4, 0.7, 1.0],
             slj_thicknesses_mm: vec![0.3, 0.9],
             slj_moduli_gpa: vec![70.0, 10.0, 200.0],
+            withheld_effect: "interface_degradation=0.6",
+            withheld_because: "a weaker adhesion than the calibration assumed, one reading of the paper's \
+                               PPA–PPA joints failing earlier than modelled; the quick test set (UT and the \
+                               interlaminar models) can see it, where the ENF that shows compression stiffening is \
+                               too slow for a quick run",
             twin_tests: "ut,normal,shear",
             twin_held_out: "shear",
             twin_specimens: 3,
@@ -117,8 +120,11 @@ impl Budget {
             fracture_thicknesses_mm: paper::FRACTURE_THICKNESSES_MM.to_vec(),
             slj_thicknesses_mm: vec![0.1, 0.5, 0.9, 1.4],
             slj_moduli_gpa: vec![70.0, 10.0, 200.0],
-            twin_tests: "ut,normal,slj,shear",
-            twin_held_out: "shear",
+            withheld_effect: "compression_stiffening=8",
+            withheld_because: "the paper's own explanation of its ENF gap (§4.3): a soft bond cannot be stiffer \
+                               in compression, so the adhesive squeezes under the load nose",
+            twin_tests: "ut,normal,slj,enf",
+            twin_held_out: "enf",
             twin_specimens: 3,
             diagnosis_seeds: "1,2",
         }
@@ -489,7 +495,7 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
         Some(dir) => dir.to_string_lossy().into_owned(),
         None => {
             let twin = path(&[DIAGNOSIS, "experiments"]);
-            let mut args = strings(&["twin", "--effects", DEFAULT_WITHHELD_EFFECT, "--tests", budget.twin_tests]);
+            let mut args = strings(&["twin", "--effects", budget.withheld_effect, "--tests", budget.twin_tests]);
             args.extend(strings(&["--held-out", budget.twin_held_out, "--specimens"]));
             args.extend(strings(&[&budget.twin_specimens.to_string(), "--noise", "0.01", "--seed", "5"]));
             args.extend(strings(&["--engine", engine, "--params", &calibrated, "--out", &twin]));

@@ -518,13 +518,33 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
     if settings.experiments.is_none() {
         s.callout(format!(
             "No lab curves were given, so the diagnosis runs on synthetic experiments: the calibrated model with an \
-             effect withheld from the diagnosis ({}: the paper's explanation of its ENF gap) and 1 % noise. \
-             The truth is in {}/experiments/truth.json, which the diagnosis never reads.",
-            plan::DEFAULT_WITHHELD_EFFECT,
+             effect switched on ({}: {}), a new packing per specimen and 1 % noise. The diagnosis is not told \
+             which; the truth is in {}/experiments/truth.json, which it never reads.",
+            budget.withheld_effect,
+            budget.withheld_because,
             plan::DIAGNOSIS
         ));
     }
     s.paragraph(format!("Verdict: {}.", diagnosis["verdict"].as_str().unwrap_or("not run")));
+    if let Some(truth) = json(out, &[plan::DIAGNOSIS, "experiments", "truth.json"]) {
+        let withheld: Vec<String> = truth["effects"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default()
+            .iter()
+            .map(|e| format!("{} ({} = {})", e["effect"].as_str().unwrap_or("?"), e["parameter"].as_str().unwrap_or("?"), e["value"]))
+            .collect();
+        let top = &diagnosis["ranking"][0];
+        let found = top["parameters"]
+            .as_object()
+            .map(|p| p.iter().map(|(k, v)| format!("{k} = {}", num(v.as_f64(), 3))).collect::<Vec<_>>().join(", "))
+            .unwrap_or_default();
+        s.callout(format!(
+            "Withheld: {}. Found: {} ({found}).",
+            if withheld.is_empty() { "nothing".into() } else { withheld.join(", ") },
+            diagnosis["verdict"].as_str().unwrap_or("not run")
+        ));
+    }
     if let Some(t) = diagnosis["summary"].as_str() {
         s.paragraph(t.to_string());
     }

@@ -62,7 +62,8 @@ fn fingerprint(text: &str) -> String {
     format!("{h:016x}")
 }
 
-fn stage_fingerprint(stage: &Stage) -> String {
+/// The fingerprint a finished stage records: its steps, so a changed plan is noticed.
+pub fn fingerprint_of(stage: &Stage) -> String {
     fingerprint(&format!("{:?}", stage.steps))
 }
 
@@ -110,7 +111,7 @@ fn read_stage_record(out: &Path, stage: &Stage) -> Result<Option<StageRecord>, P
     if record.status != "done" {
         return Err(corrupt(format!("status `{}`, expected `done`", record.status)));
     }
-    if record.fingerprint != stage_fingerprint(stage) {
+    if record.fingerprint != fingerprint_of(stage) {
         return Err(corrupt("it was made by other settings or another gepdem version".into()));
     }
     for output in &stage.outputs {
@@ -228,7 +229,7 @@ impl Runner<'_> {
             let record = StageRecord {
                 stage: stage.folder.into(),
                 status: "done".into(),
-                fingerprint: stage_fingerprint(stage),
+                fingerprint: fingerprint_of(stage),
                 wall_s: wall,
                 notes: notes.clone(),
             };
