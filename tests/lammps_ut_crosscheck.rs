@@ -96,3 +96,30 @@ fn mpirun_of_gepdem_itself_runs_decomposed_and_only_rank_0_writes() {
     let log = std::fs::read_to_string(out.join("engine/log.lammps")).unwrap();
     assert!(log.contains("on 2 procs"), "LAMMPS did not decompose the domain");
 }
+
+/// A relative --out, as `reproduce` passes to its stages: the LAMMPS worker
+/// must not resolve the engine folder twice.
+#[test]
+fn a_relative_output_folder_works_on_lammps() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gepdem"))
+        .args([
+            "simulate",
+            "--test",
+            "ut",
+            "--engine",
+            "lammps",
+            "--set",
+            "material.rmin_mm=0.3",
+            "--out",
+            "relative/ut",
+        ])
+        .current_dir(tmp.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(tmp.path().join("relative/ut/result.json")).unwrap()).unwrap();
+    let strength = result["properties"]["tensile_strength_mpa"].as_f64().unwrap();
+    assert!(strength > 0.5 && strength < 5.0, "f_t {strength} MPa");
+}

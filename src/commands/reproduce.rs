@@ -42,7 +42,8 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let settings = plan::Settings { quick: args.quick, engine: args.engine.clone(), experiments };
     let stages = plan::stages(&settings, &targets);
     runner::prepare(&args.out, &settings, &stages).map_err(|e| input(e.into()))?;
-    let exe = std::env::current_exe().map_err(|e| Failure::Run(anyhow::anyhow!("cannot find the gepdem binary: {e}")))?;
+    let exe =
+        std::env::current_exe().map_err(|e| Failure::Run(anyhow::anyhow!("cannot find the gepdem binary: {e}")))?;
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let write_report = |out: &std::path::Path| report::write(out, &settings);
     let runner = runner::Runner { out: &args.out, exe: &exe, jobs, settings: &settings, report: &write_report };

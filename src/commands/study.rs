@@ -286,10 +286,8 @@ fn write_slj(out: &Path, points: &[SljPoint]) -> anyhow::Result<()> {
             },
         )?;
     }
-    let flatness: serde_json::Map<String, serde_json::Value> = moduli
-        .iter()
-        .map(|&e| (format!("{e}"), json!(study::slj_flatness(points, e))))
-        .collect();
+    let flatness: serde_json::Map<String, serde_json::Value> =
+        moduli.iter().map(|&e| (format!("{e}"), json!(study::slj_flatness(points, e)))).collect();
     output::write_json(
         &out.join("slj_thickness.json"),
         &json!({

@@ -21,9 +21,16 @@ pub enum Block {
     Paragraph(String),
     /// A highlighted one-line finding.
     Callout(String),
-    Table { caption: String, headers: Vec<String>, rows: Vec<Vec<String>> },
+    Table {
+        caption: String,
+        headers: Vec<String>,
+        rows: Vec<Vec<String>>,
+    },
     /// Inline SVG markup and its caption.
-    Figure { svg: String, caption: String },
+    Figure {
+        svg: String,
+        caption: String,
+    },
     Code(String),
 }
 
@@ -82,7 +89,8 @@ pub fn svg_element(file_text: &str) -> Option<String> {
     (end > start).then(|| file_text[start..end].to_string())
 }
 
-const STYLE: &str = "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
+const STYLE: &str =
+    "body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
 h1{margin-bottom:.2em}h2{border-bottom:2px solid #ddd;padding-bottom:.2em;margin-top:2em}\
 .subtitle{color:#555;margin-top:0}nav a{margin-right:1em}\
 table{border-collapse:collapse;margin:1em 0;font-size:.92em}caption{text-align:left;font-weight:600;padding:.3em 0}\

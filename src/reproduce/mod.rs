@@ -24,7 +24,8 @@ fn mean(values: &[f64]) -> f64 {
 pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
     let mut targets = UserTargets::default();
     for t in &experiments.tests {
-        let context = |what: &str| format!("{}: test `{}` (`{}`): {what}", experiments.dir.display(), t.name, t.entry.test);
+        let context =
+            |what: &str| format!("{}: test `{}` (`{}`): {what}", experiments.dir.display(), t.name, t.entry.test);
         match t.entry.test.as_str() {
             "ut" if targets.bulk.is_none() => {
                 let mut columns: [Vec<f64>; 3] = Default::default();
@@ -51,7 +52,8 @@ pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
                     Some(plan::BULK_PROPERTIES.iter().zip(&columns).map(|(k, v)| (k.to_string(), mean(v))).collect());
             }
             "normal" | "shear" => {
-                let key = if t.entry.test == "normal" { plan::FRACTURE_PROPERTIES[0] } else { plan::FRACTURE_PROPERTIES[1] };
+                let key =
+                    if t.entry.test == "normal" { plan::FRACTURE_PROPERTIES[0] } else { plan::FRACTURE_PROPERTIES[1] };
                 if targets.fracture.iter().any(|(k, _)| k == key) {
                     continue;
                 }

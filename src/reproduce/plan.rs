@@ -165,10 +165,21 @@ pub enum Step {
     /// Try each in turn until one succeeds; if none does and the last wrote
     /// `output`, keep it and record the miss (a calibration that missed its
     /// tolerance is still the best the models could do, and the report says so).
-    FirstOf { alternatives: Vec<(Invocation, String)>, output: PathBuf },
-    Write { path: PathBuf, text: String },
+    FirstOf {
+        alternatives: Vec<(Invocation, String)>,
+        output: PathBuf,
+    },
+    Write {
+        path: PathBuf,
+        text: String,
+    },
     /// A targets file from the properties of a finished run's result.json.
-    TargetsFromRun { result: PathBuf, properties: Vec<String>, comment: String, path: PathBuf },
+    TargetsFromRun {
+        result: PathBuf,
+        properties: Vec<String>,
+        comment: String,
+        path: PathBuf,
+    },
     Report,
 }
 
@@ -311,7 +322,9 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
     let bulk_models = Stage {
         folder: BULK_MODELS,
         title: "GEP models of f_t, ε_p and E_s",
-        steps: vec![Step::Parallel(BULK_PROPERTIES.iter().map(|t| regress(&bulk_data, t, &budget, BULK_MODELS)).collect())],
+        steps: vec![Step::Parallel(
+            BULK_PROPERTIES.iter().map(|t| regress(&bulk_data, t, &budget, BULK_MODELS)).collect(),
+        )],
         outputs: BULK_PROPERTIES.iter().map(|t| path(&[BULK_MODELS, t, "model.json"]).into()).collect(),
         nominal_s: if settings.quick { 8.0 } else { 25.0 },
     };

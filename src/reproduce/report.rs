@@ -122,10 +122,8 @@ pub fn draw_clouds(out: &Path) -> anyhow::Result<()> {
     ] {
         let curves = sample_curves(&inter, x, y, 100, 150);
         let x_max = curves.iter().flat_map(|c| c.iter().map(|p| p.0)).fold(0.0f64, f64::max);
-        let mut series: Vec<plot::Series> = curves
-            .iter()
-            .map(|c| plot::Series { label: String::new(), points: cumulative_energy(c) })
-            .collect();
+        let mut series: Vec<plot::Series> =
+            curves.iter().map(|c| plot::Series { label: String::new(), points: cumulative_energy(c) }).collect();
         series.push(plot::Series {
             label: format!("Table 5, AL–AL: {reference} N/mm"),
             points: vec![(0.0, reference), (x_max, reference)],
@@ -192,7 +190,8 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
     let bulk = Csv::read(&out.join(plan::BULK_CAMPAIGN).join("campaign").join("dataset.csv"));
     let bulk_range = |k: &str| bulk.as_ref().and_then(|c| c.column(k)).and_then(|v| range_of(&v));
     let bulk_cal = json(out, &[plan::BULK_CALIBRATION, "calibration", "calibration.json"]).unwrap_or(Value::Null);
-    let inter_cal = json(out, &[plan::INTERLAMINAR_CALIBRATION, "calibration", "calibration.json"]).unwrap_or(Value::Null);
+    let inter_cal =
+        json(out, &[plan::INTERLAMINAR_CALIBRATION, "calibration", "calibration.json"]).unwrap_or(Value::Null);
     let thickness = json(out, &[plan::THICKNESS, "study", "thickness.json"]).unwrap_or(Value::Null);
     let slj_thickness = json(out, &[plan::THICKNESS, "study", "slj_thickness.json"]).unwrap_or(Value::Null);
     let diagnosis = json(out, &[plan::DIAGNOSIS, "diagnosis", "diagnosis.json"]).unwrap_or(Value::Null);
@@ -212,9 +211,10 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         budget.label,
         match &settings.experiments {
             Some(d) => format!("Targets and diagnosis from the user's experiments in {}.", d.display()),
-            None => "Bulk targets: the properties the paper's calibrated Table 4 set produces in this model (the paper's \
+            None =>
+                "Bulk targets: the properties the paper's calibrated Table 4 set produces in this model (the paper's \
                      UT data are confidential). Interlaminar targets: the measured Table 5 values (AL–AL)."
-                .into(),
+                    .into(),
         }
     ));
     if settings.quick {
@@ -238,7 +238,9 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             label.into(),
             format!("{lo} – {hi}"),
             ours.map_or("–".into(), |(a, b)| format!("{a:.2} – {b:.2}")),
-            ours.map_or("–".into(), |(a, b)| format!("low end {}, high end {}", diff(Some(a), lo), diff(Some(b), hi))),
+            ours.map_or("–".into(), |(a, b)| {
+                format!("low end {}, high end {}", diff(Some(a), lo), diff(Some(b), hi))
+            }),
         ]);
     }
     for (label, target) in [
@@ -267,7 +269,10 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
     }
     let points = thickness["points"].as_array().cloned().unwrap_or_default();
     let g_at = |t: f64, k: &str| {
-        points.iter().find(|p| (p["thickness_mm"].as_f64().unwrap_or(-1.0) - t).abs() < 1e-9).and_then(|p| p[k].as_f64())
+        points
+            .iter()
+            .find(|p| (p["thickness_mm"].as_f64().unwrap_or(-1.0) - t).abs() < 1e-9)
+            .and_then(|p| p[k].as_f64())
     };
     let g1 = plan::FRACTURE_PROPERTIES[0];
     let peak = points
@@ -286,7 +291,9 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         peak.map_or("–".into(), |(t, g)| format!("{g:.3} N/mm at {t} mm")),
         peak.map_or("–".into(), |(_, g)| diff(Some(g), paper::PAPER_MODE_I[1].1)),
     ]);
-    let rises = |k: &str| thickness[k].as_bool().map_or("–".to_string(), |b| if b { "rises".into() } else { "does not rise".into() });
+    let rises = |k: &str| {
+        thickness[k].as_bool().map_or("–".to_string(), |b| if b { "rises".into() } else { "does not rise".into() })
+    };
     rows.push(vec![
         "G_IIC against thickness, Fig. 18b".into(),
         "rises up to 1.0 mm".into(),
@@ -308,7 +315,8 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         "SLJ peak load, AL, 0.1–0.9 mm, Fig. 19b (N)".into(),
         format!("{lo} – {hi}"),
         al_range.map_or("–".into(), |(a, b)| format!("{a:.0} – {b:.0}")),
-        al_range.map_or("–".into(), |(a, b)| format!("low end {}, high end {}", diff(Some(a), lo), diff(Some(b), hi))),
+        al_range
+            .map_or("–".into(), |(a, b)| format!("low end {}, high end {}", diff(Some(a), lo), diff(Some(b), hi))),
     ]);
     let al_al = validation("slj_al_al")["properties"]["peak_load_n"].as_f64();
     rows.push(vec![
@@ -317,7 +325,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         num(al_al, 0),
         diff(al_al, lo),
     ]);
-    summary.table("Where the paper gives a number, ours stands beside it", &["quantity", "paper", "gepdem", "difference"], rows);
+    summary.table(
+        "Where the paper gives a number, ours stands beside it",
+        &["quantity", "paper", "gepdem", "difference"],
+        rows,
+    );
     if let Some(v) = diagnosis["verdict"].as_str() {
         summary.callout(format!("Gap diagnosis verdict: {v}. {}", diagnosis["summary"].as_str().unwrap_or("")));
     }
@@ -336,7 +348,10 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         budget.bulk_rmin_range_mm.0,
         budget.bulk_rmin_range_mm.1
     ));
-    s.figure(svg(out, &[plan::REPORT, "stress_strain_cloud.svg"]), "Fig. 6: engineering stress–strain curves of the campaign");
+    s.figure(
+        svg(out, &[plan::REPORT, "stress_strain_cloud.svg"]),
+        "Fig. 6: engineering stress–strain curves of the campaign",
+    );
     sections.push(s);
 
     // ------------------------------------------------------------ bulk models
@@ -352,7 +367,10 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         rows,
     );
     for target in plan::BULK_PROPERTIES {
-        s.figure(svg(out, &[plan::BULK_MODELS, target, "parity_validation.svg"]), &format!("Fig. 7: {target}, validation rows"));
+        s.figure(
+            svg(out, &[plan::BULK_MODELS, target, "parity_validation.svg"]),
+            &format!("Fig. 7: {target}, validation rows"),
+        );
     }
     sections.push(s);
 
@@ -381,7 +399,10 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         rows,
     );
     for target in plan::BULK_PROPERTIES {
-        s.figure(svg(out, &[plan::SENSITIVITY, "sensitivity", &format!("oat_{target}.svg")]), &format!("Fig. 8: {target}"));
+        s.figure(
+            svg(out, &[plan::SENSITIVITY, "sensitivity", &format!("oat_{target}.svg")]),
+            &format!("Fig. 8: {target}"),
+        );
     }
     sections.push(s);
 
@@ -396,7 +417,12 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         .iter()
         .map(|(label, key, value)| {
             let ours = bulk_cal["parameters"][key].as_f64();
-            vec![label.to_string(), format!("{value}"), ours.map_or("fixed".into(), |v| format!("{v:.3}")), diff(ours, *value)]
+            vec![
+                label.to_string(),
+                format!("{value}"),
+                ours.map_or("fixed".into(), |v| format!("{v:.3}")),
+                diff(ours, *value),
+            ]
         })
         .collect();
     s.table("Calibrated parameters against Table 4", &["parameter", "Table 4", "gepdem", "difference"], rows);
@@ -434,7 +460,9 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         &["property", "target", "SR prediction", "DE run", "DE against target"],
         calibration_table(&inter_cal),
     );
-    if let Some(notes) = json(out, &[plan::INTERLAMINAR_CALIBRATION, "stage.json"]).and_then(|r| r["notes"].as_array().cloned()) {
+    if let Some(notes) =
+        json(out, &[plan::INTERLAMINAR_CALIBRATION, "stage.json"]).and_then(|r| r["notes"].as_array().cloned())
+    {
         for n in notes.iter().filter_map(|n| n.as_str()) {
             s.callout(n.to_string());
         }
@@ -455,7 +483,10 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
 
     // ------------------------------------------------------------ validation
     let mut s = Section::new("validation", "6. Validation (Figs. 14, 15, 17)");
-    s.paragraph(format!("Joint geometry overrides: {}.", if budget.joints.is_empty() { "none".into() } else { budget.joints.join(", ") }));
+    s.paragraph(format!(
+        "Joint geometry overrides: {}.",
+        if budget.joints.is_empty() { "none".into() } else { budget.joints.join(", ") }
+    ));
     let mut rows = Vec::new();
     for (run, test, _, label) in plan::VALIDATION_RUNS {
         let r = validation(run);
@@ -463,7 +494,7 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         let (quantity, value) = match test {
             "ut" => ("f_t (MPa)", p["tensile_strength_mpa"].as_f64()),
             "dcb" | "enf" => ("G, CBBM (N/mm)", p["fracture_energy_n_per_mm"].as_f64()),
-            _ => ("–", None),
+            _ => ("interface bonds broken (share)", p["interface_failure_fraction"].as_f64()),
         };
         rows.push(vec![
             label.into(),
@@ -503,8 +534,14 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         })
         .collect();
     s.table("Fracture energies against adhesive thickness", &["thickness (mm)", "G_IC (N/mm)", "G_IIC (N/mm)"], rows);
-    s.figure(svg(out, &[plan::THICKNESS, "study", "fracture_energy_vs_thickness.svg"]), "Fig. 18: fracture energies against thickness");
-    s.figure(svg(out, &[plan::THICKNESS, "study", "slj_peak_load_vs_thickness.svg"]), "Fig. 19: SLJ peak load against thickness");
+    s.figure(
+        svg(out, &[plan::THICKNESS, "study", "fracture_energy_vs_thickness.svg"]),
+        "Fig. 18: fracture energies against thickness",
+    );
+    s.figure(
+        svg(out, &[plan::THICKNESS, "study", "slj_peak_load_vs_thickness.svg"]),
+        "Fig. 19: SLJ peak load against thickness",
+    );
     for e in &budget.slj_moduli_gpa {
         s.figure(
             svg(out, &[plan::THICKNESS, "study", &format!("slj_load_displacement_e{e}gpa.svg")]),
@@ -532,7 +569,14 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             .cloned()
             .unwrap_or_default()
             .iter()
-            .map(|e| format!("{} ({} = {})", e["effect"].as_str().unwrap_or("?"), e["parameter"].as_str().unwrap_or("?"), e["value"]))
+            .map(|e| {
+                format!(
+                    "{} ({} = {})",
+                    e["effect"].as_str().unwrap_or("?"),
+                    e["parameter"].as_str().unwrap_or("?"),
+                    e["value"]
+                )
+            })
             .collect();
         let top = &diagnosis["ranking"][0];
         let found = top["parameters"]
@@ -566,7 +610,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
                 r["effect"].as_str().unwrap_or("–").into(),
                 params,
                 format!("{} ± {}", pct(r["gap_closed_fraction"].as_f64()), pct(r["uncertainty"].as_f64())),
-                format!("{} ± {}", pct(r["held_out_gap_closed_fraction"].as_f64()), pct(r["held_out_uncertainty"].as_f64())),
+                format!(
+                    "{} ± {}",
+                    pct(r["held_out_gap_closed_fraction"].as_f64()),
+                    pct(r["held_out_uncertainty"].as_f64())
+                ),
             ]
         })
         .collect();

@@ -240,7 +240,11 @@ impl Runner<'_> {
             ran.push((stage.folder.to_string(), wall));
         }
         bar.finish_and_clear();
-        println!("finished in {:.1} s; report: {}", run_start.elapsed().as_secs_f64(), self.out.join("report.html").display());
+        println!(
+            "finished in {:.1} s; report: {}",
+            run_start.elapsed().as_secs_f64(),
+            self.out.join("report.html").display()
+        );
         Ok(Outcome { resumed_at: start, ran })
     }
 

@@ -105,6 +105,10 @@ impl Engine for LammpsEngine {
     ) -> Result<RunSummary, EngineError> {
         let workdir = self.workdir.clone().unwrap_or_else(scratch_dir);
         std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;
+        // The worker runs LAMMPS in this folder and LAMMPS opens the files it
+        // names from there, so a relative folder would be resolved twice.
+        let workdir = std::fs::canonicalize(&workdir)
+            .map_err(|e| failed(format!("cannot resolve {}: {e}", workdir.display())))?;
         let job = Job { scene: scene.clone(), protocol: protocol.clone(), workdir: workdir.clone() };
         if launched_by_mpirun().is_some() {
             return run_in_process(&job, observer);
