@@ -178,3 +178,28 @@ fn a_folder_made_with_other_settings_is_not_mixed_with_a_new_run() {
     let o = gepdem(&["reproduce", "--out", out.to_str().unwrap()]);
     assert_refused(&o, &["made with --quick --engine native", "the full budget", "another --out"], &out);
 }
+
+#[test]
+fn targets_from_experiments_are_the_specimens_mean_properties() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("twin");
+    let made = common::cheap_twin(&exp, "");
+    assert!(made.status.success(), "{}", stderr(&made));
+    let loaded = gepdem::experiments::load(&exp).unwrap();
+    let targets = gepdem::reproduce::targets_from(&loaded).unwrap();
+    // The twin's specimens are the base model on other packings with 1 % noise,
+    // so their mean properties lie near the model's own on one more packing.
+    let model = gepdem::config::load(Some(&exp.join("model.toml")), &[]).unwrap().parameters;
+    let ut = common::run("ut", &model, 1);
+    let bulk = targets.bulk.expect("the twin has a UT test");
+    for (name, value) in &bulk {
+        let own = ut.properties[name].unwrap();
+        assert!((value / own - 1.0).abs() < 0.15, "{name}: {value} from the specimens, {own} from the model");
+    }
+    let inter = common::run("interlaminar", &model, 1);
+    assert_eq!(targets.fracture.len(), 2, "{:?}", targets.fracture);
+    for (name, value) in &targets.fracture {
+        let own = inter.properties[name].unwrap();
+        assert!((value / own - 1.0).abs() < 0.15, "{name}: {value} from the specimens, {own} from the model");
+    }
+}

@@ -13,6 +13,23 @@ use plan::UserTargets;
 /// The share of the peak at which a traction–separation curve counts as failed (paper §4.2).
 const FRACTURE_THRESHOLD: f64 = 0.1;
 
+/// A curve that stops below this share of its peak was recorded to failure.
+const END_OF_FAILURE: f64 = 0.25;
+
+/// G (N/mm): the area until the traction falls below 10 % of the peak, or,
+/// for a curve whose recording stopped between 10 % and 25 % of the peak
+/// (a test machine's stop criterion, noise about the threshold), to its end.
+fn fracture_energy(separation_mm: &[f64], traction_mpa: &[f64]) -> Option<f64> {
+    if let Some(law) = properties::traction_separation(separation_mm, traction_mpa, FRACTURE_THRESHOLD) {
+        return Some(law.fracture_energy_n_per_mm);
+    }
+    let peak = traction_mpa.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let last = *traction_mpa.last()?;
+    (peak > 0.0 && last < END_OF_FAILURE * peak).then(|| {
+        separation_mm.windows(2).zip(traction_mpa.windows(2)).map(|(s, t)| 0.5 * (t[0] + t[1]) * (s[1] - s[0])).sum()
+    })
+}
+
 fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
 }
@@ -69,15 +86,14 @@ pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
                     }
                     let separation_mm: Vec<f64> = c.x.iter().map(|x| x * 1e3).collect();
                     let traction_mpa: Vec<f64> = c.y.iter().map(|y| y * 1e-6).collect();
-                    let law = properties::traction_separation(&separation_mm, &traction_mpa, FRACTURE_THRESHOLD)
-                        .ok_or_else(|| {
-                            context(&format!(
-                                "{} never falls below {} % of its peak traction, so its fracture energy is unknown",
-                                c.file.display(),
-                                100.0 * FRACTURE_THRESHOLD
-                            ))
-                        })?;
-                    energies.push(law.fracture_energy_n_per_mm);
+                    energies.push(fracture_energy(&separation_mm, &traction_mpa).ok_or_else(|| {
+                        context(&format!(
+                            "{} ends above {} % of its peak traction, before the layer failed, so its fracture \
+                             energy is unknown",
+                            c.file.display(),
+                            100.0 * END_OF_FAILURE
+                        ))
+                    })?);
                 }
                 targets.fracture.push((key.to_string(), mean(&energies)));
             }
@@ -87,4 +103,24 @@ pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
     // Mode I first: it is the one kept when both are out of reach.
     targets.fracture.sort_by(|a, b| a.0.cmp(&b.0));
     Ok(targets)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fracture_energy_is_the_area_to_failure_and_refuses_a_curve_stopped_early() {
+        // A triangle: peak 2 MPa at 1 mm, zero at 3 mm; area 3 N/mm.
+        let s: Vec<f64> = (0..=30).map(|k| k as f64 * 0.1).collect();
+        let t: Vec<f64> = s.iter().map(|&x| if x <= 1.0 { 2.0 * x } else { (3.0 - x).max(0.0) }).collect();
+        let full = fracture_energy(&s, &t).unwrap();
+        // Down to 10 % of the peak the triangle's tail beyond 2.8 mm is left out: 3 − 0.5·0.2·0.2.
+        assert!((full - (3.0 - 0.02)).abs() < 1e-9, "{full}");
+        // Recorded only to 2.7 mm (15 % of the peak): the area to the end.
+        let stopped = fracture_energy(&s[..28], &t[..28]).unwrap();
+        assert!((stopped - (3.0 - 0.5 * 0.3 * 0.3)).abs() < 1e-9, "{stopped}");
+        // Recorded to 2 mm (50 % of the peak): not failed, no energy.
+        assert_eq!(fracture_energy(&s[..21], &t[..21]), None);
+    }
 }
