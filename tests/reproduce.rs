@@ -37,33 +37,6 @@ fn modified(path: &Path) -> std::time::SystemTime {
     std::fs::metadata(path).unwrap().modified().unwrap()
 }
 
-const SECTIONS: [&str; 10] = [
-    "summary",
-    "bulk-campaign",
-    "bulk-models",
-    "sensitivity",
-    "bulk-calibration",
-    "interlaminar",
-    "validation",
-    "thickness",
-    "diagnosis",
-    "reproduce",
-];
-
-/// Every section, the engine named, the quick label, no missing figure, and
-/// the paper's numbers beside ours.
-pub fn assert_report_structure(html: &str, engine: &str) {
-    for id in SECTIONS {
-        assert!(html.contains(&format!("<section id=\"{id}\">")), "section {id} missing");
-    }
-    assert!(html.contains(&format!("Engine: {engine}.")), "the report does not name the engine {engine}");
-    assert!(html.contains("Quick run: coarse packings"), "the quick run is not labelled");
-    assert!(!html.contains("Figure missing"), "a figure is missing");
-    for paper_number in ["0.3 – 11.4", "≥ 0.92", "2.11", "6.5", "680 – 750", "Table 4: K"] {
-        assert!(html.contains(paper_number), "the paper's {paper_number} is not in the report");
-    }
-}
-
 #[test]
 fn quick_reproduce_writes_a_report_that_renders_and_resumes() {
     let tmp = tempfile::tempdir().unwrap();
@@ -72,7 +45,7 @@ fn quick_reproduce_writes_a_report_that_renders_and_resumes() {
     let run = gepdem(&["reproduce", "--quick", "--out", o]);
     assert!(run.status.success(), "reproduce failed:\n{}", stderr(&run));
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert_report_structure(&html, "native");
+    common::assert_report_structure(&html, "native");
     let figures = html.matches("<figure>").count();
     assert!(figures >= 20, "only {figures} figures");
 

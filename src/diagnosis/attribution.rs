@@ -248,12 +248,7 @@ pub fn bootstrap(
             helds.push(x);
         }
     }
-    let sd = |v: &[f64]| {
-        (v.len() > 1).then(|| {
-            let m = mean(v);
-            (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-        })
-    };
+    let sd = |v: &[f64]| super::gaps::Stats::of(v.iter().map(|&x| Some(x))).filter(|s| s.count > 1).map(|s| s.std_dev);
     Confirmation {
         value,
         value_uncertainty: sd(&values).unwrap_or(0.0),

@@ -37,12 +37,16 @@ pub struct Budget {
     pub joints: Vec<String>,
     /// Extra overrides of the PPA joints, whose brittle interface the automatic density scaling leaves at 1.
     pub brittle_joints: Vec<String>,
+    /// SLJ overrides of the thickness study's joints.
+    pub thickness_slj: Vec<String>,
     pub fracture_thicknesses_mm: Vec<f64>,
     pub slj_thicknesses_mm: Vec<f64>,
     pub slj_moduli_gpa: Vec<f64>,
     /// The effect the default diagnosis withholds from its synthetic experiments, and why that one.
     pub withheld_effect: &'static str,
     pub withheld_because: &'static str,
+    /// Overrides of the calibrated model that the diagnosis (twin and model) runs on.
+    pub diagnosis_model: Vec<String>,
     pub twin_tests: &'static str,
     pub twin_held_out: &'static str,
     pub twin_specimens: usize,
@@ -80,6 +84,7 @@ impl Budget {
             ]),
             // Measured on the quick PPA–PPA joint: peak load +9 %, kinetic/strain energy before the peak 0.02, 5× faster.
             brittle_joints: strings(&["solver.density_scale=10"]),
+            thickness_slj: strings(&["slj.slj_free_length_mm=20", "slj.slj_adherend_rows=3"]),
             fracture_thicknesses_mm: vec![0.1, 0.4, 0.7, 1.0],
             slj_thicknesses_mm: vec![0.3, 0.9],
             slj_moduli_gpa: vec![70.0, 10.0, 200.0],
@@ -88,6 +93,7 @@ impl Budget {
                                PPA–PPA joints failing earlier than modelled; the quick test set (UT and the \
                                interlaminar models) can see it, where the ENF that shows compression stiffening is \
                                too slow for a quick run",
+            diagnosis_model: Vec::new(),
             twin_tests: "ut,normal,shear",
             twin_held_out: "shear",
             twin_specimens: 3,
@@ -96,13 +102,16 @@ impl Budget {
     }
 
     /// The paper's resolution (Table 4 packings, five layers through the
-    /// bond line), its 100-sample interlaminar campaign, half its 300-sample
-    /// bulk campaign, and the joints shortened to where their peaks lie so
-    /// that the whole run fits in half an hour on two cores.
+    /// bond line) for the campaigns, calibrations and validation runs, its
+    /// 100-sample interlaminar campaign, 120 of its 300 bulk samples, the
+    /// DCB and ENF shortened to where their peaks lie, shorter free adherends
+    /// in the thickness study's joints, and the diagnosis on a coarser
+    /// packing of the calibrated model, so that the whole run fits in half
+    /// an hour on two cores.
     pub fn full() -> Budget {
         Budget {
-            label: "full (paper resolution; 150 of the paper's 300 bulk samples)",
-            bulk_samples: 150,
+            label: "full (paper resolution; 120 of the paper's 300 bulk samples; the diagnosis on a coarser packing)",
+            bulk_samples: 120,
             interlaminar_samples: 100,
             gep_preset: "thorough",
             gep_generations: 400,
@@ -117,12 +126,24 @@ impl Budget {
                 "enf.enf_max_deflection_mm=8",
             ]),
             brittle_joints: Vec::new(),
+            thickness_slj: strings(&["slj.slj_free_length_mm=20"]),
             fracture_thicknesses_mm: paper::FRACTURE_THICKNESSES_MM.to_vec(),
             slj_thicknesses_mm: vec![0.1, 0.5, 0.9, 1.4],
             slj_moduli_gpa: vec![70.0, 10.0, 200.0],
             withheld_effect: "compression_stiffening=8",
             withheld_because: "the paper's own explanation of its ENF gap (§4.3): a soft bond cannot be stiffer \
                                in compression, so the adhesive squeezes under the load nose",
+            // data/diagnosis_quick.toml's coarse model: every joint runs in 5–40 s.
+            diagnosis_model: strings(&[
+                "material.rmin_mm=0.15",
+                "joint.min_layers=3",
+                "slj.slj_free_length_mm=20",
+                "slj.slj_adherend_rows=3",
+                "enf.enf_half_span_mm=30",
+                "enf.enf_crack_length_mm=15",
+                "enf.enf_adherend_rows=4",
+                "enf.enf_max_deflection_mm=8",
+            ]),
             twin_tests: "ut,normal,slj,enf",
             twin_held_out: "enf",
             twin_specimens: 3,
@@ -490,11 +511,10 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
         "--out",
         &thickness_out,
     ]));
-    let slj_joint: Vec<String> = budget.joints.iter().filter(|o| o.starts_with("slj.")).cloned().collect();
     let thickness = Stage {
         folder: THICKNESS,
         title: "adhesive-thickness study (Figs. 18–19)",
-        steps: vec![Step::Run(Invocation::new(with_overrides(thickness_args, &slj_joint)))],
+        steps: vec![Step::Run(Invocation::new(with_overrides(thickness_args, &budget.thickness_slj)))],
         outputs: vec![
             path(&[&thickness_out, "thickness.json"]).into(),
             path(&[&thickness_out, "slj_thickness.json"]).into(),
@@ -512,7 +532,9 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
             args.extend(strings(&["--held-out", budget.twin_held_out, "--specimens"]));
             args.extend(strings(&[&budget.twin_specimens.to_string(), "--noise", "0.01", "--seed", "5"]));
             args.extend(strings(&["--engine", engine, "--params", &calibrated, "--out", &twin]));
-            diagnosis_steps.push(Step::Run(Invocation::new(with_overrides(args, &budget.joints))));
+            let mut model = budget.joints.clone();
+            model.extend(budget.diagnosis_model.iter().cloned());
+            diagnosis_steps.push(Step::Run(Invocation::new(with_overrides(args, &model))));
             twin
         }
     };
