@@ -330,6 +330,16 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         &["quantity", "paper", "gepdem", "difference"],
         rows,
     );
+    summary.paragraph(
+        "Why ours differ. (1) The ranges of Fig. 6 come from PFC's 3D-like packings; ours are 2D discs on \
+         gepdem's solver, and a quick run's coarse r_min narrows them further. (2) Table 4: the bulk targets are \
+         Table 4's own properties in this model, yet the calibrated K (and, quick, r_min) can land far from \
+         Table 4, because the three UT properties barely depend on K (see the Sobol indices): several parameter \
+         sets give the same curve, and the calibration returns one of them. (3) G_IC and G_IIC: in this model one \
+         set of (K, f_r, β) does not give both Table 5 values at once (docs/interlaminar.md), so the calibration \
+         keeps G_IC, the DCB's, and G_IIC comes out lower. (4) The SLJ peak loads follow from the calibrated \
+         set's lower interface strength (docs/joints.md: Table 4 itself gives 656 N at 0.56 mm).",
+    );
     if let Some(v) = diagnosis["verdict"].as_str() {
         summary.callout(format!("Gap diagnosis verdict: {v}. {}", diagnosis["summary"].as_str().unwrap_or("")));
     }
