@@ -170,9 +170,14 @@ impl Runner<'_> {
                 self.out.display()
             );
         }
-        // A stage that runs again may change what later stages read.
-        for later in &stages[start..] {
-            let _ = std::fs::remove_file(self.out.join(later.folder).join("stage.json"));
+        // The first unfinished stage keeps its partial work (its finished steps
+        // and runs); every later stage read what that stage is about to
+        // rewrite, so whatever it holds is stale and goes.
+        for later in &stages[start + 1..] {
+            let dir = self.out.join(later.folder);
+            if dir.exists() {
+                std::fs::remove_dir_all(&dir).with_context(|| format!("cannot clear the stale {}", dir.display()))?;
+            }
         }
         let bar = ProgressBar::new_spinner();
         bar.set_style(ProgressStyle::with_template("{spinner} {msg}").expect("valid template"));
@@ -255,13 +260,30 @@ impl Runner<'_> {
         let log = |j: usize| logs.join(format!("step{k}_{j}.txt"));
         match step {
             Step::Run(inv) => {
-                self.spawn_all(&[inv.clone()], &[log(0)], tick)?.remove(0).into_result()?;
+                self.spawn_all(&[inv.clone()], &[log(0)], tick, &|_| {})?.remove(0).into_result()?;
                 Ok(None)
             }
             Step::Parallel(invs) => {
-                let files: Vec<PathBuf> = (0..invs.len()).map(log).collect();
-                let results = self.spawn_all(invs, &files, tick)?;
-                for r in results {
+                // Each run that finishes is marked at once, so an interrupted
+                // step redoes only the runs that had not finished.
+                let marker = |j: usize| self.out.join(stage.folder).join(".steps").join(format!("{k}_{j}.json"));
+                let print = |inv: &Invocation| fingerprint(&format!("{inv:?}"));
+                let pending: Vec<usize> = (0..invs.len())
+                    .filter(|&j| {
+                        let done = std::fs::read_to_string(marker(j)).ok();
+                        done.as_deref() != Some(print(&invs[j]).as_str())
+                    })
+                    .collect();
+                let todo: Vec<Invocation> = pending.iter().map(|&j| invs[j].clone()).collect();
+                let files: Vec<PathBuf> = pending.iter().map(|&j| log(j)).collect();
+                let on_done = |i: usize| {
+                    let j = pending[i];
+                    if let Some(parent) = marker(j).parent() {
+                        let _ = std::fs::create_dir_all(parent);
+                    }
+                    let _ = output::write_atomic(&marker(j), print(&invs[j]).as_bytes());
+                };
+                for r in self.spawn_all(&todo, &files, tick, &on_done)? {
                     r.into_result()?;
                 }
                 Ok(None)
@@ -269,7 +291,7 @@ impl Runner<'_> {
             Step::FirstOf { alternatives, output } => {
                 let mut last = None;
                 for (j, (inv, what)) in alternatives.iter().enumerate() {
-                    let r = self.spawn_all(&[inv.clone()], &[log(j)], tick)?.remove(0);
+                    let r = self.spawn_all(&[inv.clone()], &[log(j)], tick, &|_| {})?.remove(0);
                     if r.status == Some(0) {
                         return Ok(Some(if j == 0 {
                             format!("calibrated to {what}")
@@ -312,8 +334,15 @@ impl Runner<'_> {
         }
     }
 
-    /// Runs the invocations, `jobs` at a time, each logging to its file.
-    fn spawn_all(&self, invs: &[Invocation], logs: &[PathBuf], tick: &dyn Fn()) -> anyhow::Result<Vec<Finished>> {
+    /// Runs the invocations, `jobs` at a time, each logging to its file;
+    /// `on_success(j)` as soon as invocation j exits with status 0.
+    fn spawn_all(
+        &self,
+        invs: &[Invocation],
+        logs: &[PathBuf],
+        tick: &dyn Fn(),
+        on_success: &dyn Fn(usize),
+    ) -> anyhow::Result<Vec<Finished>> {
         let mut results: Vec<Option<Finished>> = (0..invs.len()).map(|_| None).collect();
         let mut running: Vec<(usize, std::process::Child)> = Vec::new();
         let mut next = 0;
@@ -345,6 +374,9 @@ impl Runner<'_> {
             for (j, mut child) in running {
                 match child.try_wait()? {
                     Some(status) => {
+                        if status.success() {
+                            on_success(j);
+                        }
                         results[j] =
                             Some(Finished { args: invs[j].args.clone(), status: status.code(), log: logs[j].clone() })
                     }
