@@ -1,6 +1,8 @@
 // Records the git revision for result.json. With `--features lammps` it also
 // finds Debian's liblammps, generates the C API bindings with bindgen and
-// compiles gepdem's LAMMPS styles (src/engine/lammps/*.cpp) with cc.
+// compiles gepdem's LAMMPS styles (src/engine/lammps/*.cpp) with cc. With
+// `--features liggghts` it finds Debian's libliggghts and compiles the
+// LIGGGHTS shim (src/engine/liggghts/gepdem_liggghts.cpp) for the worker binary only.
 
 fn main() {
     let rev = std::process::Command::new("git")
@@ -14,6 +16,70 @@ fn main() {
     println!("cargo:rerun-if-changed=.git/HEAD");
     #[cfg(feature = "lammps")]
     lammps::build();
+    #[cfg(feature = "liggghts")]
+    liggghts::build();
+}
+
+#[cfg(feature = "liggghts")]
+mod liggghts {
+    use std::path::{Path, PathBuf};
+
+    const PACKAGES: &str = "liggghts libliggghts-dev libopenmpi-dev";
+    const MPI_INCLUDE: &str = "/usr/lib/x86_64-linux-gnu/openmpi/include";
+    /// The only binary that may link libliggghts (see Cargo.toml).
+    const WORKER: &str = "gepdem-liggghts-worker";
+
+    fn fail(what: &str) -> ! {
+        eprintln!(
+            "\nerror: the `liggghts` feature needs {what}.\n  Install Debian's LIGGGHTS:\n    \
+             apt-get install {PACKAGES}\n  or build without `--features liggghts`.\n"
+        );
+        std::process::exit(1);
+    }
+
+    /// Debian ships no pkg-config file for LIGGGHTS: look where the package puts
+    /// it, unless LIGGGHTS_LIB_DIR / LIGGGHTS_INCLUDE_DIR say otherwise.
+    fn locate(var: &str, default: &str, file: &str, what: &str) -> PathBuf {
+        println!("cargo:rerun-if-env-changed={var}");
+        let dir = std::env::var_os(var).map(PathBuf::from).unwrap_or_else(|| PathBuf::from(default));
+        if !dir.join(file).exists() {
+            fail(&format!("{what} ({} not found; set {var} if it is elsewhere)", dir.join(file).display()));
+        }
+        dir
+    }
+
+    pub fn build() {
+        let lib_dir = locate("LIGGGHTS_LIB_DIR", "/usr/lib/x86_64-linux-gnu", "libliggghts.so", "libliggghts");
+        let include = locate("LIGGGHTS_INCLUDE_DIR", "/usr/include/liggghts", "fix_external.h", "the LIGGGHTS headers");
+        if !Path::new(MPI_INCLUDE).join("mpi.h").exists() {
+            fail("Open MPI's headers (libopenmpi-dev)");
+        }
+        let out = PathBuf::from(std::env::var("OUT_DIR").unwrap());
+        // cargo_metadata(false): cc would otherwise link the shim into every
+        // target of the package, the gepdem binary (and liblammps) included.
+        cc::Build::new()
+            .cpp(true)
+            .std("c++11")
+            .file("src/engine/liggghts/gepdem_liggghts.cpp")
+            .include(&include)
+            .include(MPI_INCLUDE)
+            .define("OMPI_SKIP_MPICXX", "1")
+            .warnings(false)
+            .cargo_metadata(false)
+            .compile("gepdem_liggghts_shim");
+        for arg in [
+            format!("-L{}", out.display()),
+            "-lgepdem_liggghts_shim".to_string(),
+            format!("-L{}", lib_dir.display()),
+            format!("-Wl,-rpath,{}", lib_dir.display()),
+            "-lliggghts".to_string(),
+            "-lmpi".to_string(),
+            "-lstdc++".to_string(),
+        ] {
+            println!("cargo:rustc-link-arg-bin={WORKER}={arg}");
+        }
+        println!("cargo:rerun-if-changed=src/engine/liggghts/gepdem_liggghts.cpp");
+    }
 }
 
 #[cfg(feature = "lammps")]

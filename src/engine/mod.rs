@@ -4,7 +4,12 @@
 
 #[cfg(feature = "lammps")]
 pub mod lammps;
+#[cfg(feature = "liggghts")]
+pub mod liggghts;
 pub mod native;
+mod records;
+
+pub use records::{BondCounts, Frame, RunSummary, Sample};
 
 use serde::{Deserialize, Serialize};
 
@@ -106,53 +111,12 @@ pub struct Protocol {
     pub max_steps: u64,
 }
 
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct BondCounts {
-    pub intact: usize,
-    pub softening: usize,
-    pub broken_tension: usize,
-    pub broken_shear: usize,
-}
-
-/// What an engine reports every `sample_every_steps`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Sample {
-    pub step: u64,
-    pub time_s: f64,
-    /// Per probe, in [`Protocol::probes`] order: sum of interaction forces (N).
-    pub probe_force_n: Vec<[f64; 2]>,
-    /// Per probe: mean particle position (m).
-    pub probe_position_m: Vec<[f64; 2]>,
-    pub kinetic_energy_j: f64,
-    pub strain_energy_j: f64,
-    pub bonds: BondCounts,
-}
-
 /// Bond state as written to VTK: 0 intact, 1 softening, 2 broken.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BondView {
     Intact = 0,
     Softening = 1,
     Broken = 2,
-}
-
-/// The whole specimen at one instant, for VTK.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct Frame {
-    pub step: u64,
-    pub time_s: f64,
-    pub position_m: Vec<[f64; 2]>,
-    pub radius_m: Vec<f64>,
-    pub velocity_m_s: Vec<[f64; 2]>,
-    pub force_n: Vec<[f64; 2]>,
-    /// Fraction of each particle's bonds that are broken.
-    pub damage: Vec<f64>,
-    /// [`Scene::group_codes`] of each particle.
-    pub group: Vec<i32>,
-    pub bond_pair: Vec<[u32; 2]>,
-    pub bond_state: Vec<u8>,
-    /// Edge normal stress, tension positive (Pa).
-    pub bond_normal_stress_pa: Vec<f64>,
 }
 
 pub enum Control {
@@ -167,15 +131,6 @@ pub trait Observer: Send {
     fn frame(&mut self, _frame: &Frame) -> anyhow::Result<()> {
         Ok(())
     }
-}
-
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
-pub struct RunSummary {
-    pub steps: u64,
-    pub simulated_time_s: f64,
-    pub first_softening_step: Option<u64>,
-    pub first_break_step: Option<u64>,
-    pub neighbour_rebuilds: u64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -209,10 +164,15 @@ pub struct EngineOptions {
 type Factory = fn(&EngineOptions) -> anyhow::Result<Box<dyn Engine>>;
 
 /// Engines by name, as `--engine NAME` selects them. A new engine is one file plus one line here.
-#[cfg(not(feature = "lammps"))]
-const REGISTRY: &[(&str, Factory)] = &[("native", native::create)];
-#[cfg(feature = "lammps")]
-const REGISTRY: &[(&str, Factory)] = &[("native", native::create), ("lammps", lammps::create)];
+fn registry() -> Vec<(&'static str, Factory)> {
+    #[allow(unused_mut)]
+    let mut engines: Vec<(&'static str, Factory)> = vec![("native", native::create)];
+    #[cfg(feature = "lammps")]
+    engines.push(("lammps", lammps::create));
+    #[cfg(feature = "liggghts")]
+    engines.push(("liggghts", liggghts::create));
+    engines
+}
 
 /// Engines that exist in the design but need a feature build, with the hint to give.
 const NOT_BUILT: &[(&str, &str)] = &[
@@ -229,11 +189,11 @@ const NOT_BUILT: &[(&str, &str)] = &[
 ];
 
 pub fn names() -> Vec<&'static str> {
-    REGISTRY.iter().map(|(n, _)| *n).collect()
+    registry().iter().map(|(n, _)| *n).collect()
 }
 
 pub fn create(name: &str, options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
-    if let Some((_, factory)) = REGISTRY.iter().find(|(n, _)| *n == name) {
+    if let Some((_, factory)) = registry().into_iter().find(|(n, _)| *n == name) {
         return factory(options);
     }
     if let Some((_, hint)) = NOT_BUILT.iter().find(|(n, _)| *n == name) {

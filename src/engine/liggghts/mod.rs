@@ -1,0 +1,404 @@
+//! `--engine liggghts`: the scene and protocol run on Debian's LIGGGHTS 3.8.0.
+//!
+//! LIGGGHTS has no bonded granular model, so the soft bonds are computed by
+//! native_dem's own law in a `fix external` callback; never-bonded pairs touch
+//! through LIGGGHTS's granular pair style (hooke/stiffness with the native
+//! contact's stiffness and friction). The worker is its own binary,
+//! `gepdem-liggghts-worker`, linked against libliggghts only: libliggghts and
+//! liblammps export the same symbols and must never share a process, and a
+//! LIGGGHTS error exits its process. The parent writes the input files and a
+//! resolved job, then relays samples and frames as the LAMMPS engine does.
+//!
+//! Serial only: bond history lives with the bond (atom tags) in the worker,
+//! which sees every atom; `--mpi N` with N > 1 is refused.
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use anyhow::{bail, Context};
+use native_dem::dim::Vect;
+
+// The worker's wire format (wire.rs) names the records as `super::records`.
+use super::records;
+use super::{Control, Engine, EngineError, EngineOptions, Observer, Protocol, RunSummary};
+use crate::scene::Scene;
+
+pub mod wire;
+
+use wire::{Job, Message};
+
+const BONDED_SPECIMEN: &str = include_str!("../../../lammps_inputs/liggghts/bonded_specimen.in");
+/// Every virtual test loads its specimen by prescribed group motions: one template serves all.
+const TEMPLATES: &[(&str, &str)] = &[
+    ("ut", BONDED_SPECIMEN),
+    ("normal", BONDED_SPECIMEN),
+    ("shear", BONDED_SPECIMEN),
+    ("dcb", BONDED_SPECIMEN),
+    ("slj", BONDED_SPECIMEN),
+    ("enf", BONDED_SPECIMEN),
+];
+const BOND_FIX: &str = "bonds";
+const WORKER: &str = "gepdem-liggghts-worker";
+
+pub struct LiggghtsEngine {
+    workdir: Option<PathBuf>,
+}
+
+pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
+    match options.mpi_ranks {
+        Some(0) => bail!("--mpi 0: give at least one MPI rank"),
+        Some(n) if n > 1 => bail!(
+            "--mpi {n}: the LIGGGHTS engine is serial-only (its bond callback sees every atom on one rank); \
+             run it without --mpi, or use --engine lammps for MPI"
+        ),
+        _ => {}
+    }
+    Ok(Box::new(LiggghtsEngine { workdir: options.workdir.clone() }))
+}
+
+fn failed(message: impl Into<String>) -> EngineError {
+    EngineError::Failed { engine: "liggghts".into(), message: message.into() }
+}
+
+/// LIGGGHTS's first ERROR line (and the line after it) from its log.
+fn error_from_log(log: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(log).ok()?;
+    let lines: Vec<&str> = text.lines().collect();
+    let k = lines.iter().position(|l| l.trim_start().starts_with("ERROR"))?;
+    Some(lines[k..(k + 2).min(lines.len())].join(" ").trim().to_string())
+}
+
+/// The worker binary: $GEPDEM_LIGGGHTS_WORKER, else beside this executable
+/// (or beside $GEPDEM_BIN, or one directory up, where a test harness in
+/// target/*/deps finds it).
+fn worker_binary() -> Result<PathBuf, EngineError> {
+    if let Some(path) = std::env::var_os("GEPDEM_LIGGGHTS_WORKER") {
+        return Ok(PathBuf::from(path));
+    }
+    let exe = std::env::current_exe().map_err(|e| failed(format!("cannot find the gepdem binary: {e}")))?;
+    let mut dirs: Vec<PathBuf> = Vec::new();
+    for anchor in [Some(exe), std::env::var_os("GEPDEM_BIN").map(PathBuf::from)].into_iter().flatten() {
+        if let Some(dir) = anchor.parent() {
+            dirs.push(dir.to_path_buf());
+            if let Some(up) = dir.parent() {
+                dirs.push(up.to_path_buf());
+            }
+        }
+    }
+    dirs.iter().map(|d| d.join(WORKER)).find(|p| p.is_file()).ok_or_else(|| {
+        failed(format!(
+            "cannot find the `{WORKER}` binary beside gepdem (looked in {}); build it with \
+             `cargo build --release --features liggghts`, or name it in GEPDEM_LIGGGHTS_WORKER",
+            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+        ))
+    })
+}
+
+/// Atom type of each particle: 1 when free, 2 + k when moved by protocol motion k.
+fn atom_types(scene: &Scene, protocol: &Protocol) -> Vec<usize> {
+    let mut types = vec![1; scene.particles.len()];
+    for (k, motion) in protocol.motions.iter().enumerate() {
+        for &i in scene.group(&motion.group) {
+            types[i as usize] = 2 + k;
+        }
+    }
+    types
+}
+
+fn data_file(scene: &Scene, types: &[usize], ntypes: usize) -> String {
+    let (lo, hi) = scene.particles.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
+        (
+            [lo[0].min(p.position_m[0] - p.radius_m), lo[1].min(p.position_m[1] - p.radius_m)],
+            [hi[0].max(p.position_m[0] + p.radius_m), hi[1].max(p.position_m[1] + p.radius_m)],
+        )
+    });
+    let mut s = format!(
+        "gepdem scene: {} particles (bonds live in gepdem-liggghts-worker)\n\n{} atoms\n{ntypes} atom types\n\n\
+         {:.17e} {:.17e} xlo xhi\n{:.17e} {:.17e} ylo yhi\n-5e-4 5e-4 zlo zhi\n\nAtoms\n\n",
+        scene.particles.len(),
+        scene.particles.len(),
+        lo[0],
+        hi[0],
+        lo[1],
+        hi[1]
+    );
+    // atom_style granular: id type diameter density x y z. The density only
+    // satisfies read_data; the worker sets every mass exactly.
+    for (i, p) in scene.particles.iter().enumerate() {
+        s.push_str(&format!(
+            "{} {} {:.17e} 1000.0 {:.17e} {:.17e} 0\n",
+            i + 1,
+            types[i],
+            2.0 * p.radius_m,
+            p.position_m[0],
+            p.position_m[1]
+        ));
+    }
+    s
+}
+
+fn fill(template: &str, values: &BTreeMap<&str, String>) -> anyhow::Result<String> {
+    let mut out = template.to_string();
+    for (key, value) in values {
+        out = out.replace(&format!("{{{{{key}}}}}"), value);
+    }
+    if let Some(k) = out.find("{{") {
+        bail!("LIGGGHTS template placeholder left unfilled: {}", &out[k..(k + 40).min(out.len())]);
+    }
+    Ok(out)
+}
+
+/// The native contact's stiffnesses for LIGGGHTS's per-type-pair constants. The
+/// native k_n·A is E·2m·min(r_i,r_j)/(r_i+r_j): exact for equal radii, which
+/// is what a constant can hold; see docs/liggghts.md for polydisperse scenes.
+fn contact_stiffness(scene: &Scene) -> anyhow::Result<(f64, f64, f64)> {
+    let contact = scene.contact.context("the scene has no contact material")?;
+    let r = scene.mean_radius_m();
+    let law = native_dem::ContactModel { bond: contact.stiffness_from, friction: contact.friction }.between(r, r);
+    Ok((law.normal_stiffness, law.shear_stiffness, contact.friction))
+}
+
+fn input_script(scene: &Scene, protocol: &Protocol, ntypes: usize) -> anyhow::Result<String> {
+    let template = TEMPLATES
+        .iter()
+        .find(|(name, _)| *name == protocol.test)
+        .map(|(_, t)| *t)
+        .with_context(|| format!("no LIGGGHTS input template for test `{}` in lammps_inputs/liggghts/", protocol.test))?;
+    let (kn, kt, friction) = contact_stiffness(scene)?;
+    let matrix = |v: f64| vec![format!("{v:.17e}"); ntypes * ntypes].join(" ");
+    let groups: Vec<String> = protocol
+        .motions
+        .iter()
+        .enumerate()
+        .map(|(k, m)| format!("group           {} type {}", m.group, k + 2))
+        .collect();
+    let fixes: Vec<String> = protocol
+        .motions
+        .iter()
+        .map(|m| {
+            format!(
+                "fix             move_{0} {0} move linear {1:.17e} {2:.17e} 0.0",
+                m.group, m.velocity_m_s[0], m.velocity_m_s[1]
+            )
+        })
+        .collect();
+    let values = BTreeMap::from([
+        ("test", protocol.test.clone()),
+        ("data_file", "scene.data".to_string()),
+        ("ntypes", ntypes.to_string()),
+        ("kn", matrix(kn)),
+        ("kt", matrix(kt)),
+        ("zero", matrix(0.0)),
+        ("friction", matrix(friction)),
+        ("skin_m", format!("{:.17e}", protocol.skin_m)),
+        // Binning refuses boxes much smaller than the cutoff; tiny scenes use the O(N²) search.
+        ("neighbor_style", if scene.particles.len() < 500 { "nsq" } else { "bin" }.to_string()),
+        ("motion_groups", groups.join("\n")),
+        ("motion_fixes", fixes.join("\n")),
+        ("timestep_s", format!("{:.17e}", protocol.timestep_s)),
+        ("local_damping", format!("{}", protocol.local_damping)),
+        ("bond_fix", BOND_FIX.to_string()),
+        ("sample_every_steps", protocol.sample_every_steps.max(1).to_string()),
+        ("max_steps", protocol.max_steps.to_string()),
+    ]);
+    fill(template, &values)
+}
+
+/// The worker's job: the scene and protocol resolved to per-particle and per-bond numbers,
+/// sized exactly as the native engine sizes them (native.rs).
+fn job(scene: &Scene, protocol: &Protocol, types: &[usize], workdir: &Path, input: &str) -> anyhow::Result<Job> {
+    let n = scene.particles.len();
+    if !protocol.inertia_scale.is_empty() && protocol.inertia_scale.len() != n {
+        bail!("the protocol scales {} rotational inertias for {n} particles", protocol.inertia_scale.len());
+    }
+    let codes = scene.group_codes();
+    let mut turning = vec![false; n];
+    for group in &protocol.turning_freely {
+        for &i in scene.group(group) {
+            turning[i as usize] = true;
+        }
+    }
+    let particles: Vec<wire::Particle> = scene
+        .particles
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let mass = native_dem::dim::particle_mass(p.density_kg_m3, p.radius_m) * protocol.mass_scale;
+            let scale = protocol.inertia_scale.get(i).copied().unwrap_or(1.0);
+            let prescribed = types[i] != 1;
+            let velocity = if prescribed {
+                protocol.motions[types[i] - 2].velocity_m_s
+            } else {
+                protocol.initial_velocity(i, p.position_m)
+            };
+            wire::Particle {
+                position_m: p.position_m,
+                radius_m: p.radius_m,
+                mass_kg: mass,
+                inertia_kg_m2: native_dem::dim::particle_inertia(mass, p.radius_m) * scale,
+                velocity_m_s: velocity,
+                spin_rad_s: protocol.initial_spin(i),
+                prescribed,
+                turns_freely: prescribed && turning[i],
+                group_code: codes[i],
+            }
+        })
+        .collect();
+    let mut bonds = Vec::with_capacity(scene.bonds.len());
+    for b in &scene.bonds {
+        let params = scene
+            .bond_materials
+            .get(b.material as usize)
+            .with_context(|| format!("bond {}-{} refers to missing bond material {}", b.i, b.j, b.material))?;
+        let (pi, pj) = (
+            particles.get(b.i as usize).context("a bond names a missing particle")?,
+            particles.get(b.j as usize).context("a bond names a missing particle")?,
+        );
+        let distance = (Vect::from(pj.position_m) - Vect::from(pi.position_m)).norm();
+        let law = native_dem::laws::SoftBond::new(params, pi.radius_m, pj.radius_m, distance);
+        let reduced_mass = pi.mass_kg * pj.mass_kg / (pi.mass_kg + pj.mass_kg);
+        bonds.push(wire::Bond {
+            i: b.i,
+            j: b.j,
+            material: b.material,
+            dashpot: 2.0 * protocol.bond_damping_ratio * (reduced_mass * law.linear_normal_stiffness()).sqrt(),
+        });
+    }
+    let contact = scene.contact.context("the scene has no contact material")?;
+    Ok(Job {
+        workdir: workdir.to_path_buf(),
+        input: input.to_string(),
+        bond_fix: BOND_FIX.into(),
+        particles,
+        bonds,
+        bond_materials: scene.bond_materials.clone(),
+        contact_stiffness_from: contact.stiffness_from,
+        contact_friction: contact.friction,
+        timestep_s: protocol.timestep_s,
+        local_damping: protocol.local_damping,
+        probes: protocol.probes.iter().map(|g| scene.group(g).to_vec()).collect(),
+        sample_every_steps: protocol.sample_every_steps,
+        frame_every_steps: protocol.frame_every_steps,
+        max_steps: protocol.max_steps,
+    })
+}
+
+/// Writes the data file, input and job into `workdir`; returns the job's path.
+fn write_files(scene: &Scene, protocol: &Protocol, workdir: &Path) -> anyhow::Result<PathBuf> {
+    for g in protocol.motions.iter().map(|m| &m.group).chain(&protocol.probes).chain(&protocol.turning_freely) {
+        if !scene.groups.contains_key(g) {
+            bail!("the protocol names group `{g}`, which the scene does not have");
+        }
+    }
+    let types = atom_types(scene, protocol);
+    let ntypes = 1 + protocol.motions.len();
+    let input = format!("{}.in", protocol.test);
+    std::fs::write(workdir.join("scene.data"), data_file(scene, &types, ntypes))?;
+    std::fs::write(workdir.join(&input), input_script(scene, protocol, ntypes)?)?;
+    let job = job(scene, protocol, &types, workdir, &input)?;
+    let path = workdir.join("job.json");
+    std::fs::write(&path, serde_json::to_vec(&job)?)?;
+    Ok(path)
+}
+
+impl Engine for LiggghtsEngine {
+    fn name(&self) -> &'static str {
+        "liggghts"
+    }
+
+    fn run(
+        &mut self,
+        scene: &Scene,
+        protocol: &Protocol,
+        observer: &mut dyn Observer,
+    ) -> Result<RunSummary, EngineError> {
+        if let Some(size) = super_mpi_world() {
+            return Err(failed(format!(
+                "the LIGGGHTS engine is serial-only, but this process is one of {size} MPI ranks; run it without mpirun"
+            )));
+        }
+        let workdir = self.workdir.clone().unwrap_or_else(scratch_dir);
+        std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;
+        let workdir = workdir.canonicalize().map_err(|e| failed(format!("{}: {e}", workdir.display())))?;
+        let job_path = write_files(scene, protocol, &workdir).map_err(|e| failed(format!("{e:#}")))?;
+        let worker = worker_binary()?;
+        let mut child = Command::new(&worker)
+            .arg(&job_path)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| failed(format!("cannot start the LIGGGHTS worker {}: {e}", worker.display())))?;
+        let mut to_worker = child.stdin.take().expect("piped stdin");
+        let from_worker = BufReader::new(child.stdout.take().expect("piped stdout"));
+        let mut summary = None;
+        let mut observer_error = None;
+        for line in from_worker.lines() {
+            let Ok(line) = line else { break };
+            if line.trim().is_empty() {
+                continue;
+            }
+            let message: Message = match serde_json::from_str(&line) {
+                Ok(m) => m,
+                Err(e) => {
+                    let _ = child.kill();
+                    let _ = child.wait();
+                    return Err(failed(format!("unreadable worker message ({e}): {line}")));
+                }
+            };
+            match message {
+                Message::Sample(s) => {
+                    let reply = match observer.sample(&s) {
+                        Control::Continue => "continue\n",
+                        Control::Stop => "stop\n",
+                    };
+                    // A worker that already quit is reported below, from its exit status.
+                    let _ = to_worker.write_all(reply.as_bytes()).and_then(|_| to_worker.flush());
+                }
+                Message::Frame(f) => {
+                    if let Err(e) = observer.frame(&f) {
+                        observer_error = Some(e);
+                        break;
+                    }
+                }
+                Message::Done(s) => summary = Some(s),
+            }
+        }
+        drop(to_worker);
+        if let Some(e) = observer_error {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(EngineError::Observer(e));
+        }
+        let output = child.wait_with_output().map_err(|e| failed(e.to_string()))?;
+        match summary {
+            Some(s) if output.status.success() => Ok(s),
+            _ => {
+                let stderr = String::from_utf8_lossy(&output.stderr).trim().to_string();
+                let reason = error_from_log(&workdir.join("log.liggghts"))
+                    .or_else(|| (!stderr.is_empty()).then_some(stderr))
+                    .unwrap_or_else(|| format!("the worker exited with {}", output.status));
+                let message = format!("{reason} (input and log in {})", workdir.display());
+                if reason.contains("numerical instability") {
+                    Err(EngineError::Unstable { engine: "liggghts".into(), message })
+                } else {
+                    Err(failed(message))
+                }
+            }
+        }
+    }
+}
+
+/// The world size when this process was started by `mpirun -np N` (N > 1).
+fn super_mpi_world() -> Option<u32> {
+    let size: u32 = std::env::var("OMPI_COMM_WORLD_SIZE").ok()?.parse().ok()?;
+    (size > 1).then_some(size)
+}
+
+fn scratch_dir() -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    std::env::temp_dir().join(format!("gepdem-liggghts-{}-{}", std::process::id(), NEXT.fetch_add(1, Ordering::SeqCst)))
+}

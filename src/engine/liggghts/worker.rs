@@ -1,0 +1,583 @@
+//! The LIGGGHTS worker: opens libliggghts on the parent's input, computes the
+//! soft bonds in the `fix external` callback with native_dem's law, runs the
+//! protocol in chunks and reports samples and frames.
+//!
+//! One time step on LIGGGHTS, and where the native solver's stages fall:
+//! `fix nve/sphere` half kick and drift (native: kick_and_drift) → neighbour
+//! check → `pair_style gran` (bonded pairs filtered out): LIGGGHTS's contacts of never-bonded
+//! pairs → post_force: this file's callback adds every bond (native:
+//! bond_law), the contacts of broken bonds (contact_law), applies local
+//! damping and the rotational-inertia scale → `fix nve/sphere` half kick.
+
+use std::ffi::{c_char, c_int, c_void, CString};
+use std::io::{BufRead, Write};
+use std::path::Path;
+
+use anyhow::{bail, Context};
+use native_dem::dim::{self, Vect};
+use native_dem::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond};
+use native_dem::ContactModel;
+
+use crate::records::{BondCounts, Frame, RunSummary, Sample};
+use crate::wire::{Job, Message};
+
+/// The atom arrays the C++ trampoline passes (GepdemAtoms in gepdem_liggghts.cpp).
+#[repr(C)]
+struct Atoms {
+    nlocal: c_int,
+    tag: *const c_int,
+    x: *mut *mut f64,
+    v: *mut *mut f64,
+    f: *mut *mut f64,
+    omega: *mut *mut f64,
+    torque: *mut *mut f64,
+    radius: *const f64,
+    rmass: *const f64,
+    setup: c_int,
+    step: i64,
+}
+
+type PostForce = extern "C" fn(*mut c_void, *const Atoms);
+
+// LIGGGHTS 3.8's C API (library.h: the old LAMMPS one) and the shim. Eight
+// functions of a frozen API: declared by hand rather than through bindgen.
+unsafe extern "C" {
+    fn lammps_open_no_mpi(argc: c_int, argv: *mut *mut c_char, handle: *mut *mut c_void);
+    fn lammps_close(handle: *mut c_void);
+    fn lammps_file(handle: *mut c_void, path: *const c_char);
+    fn lammps_command(handle: *mut c_void, command: *const c_char) -> *mut c_char;
+    fn lammps_get_natoms(handle: *mut c_void) -> c_int;
+    fn lammps_gather_atoms(handle: *mut c_void, name: *const c_char, kind: c_int, count: c_int, data: *mut c_void);
+    fn lammps_scatter_atoms(handle: *mut c_void, name: *const c_char, kind: c_int, count: c_int, data: *mut c_void);
+    fn gepdem_liggghts_register(handle: *mut c_void);
+    fn gepdem_liggghts_set_bonded(pairs: *const c_int, n: c_int);
+    fn gepdem_liggghts_attach(handle: *mut c_void, fix_id: *const c_char, callback: PostForce, ctx: *mut c_void)
+        -> c_int;
+    fn gepdem_liggghts_ranks(handle: *mut c_void) -> c_int;
+    fn MPI_Finalize() -> c_int;
+}
+
+/// `lammps_gather_atoms` type code of doubles.
+const DOUBLES: c_int = 1;
+
+struct Liggghts {
+    handle: *mut c_void,
+}
+
+impl Liggghts {
+    fn open(log: &Path) -> Liggghts {
+        let words = ["gepdem-liggghts-worker", "-log", &log.to_string_lossy(), "-screen", "none"].map(String::from);
+        let args: Vec<CString> = words.iter().map(|a| CString::new(a.as_str()).unwrap_or_default()).collect();
+        let mut argv: Vec<*mut c_char> = args.iter().map(|a| a.as_ptr() as *mut c_char).collect();
+        let mut handle = std::ptr::null_mut();
+        unsafe {
+            lammps_open_no_mpi(argv.len() as c_int, argv.as_mut_ptr(), &mut handle);
+            gepdem_liggghts_register(handle);
+        }
+        Liggghts { handle }
+    }
+
+    fn command(&self, command: &str) -> anyhow::Result<()> {
+        let c = CString::new(command).context("a LIGGGHTS command with a NUL byte")?;
+        unsafe { lammps_command(self.handle, c.as_ptr()) };
+        Ok(())
+    }
+
+    fn gather(&self, name: &str, count: usize, n: usize) -> Vec<f64> {
+        let mut out = vec![0.0; n * count];
+        let c = CString::new(name).unwrap_or_default();
+        unsafe { lammps_gather_atoms(self.handle, c.as_ptr(), DOUBLES, count as c_int, out.as_mut_ptr() as *mut c_void) };
+        out
+    }
+
+    fn scatter(&self, name: &str, count: usize, mut data: Vec<f64>) {
+        let c = CString::new(name).unwrap_or_default();
+        unsafe {
+            lammps_scatter_atoms(self.handle, c.as_ptr(), DOUBLES, count as c_int, data.as_mut_ptr() as *mut c_void)
+        };
+    }
+}
+
+impl Drop for Liggghts {
+    fn drop(&mut self) {
+        // lammps_open_no_mpi initialised MPI; LIGGGHTS's close does not finalise it.
+        unsafe {
+            lammps_close(self.handle);
+            MPI_Finalize();
+        }
+    }
+}
+
+/// Everything the callback keeps between steps, indexed by scene particle
+/// (atom tag − 1) and scene bond: bond history lives with the bond's
+/// identity, never with a neighbour-list slot.
+struct Bonds {
+    job: Job,
+    law: Vec<SoftBond>,
+    contact: Vec<LinearContact>,
+    history: Vec<BondHistory>,
+    response: Vec<BondResponse>,
+    /// Shear displacement and stored energy of each broken bond's contact.
+    contact_shear: Vec<f64>,
+    contact_energy: Vec<f64>,
+    /// Step at which each bond broke (its contact acts from the next step on, as natively).
+    broke_at: Vec<Option<i64>>,
+    /// Local index of each scene particle, refreshed every call.
+    local: Vec<usize>,
+    /// Interaction force and torque of the last step, before damping (what native reports).
+    force: Vec<[f64; 2]>,
+    torque: Vec<f64>,
+    /// What the integrator got at the last step (damped, inertia-scaled): replayed on setups.
+    drive_force: Vec<[f64; 2]>,
+    drive_torque: Vec<f64>,
+    /// A turning pin's drive torque of the last step: the first half kick of the next.
+    pin_torque: Vec<f64>,
+    strain_energy: f64,
+    initialised: bool,
+    first_softening_step: Option<u64>,
+    first_break_step: Option<u64>,
+    error: Option<String>,
+}
+
+fn signum0(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+impl Bonds {
+    fn new(job: Job) -> anyhow::Result<Bonds> {
+        let n = job.particles.len();
+        let contact_model = ContactModel { bond: job.contact_stiffness_from, friction: job.contact_friction };
+        let mut law = Vec::with_capacity(job.bonds.len());
+        let mut contact = Vec::with_capacity(job.bonds.len());
+        for b in &job.bonds {
+            let (pi, pj) = (
+                job.particles.get(b.i as usize).context("a bond names a missing particle")?,
+                job.particles.get(b.j as usize).context("a bond names a missing particle")?,
+            );
+            let params = job
+                .bond_materials
+                .get(b.material as usize)
+                .with_context(|| format!("bond {}-{} refers to missing bond material {}", b.i, b.j, b.material))?;
+            if let Some(message) = params.extensions_error() {
+                bail!("{message}");
+            }
+            // As the native engine builds its bonds: rest length from the scene positions.
+            let distance = (Vect::from(pj.position_m) - Vect::from(pi.position_m)).norm();
+            law.push(SoftBond::new(params, pi.radius_m, pj.radius_m, distance));
+            contact.push(contact_model.between(pi.radius_m, pj.radius_m));
+        }
+        let m = job.bonds.len();
+        Ok(Bonds {
+            law,
+            contact,
+            history: vec![BondHistory::default(); m],
+            response: vec![BondResponse::default(); m],
+            contact_shear: vec![0.0; m],
+            contact_energy: vec![0.0; m],
+            broke_at: vec![None; m],
+            local: vec![usize::MAX; n],
+            force: vec![[0.0; 2]; n],
+            torque: vec![0.0; n],
+            drive_force: vec![[0.0; 2]; n],
+            drive_torque: vec![0.0; n],
+            pin_torque: vec![0.0; n],
+            strain_energy: 0.0,
+            initialised: false,
+            first_softening_step: None,
+            first_break_step: None,
+            error: None,
+            job,
+        })
+    }
+
+    /// The callback body. `a` is valid for the duration of the call (LIGGGHTS's arrays).
+    unsafe fn post_force(&mut self, a: &Atoms) {
+        let n = self.job.particles.len();
+        if a.nlocal as usize != n {
+            self.error = Some(format!("LIGGGHTS holds {} atoms, the scene {n} (atoms lost?)", a.nlocal));
+            return;
+        }
+        let row = |p: *mut *mut f64, i: usize| *p.add(i);
+        for l in 0..n {
+            let tag = *a.tag.add(l);
+            match usize::try_from(tag - 1).ok().filter(|&k| k < n) {
+                Some(k) => self.local[k] = l,
+                None => {
+                    self.error = Some(format!("atom tag {tag} is not a scene particle"));
+                    return;
+                }
+            }
+        }
+        let setup = a.setup != 0;
+        if setup && self.initialised {
+            // LIGGGHTS recomputes forces when each run chunk starts; no time has
+            // passed, and the native solver computes nothing there: replay the
+            // last step's forces, damped as they were.
+            for k in 0..n {
+                let l = self.local[k];
+                let (f, t) = (row(a.f, l), row(a.torque, l));
+                *f = self.drive_force[k][0];
+                *f.add(1) = self.drive_force[k][1];
+                *t.add(2) = self.drive_torque[k];
+            }
+            return;
+        }
+        // On the first setup the increments are zero, as in the native solver's first evaluation.
+        let dt = if setup { 0.0 } else { self.job.timestep_s };
+        let step = a.step;
+        let particles = &self.job.particles;
+        let spin = |k: usize| *row(a.omega, self.local[k]).add(2);
+        if !setup {
+            // A turning pin's first half kick (fix move leaves its spin alone).
+            for k in 0..n {
+                if particles[k].prescribed && particles[k].turns_freely {
+                    *row(a.omega, self.local[k]).add(2) +=
+                        self.pin_torque[k] * (0.5 * dt / particles[k].inertia_kg_m2);
+                }
+            }
+        }
+        let vec2 = |p: *mut *mut f64, k: usize| {
+            let r = row(p, self.local[k]);
+            Vect::new(*r, *r.add(1))
+        };
+        let mut force = vec![Vect::zeros(); n];
+        let mut torque = vec![0.0; n];
+        let mut energy = 0.0;
+        // Bonds in scene order, so each particle sums its bonds in the order the
+        // native solver's incidence lists do; broken bonds' contacts after all bonds.
+        for pass in 0..2 {
+            for (k, b) in self.job.bonds.iter().enumerate() {
+                let (i, j) = (b.i as usize, b.j as usize);
+                let broken = self.history[k].state.is_broken();
+                if (pass == 0) == broken {
+                    continue;
+                }
+                // The native solver's PairKinematics, on LIGGGHTS's state.
+                let lever_fraction = if broken { self.contact[k].lever_i } else { self.law[k].lever_i };
+                let d = vec2(a.x, j) - vec2(a.x, i);
+                let distance = d.norm();
+                let nrm = d / distance;
+                let t = dim::perp(nrm);
+                let lever_i = lever_fraction * distance;
+                let lever_j = distance - lever_i;
+                let relative = vec2(a.v, j) - vec2(a.v, i);
+                let slip = relative.dot(&t) - (spin(i) * lever_i + spin(j) * lever_j);
+                let (on_j, torque_i, torque_j) = if !broken {
+                    let law = &self.law[k];
+                    let change =
+                        law.update(&mut self.history[k], distance, slip * dt, (spin(j) - spin(i)) * dt, &mut self.response[k]);
+                    if let Some(state) = change {
+                        let label = step.max(0) as u64;
+                        if state.is_broken() {
+                            self.first_break_step.get_or_insert(label);
+                            self.broke_at[k] = Some(step);
+                            self.contact_shear[k] = 0.0;
+                        } else if state == BondState::Softening {
+                            self.first_softening_step.get_or_insert(label);
+                        }
+                    }
+                    if self.history[k].state.is_broken() {
+                        self.response[k] = BondResponse::default();
+                        continue;
+                    }
+                    let r = &self.response[k];
+                    let normal = r.normal_force + self.job.bonds[k].dashpot * relative.dot(&nrm);
+                    (-nrm * normal + t * r.shear_force, -lever_i * r.shear_force - r.moment, -lever_j * r.shear_force + r.moment)
+                } else {
+                    if self.broke_at[k] == Some(step) {
+                        continue;
+                    }
+                    let overlap = particles[i].radius_m + particles[j].radius_m - distance;
+                    let r = self.contact[k].update(overlap, &mut self.contact_shear[k], slip * dt);
+                    self.contact_energy[k] = r.stored_energy;
+                    (nrm * r.normal_force + t * r.shear_force, -lever_i * r.shear_force, -lever_j * r.shear_force)
+                };
+                force[j] += on_j;
+                force[i] -= on_j;
+                torque[i] += torque_i;
+                torque[j] += torque_j;
+            }
+        }
+        for k in 0..self.law.len() {
+            energy += if self.history[k].state.is_broken() {
+                self.contact_energy[k]
+            } else {
+                self.law[k].stored_energy(&self.history[k], &self.response[k])
+            };
+        }
+        self.strain_energy = energy;
+        let alpha = self.job.local_damping;
+        for k in 0..n {
+            let l = self.local[k];
+            let (f, tq, v) = (row(a.f, l), row(a.torque, l), row(a.v, l));
+            // LIGGGHTS's own contacts (never-bonded pairs) are already in f and torque.
+            let total = [force[k].x + *f, force[k].y + *f.add(1)];
+            let total_torque = torque[k] + *tq.add(2);
+            self.force[k] = total;
+            self.torque[k] = total_torque;
+            let p = &particles[k];
+            let drive = if p.prescribed {
+                total
+            } else {
+                [0usize, 1].map(|d| total[d] - alpha * total[d].abs() * signum0(*v.add(d)))
+            };
+            let w = spin(k);
+            let drive_torque = total_torque - alpha * total_torque.abs() * signum0(w);
+            if p.prescribed && p.turns_freely {
+                // The pin's second half kick, here: LIGGGHTS does not integrate it.
+                if !setup {
+                    *row(a.omega, l).add(2) += drive_torque * (0.5 * dt / p.inertia_kg_m2);
+                }
+                self.pin_torque[k] = drive_torque;
+            }
+            // fix nve/sphere turns a 2-D disc with ½·m·r²; the native inertia may be scaled.
+            let liggghts_inertia = 0.5 * p.mass_kg * p.radius_m * p.radius_m;
+            let scaled_torque = drive_torque * (liggghts_inertia / p.inertia_kg_m2);
+            *f = drive[0];
+            *f.add(1) = drive[1];
+            *tq.add(2) = scaled_torque;
+            self.drive_force[k] = drive;
+            self.drive_torque[k] = scaled_torque;
+        }
+        self.initialised = true;
+    }
+}
+
+extern "C" fn post_force(ctx: *mut c_void, atoms: *const Atoms) {
+    // A panic must not unwind into C++: record it and let the driver stop.
+    let bonds = unsafe { &mut *(ctx as *mut Bonds) };
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| unsafe { bonds.post_force(&*atoms) }));
+    if result.is_err() && bonds.error.is_none() {
+        bonds.error = Some("the bond callback panicked".into());
+    }
+}
+
+/// Every atom's state, ordered by tag (= scene index + 1).
+struct State {
+    x: Vec<f64>,
+    v: Vec<f64>,
+    omega: Vec<f64>,
+}
+
+impl State {
+    fn gather(lig: &Liggghts, n: usize) -> State {
+        State { x: lig.gather("x", 3, n), v: lig.gather("v", 3, n), omega: lig.gather("omega", 3, n) }
+    }
+    fn x(&self, i: usize) -> [f64; 2] {
+        [self.x[3 * i], self.x[3 * i + 1]]
+    }
+    fn v(&self, i: usize) -> [f64; 2] {
+        [self.v[3 * i], self.v[3 * i + 1]]
+    }
+    fn spin(&self, i: usize) -> f64 {
+        self.omega[3 * i + 2]
+    }
+}
+
+fn deliver(message: &Message) -> anyhow::Result<bool> {
+    let mut out = std::io::stdout().lock();
+    serde_json::to_writer(&mut out, message)?;
+    out.write_all(b"\n")?;
+    out.flush()?;
+    if !matches!(message, Message::Sample(_)) {
+        return Ok(true);
+    }
+    let mut line = String::new();
+    std::io::stdin().lock().read_line(&mut line)?;
+    Ok(line.trim() == "continue")
+}
+
+pub fn run(job_path: &Path) -> anyhow::Result<()> {
+    let job: Job =
+        serde_json::from_slice(&std::fs::read(job_path).with_context(|| format!("reading {}", job_path.display()))?)
+            .context("malformed LIGGGHTS job")?;
+    std::env::set_current_dir(&job.workdir).with_context(|| format!("cannot enter {}", job.workdir.display()))?;
+    let n = job.particles.len();
+    let lig = Liggghts::open(&job.workdir.join("log.liggghts"));
+    if unsafe { gepdem_liggghts_ranks(lig.handle) } != 1 {
+        bail!("the LIGGGHTS engine is serial-only; run it without mpirun");
+    }
+    let pairs: Vec<c_int> = job.bonds.iter().flat_map(|b| [b.i as c_int + 1, b.j as c_int + 1]).collect();
+    unsafe { gepdem_liggghts_set_bonded(pairs.as_ptr(), job.bonds.len() as c_int) };
+    let input = CString::new(job.workdir.join(&job.input).to_string_lossy().as_bytes())?;
+    unsafe { lammps_file(lig.handle, input.as_ptr()) };
+    let natoms = unsafe { lammps_get_natoms(lig.handle) } as usize;
+    if natoms != n {
+        bail!("LIGGGHTS holds {natoms} atoms, the scene {n}");
+    }
+    // Masses and initial motion bit for bit (the data file only satisfies read_data).
+    lig.scatter("rmass", 1, job.particles.iter().map(|p| p.mass_kg).collect());
+    lig.scatter("v", 3, job.particles.iter().flat_map(|p| [p.velocity_m_s[0], p.velocity_m_s[1], 0.0]).collect());
+    lig.scatter("omega", 3, job.particles.iter().flat_map(|p| [0.0, 0.0, p.spin_rad_s]).collect());
+    let bond_fix = CString::new(job.bond_fix.as_str())?;
+    let mut bonds = Box::new(Bonds::new(job)?);
+    let ctx = &mut *bonds as *mut Bonds as *mut c_void;
+    match unsafe { gepdem_liggghts_attach(lig.handle, bond_fix.as_ptr(), post_force, ctx) } {
+        0 => {}
+        1 => bail!("the LIGGGHTS input defines no fix `{}` for the bonds", bond_fix.to_string_lossy()),
+        _ => bail!("fix `{}` of the LIGGGHTS input is not `fix external`", bond_fix.to_string_lossy()),
+    }
+    let summary = drive(&lig, &mut bonds)?;
+    deliver(&Message::Done(summary))?;
+    drop(lig);
+    Ok(())
+}
+
+fn drive(lig: &Liggghts, bonds: &mut Bonds) -> anyhow::Result<RunSummary> {
+    let n = bonds.job.particles.len();
+    lig.command("run 0 post no")?;
+    if let Some(e) = bonds.error.take() {
+        bail!("{e}");
+    }
+    let (dt, max_steps) = (bonds.job.timestep_s, bonds.job.max_steps);
+    let sample_every = bonds.job.sample_every_steps.max(1);
+    let frame_every = bonds.job.frame_every_steps.map(|e| e.max(1));
+    let mut summary = RunSummary::default();
+    if frame_every.is_some() {
+        deliver(&Message::Frame(frame(bonds, &State::gather(lig, n), 0, 0.0)))?;
+    }
+    let (mut step, mut last_frame) = (0u64, 0u64);
+    while step < max_steps {
+        let next_sample = (step / sample_every + 1) * sample_every;
+        let next_frame = frame_every.map_or(u64::MAX, |e| (step / e + 1) * e);
+        let target = next_sample.min(next_frame).min(max_steps);
+        lig.command(&format!("run {} pre no post no", target - step))?;
+        if let Some(e) = bonds.error.take() {
+            bail!("{e}");
+        }
+        step = target;
+        let time = step as f64 * dt;
+        let state = State::gather(lig, n);
+        check_stability(bonds, &state, step)?;
+        if next_frame == step {
+            deliver(&Message::Frame(frame(bonds, &state, step, time)))?;
+            last_frame = step;
+        }
+        if next_sample == step && !deliver(&Message::Sample(sample(bonds, &state, step, time)))? {
+            break;
+        }
+    }
+    summary.steps = step;
+    summary.simulated_time_s = step as f64 * dt;
+    summary.first_softening_step = bonds.first_softening_step;
+    summary.first_break_step = bonds.first_break_step;
+    if frame_every.is_some() && last_frame != step {
+        deliver(&Message::Frame(frame(bonds, &State::gather(lig, n), step, summary.simulated_time_s)))?;
+    }
+    Ok(summary)
+}
+
+/// The blow-up limits every engine shares (native_dem::solver), at each report:
+/// with shrink-wrapped boundaries LIGGGHTS would let an exploding specimen fly apart.
+fn check_stability(bonds: &Bonds, state: &State, step: u64) -> anyhow::Result<()> {
+    use native_dem::{MAX_ROTATION_PER_STEP_RAD, MAX_TRAVEL_RADII_PER_STEP};
+    let dt = bonds.job.timestep_s;
+    let rmin = bonds.job.particles.iter().map(|p| p.radius_m).fold(f64::INFINITY, f64::min);
+    for (i, p) in bonds.job.particles.iter().enumerate() {
+        if p.prescribed {
+            continue;
+        }
+        let v = state.v(i);
+        let travel = (v[0] * v[0] + v[1] * v[1]).sqrt() * dt;
+        let turn = state.spin(i).abs() * dt;
+        if !(travel.is_finite() && turn.is_finite() && state.x(i).iter().all(|c| c.is_finite())) {
+            bail!("numerical instability at step {step}: particle {i} has a non-finite position or velocity");
+        }
+        if travel > MAX_TRAVEL_RADII_PER_STEP * rmin || turn > MAX_ROTATION_PER_STEP_RAD {
+            bail!(
+                "numerical instability at step {step}: particle {i} moves {travel:.3e} m and turns {turn:.3} rad per step \
+                 (limits {:.3e} m, {MAX_ROTATION_PER_STEP_RAD} rad); the timestep {dt:e} s is probably above the \
+                 critical timestep",
+                MAX_TRAVEL_RADII_PER_STEP * rmin
+            );
+        }
+    }
+    Ok(())
+}
+
+fn sample(bonds: &Bonds, state: &State, step: u64, time_s: f64) -> Sample {
+    let mut probe_force_n = Vec::new();
+    let mut probe_position_m = Vec::new();
+    for members in &bonds.job.probes {
+        let (mut f, mut x) = ([0.0; 2], [0.0; 2]);
+        for &i in members {
+            let (fi, xi) = (bonds.force[i as usize], state.x(i as usize));
+            for d in 0..2 {
+                f[d] += fi[d];
+                x[d] += xi[d];
+            }
+        }
+        let count = members.len().max(1) as f64;
+        probe_force_n.push(f);
+        probe_position_m.push([x[0] / count, x[1] / count]);
+    }
+    // As native: free particles' motion, and the spin of turning pins.
+    let mut kinetic = 0.0;
+    for (i, p) in bonds.job.particles.iter().enumerate() {
+        let w = state.spin(i);
+        let v = state.v(i);
+        kinetic += match (p.prescribed, p.turns_freely) {
+            (false, _) => 0.5 * (p.mass_kg * (v[0] * v[0] + v[1] * v[1]) + p.inertia_kg_m2 * w * w),
+            (true, true) => 0.5 * p.inertia_kg_m2 * w * w,
+            (true, false) => 0.0,
+        };
+    }
+    let mut counts = BondCounts::default();
+    for h in &bonds.history {
+        match h.state {
+            BondState::Intact => counts.intact += 1,
+            BondState::Softening => counts.softening += 1,
+            BondState::BrokenTension => counts.broken_tension += 1,
+            BondState::BrokenShear => counts.broken_shear += 1,
+        }
+    }
+    Sample {
+        step,
+        time_s,
+        probe_force_n,
+        probe_position_m,
+        kinetic_energy_j: kinetic,
+        strain_energy_j: bonds.strain_energy,
+        bonds: counts,
+    }
+}
+
+fn frame(bonds: &Bonds, state: &State, step: u64, time_s: f64) -> Frame {
+    let particles = &bonds.job.particles;
+    let n = particles.len();
+    let mut bonded = vec![0u32; n];
+    let mut broken = vec![0u32; n];
+    for (b, h) in bonds.job.bonds.iter().zip(&bonds.history) {
+        for a in [b.i as usize, b.j as usize] {
+            bonded[a] += 1;
+            broken[a] += h.state.is_broken() as u32;
+        }
+    }
+    Frame {
+        step,
+        time_s,
+        position_m: (0..n).map(|i| state.x(i)).collect(),
+        radius_m: particles.iter().map(|p| p.radius_m).collect(),
+        velocity_m_s: (0..n).map(|i| state.v(i)).collect(),
+        force_n: bonds.force.clone(),
+        damage: bonded.iter().zip(&broken).map(|(&k, &b)| if k == 0 { 0.0 } else { b as f64 / k as f64 }).collect(),
+        group: particles.iter().map(|p| p.group_code).collect(),
+        bond_pair: bonds.job.bonds.iter().map(|b| [b.i, b.j]).collect(),
+        bond_state: bonds
+            .history
+            .iter()
+            .map(|h| match h.state {
+                BondState::Intact => 0,
+                BondState::Softening => 1,
+                _ => 2,
+            })
+            .collect(),
+        bond_normal_stress_pa: bonds.response.iter().map(|r| r.edge_stress).collect(),
+    }
+}
