@@ -96,18 +96,56 @@ fn worker_binary() -> Result<PathBuf, EngineError> {
     })
 }
 
-/// Atom type of each particle: 1 when free, 2 + k when moved by protocol motion k.
-fn atom_types(scene: &Scene, protocol: &Protocol) -> Vec<usize> {
-    let mut types = vec![1; scene.particles.len()];
-    for (k, motion) in protocol.motions.iter().enumerate() {
-        for &i in scene.group(&motion.group) {
-            types[i as usize] = 2 + k;
-        }
-    }
-    types
+/// Atom types: one for the free particles and one per prescribed motion, each
+/// only if it has members, numbered from 1 in that order (LIGGGHTS refuses a
+/// granular system whose types do not start at 1).
+struct Typing {
+    /// Per particle: the protocol motion moving it, if any (the last one naming it wins).
+    motion_of: Vec<Option<usize>>,
+    /// Per particle, its atom type.
+    types: Vec<usize>,
+    free_type: Option<usize>,
+    motion_type: Vec<Option<usize>>,
+    ntypes: usize,
 }
 
-fn data_file(scene: &Scene, types: &[usize], ntypes: usize) -> String {
+impl Typing {
+    fn of(scene: &Scene, protocol: &Protocol) -> Typing {
+        let mut motion_of = vec![None; scene.particles.len()];
+        for (k, motion) in protocol.motions.iter().enumerate() {
+            for &i in scene.group(&motion.group) {
+                motion_of[i as usize] = Some(k);
+            }
+        }
+        let mut used = vec![false; 1 + protocol.motions.len()];
+        for m in &motion_of {
+            used[m.map_or(0, |k| k + 1)] = true;
+        }
+        let mut next = 0;
+        let numbers: Vec<Option<usize>> = used
+            .iter()
+            .map(|&u| {
+                u.then(|| {
+                    next += 1;
+                    next
+                })
+            })
+            .collect();
+        let types = motion_of.iter().map(|m| numbers[m.map_or(0, |k| k + 1)].unwrap_or(1)).collect();
+        Typing { motion_of, types, free_type: numbers[0], motion_type: numbers[1..].to_vec(), ntypes: next.max(1) }
+    }
+
+    fn group_line(name: &str, t: Option<usize>) -> String {
+        match t {
+            Some(t) => format!("group           {name} type {t}"),
+            // LIGGGHTS 3.8 has no `group ID empty`.
+            None => format!("group           {name} subtract all all"),
+        }
+    }
+}
+
+fn data_file(scene: &Scene, typing: &Typing) -> String {
+    let (types, ntypes) = (&typing.types, typing.ntypes);
     let (lo, hi) = scene.particles.iter().fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
         (
             [lo[0].min(p.position_m[0] - p.radius_m), lo[1].min(p.position_m[1] - p.radius_m)],
@@ -160,7 +198,8 @@ fn contact_stiffness(scene: &Scene) -> anyhow::Result<(f64, f64, f64)> {
     Ok((law.normal_stiffness, law.shear_stiffness, contact.friction))
 }
 
-fn input_script(scene: &Scene, protocol: &Protocol, ntypes: usize) -> anyhow::Result<String> {
+fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::Result<String> {
+    let ntypes = typing.ntypes;
     let template = TEMPLATES
         .iter()
         .find(|(name, _)| *name == protocol.test)
@@ -168,11 +207,8 @@ fn input_script(scene: &Scene, protocol: &Protocol, ntypes: usize) -> anyhow::Re
         .with_context(|| format!("no LIGGGHTS input template for test `{}` in lammps_inputs/liggghts/", protocol.test))?;
     let (kn, kt, friction) = contact_stiffness(scene)?;
     let matrix = |v: f64| vec![format!("{v:.17e}"); ntypes * ntypes].join(" ");
-    let groups: Vec<String> = protocol
-        .motions
-        .iter()
-        .enumerate()
-        .map(|(k, m)| format!("group           {} type {}", m.group, k + 2))
+    let groups: Vec<String> = std::iter::once(Typing::group_line("free", typing.free_type))
+        .chain(protocol.motions.iter().zip(&typing.motion_type).map(|(m, &t)| Typing::group_line(&m.group, t)))
         .collect();
     let fixes: Vec<String> = protocol
         .motions
@@ -208,7 +244,7 @@ fn input_script(scene: &Scene, protocol: &Protocol, ntypes: usize) -> anyhow::Re
 
 /// The worker's job: the scene and protocol resolved to per-particle and per-bond numbers,
 /// sized exactly as the native engine sizes them (native.rs).
-fn job(scene: &Scene, protocol: &Protocol, types: &[usize], workdir: &Path, input: &str) -> anyhow::Result<Job> {
+fn job(scene: &Scene, protocol: &Protocol, typing: &Typing, workdir: &Path, input: &str) -> anyhow::Result<Job> {
     let n = scene.particles.len();
     if !protocol.inertia_scale.is_empty() && protocol.inertia_scale.len() != n {
         bail!("the protocol scales {} rotational inertias for {n} particles", protocol.inertia_scale.len());
@@ -227,11 +263,11 @@ fn job(scene: &Scene, protocol: &Protocol, types: &[usize], workdir: &Path, inpu
         .map(|(i, p)| {
             let mass = native_dem::dim::particle_mass(p.density_kg_m3, p.radius_m) * protocol.mass_scale;
             let scale = protocol.inertia_scale.get(i).copied().unwrap_or(1.0);
-            let prescribed = types[i] != 1;
-            let velocity = if prescribed {
-                protocol.motions[types[i] - 2].velocity_m_s
-            } else {
-                protocol.initial_velocity(i, p.position_m)
+            let motion = typing.motion_of[i];
+            let prescribed = motion.is_some();
+            let velocity = match motion {
+                Some(k) => protocol.motions[k].velocity_m_s,
+                None => protocol.initial_velocity(i, p.position_m),
             };
             wire::Particle {
                 position_m: p.position_m,
@@ -292,12 +328,11 @@ fn write_files(scene: &Scene, protocol: &Protocol, workdir: &Path) -> anyhow::Re
             bail!("the protocol names group `{g}`, which the scene does not have");
         }
     }
-    let types = atom_types(scene, protocol);
-    let ntypes = 1 + protocol.motions.len();
+    let typing = Typing::of(scene, protocol);
     let input = format!("{}.in", protocol.test);
-    std::fs::write(workdir.join("scene.data"), data_file(scene, &types, ntypes))?;
-    std::fs::write(workdir.join(&input), input_script(scene, protocol, ntypes)?)?;
-    let job = job(scene, protocol, &types, workdir, &input)?;
+    std::fs::write(workdir.join("scene.data"), data_file(scene, &typing))?;
+    std::fs::write(workdir.join(&input), input_script(scene, protocol, &typing)?)?;
+    let job = job(scene, protocol, &typing, workdir, &input)?;
     let path = workdir.join("job.json");
     std::fs::write(&path, serde_json::to_vec(&job)?)?;
     Ok(path)

@@ -132,6 +132,9 @@ struct Bonds {
     drive_torque: Vec<f64>,
     /// A turning pin's drive torque of the last step: the first half kick of the next.
     pin_torque: Vec<f64>,
+    /// Prescribed particles' positions advanced step by step as the native solver
+    /// does (x += v·Δt); fix move's x₀ + v·t differs in the last bit.
+    prescribed_x: Vec<Vect>,
     strain_energy: f64,
     initialised: bool,
     first_softening_step: Option<u64>,
@@ -187,6 +190,7 @@ impl Bonds {
             drive_force: vec![[0.0; 2]; n],
             drive_torque: vec![0.0; n],
             pin_torque: vec![0.0; n],
+            prescribed_x: job.particles.iter().map(|p| Vect::from(p.position_m)).collect(),
             strain_energy: 0.0,
             initialised: false,
             first_softening_step: None,
@@ -234,9 +238,16 @@ impl Bonds {
         let particles = &self.job.particles;
         let spin = |k: usize| *row(a.omega, self.local[k]).add(2);
         if !setup {
-            // A turning pin's first half kick (fix move leaves its spin alone).
             for k in 0..n {
-                if particles[k].prescribed && particles[k].turns_freely {
+                if !particles[k].prescribed {
+                    continue;
+                }
+                let x = row(a.x, self.local[k]);
+                self.prescribed_x[k] += Vect::from(particles[k].velocity_m_s) * dt;
+                *x = self.prescribed_x[k].x;
+                *x.add(1) = self.prescribed_x[k].y;
+                // A turning pin's first half kick (fix move leaves its spin alone).
+                if particles[k].turns_freely {
                     *row(a.omega, self.local[k]).add(2) +=
                         self.pin_torque[k] * (0.5 * dt / particles[k].inertia_kg_m2);
                 }
