@@ -4,6 +4,7 @@
 //!   * wall time of one UT run to failure, packing included.
 //!
 //!     cargo bench --bench ut_throughput
+//!     cargo bench --features lammps,liggghts --bench ut_throughput   # all three engines, one scene
 
 use std::time::Instant;
 
@@ -70,6 +71,13 @@ fn main() {
             lammps / lammps_2
         );
     }
+    // Every engine this build has, serially, on the same Table 4 UT run to failure.
+    let mut rates = Vec::new();
+    for engine in gepdem::engine::names() {
+        let (wall, steps) = ut_run(engine, Some(1), &parameters);
+        rates.push(format!("{engine} {:.3e} ({wall:.2} s)", n as f64 * steps as f64 / wall));
+    }
+    println!("  particle-steps/s on one core, same scene and run: {}", rates.join(", "));
 }
 
 /// Wall time and steps of one UT run to failure on `engine_name`.

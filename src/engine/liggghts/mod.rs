@@ -188,14 +188,28 @@ fn fill(template: &str, values: &BTreeMap<&str, String>) -> anyhow::Result<Strin
     Ok(out)
 }
 
-/// The native contact's stiffnesses for LIGGGHTS's per-type-pair constants. The
-/// native k_n·A is E·2m·min(r_i,r_j)/(r_i+r_j): exact for equal radii, which
-/// is what a constant can hold; see docs/liggghts.md for polydisperse scenes.
+/// The native contact's stiffnesses for LIGGGHTS's per-type-pair constants.
+/// Natively k_n·A = E·2m·min(r_i,r_j)/(r_i+r_j) per pair: a constant can only
+/// hold one value, so it is the mean over the scene's bonded pairs (the pairs
+/// that are neighbours in the packing, hence the likely contacts), exact for
+/// equal radii. docs/liggghts.md gives the spread for polydisperse scenes.
 fn contact_stiffness(scene: &Scene) -> anyhow::Result<(f64, f64, f64)> {
     let contact = scene.contact.context("the scene has no contact material")?;
-    let r = scene.mean_radius_m();
-    let law = native_dem::ContactModel { bond: contact.stiffness_from, friction: contact.friction }.between(r, r);
-    Ok((law.normal_stiffness, law.shear_stiffness, contact.friction))
+    let model = native_dem::ContactModel { bond: contact.stiffness_from, friction: contact.friction };
+    let radius = |i: u32| scene.particles.get(i as usize).map(|p| p.radius_m);
+    let pairs: Vec<(f64, f64)> = scene.bonds.iter().filter_map(|b| Some((radius(b.i)?, radius(b.j)?))).collect();
+    let (kn, kt) = if pairs.is_empty() {
+        let r = scene.mean_radius_m();
+        let law = model.between(r, r);
+        (law.normal_stiffness, law.shear_stiffness)
+    } else {
+        let sum = pairs.iter().fold((0.0, 0.0), |(kn, kt), &(ri, rj)| {
+            let law = model.between(ri, rj);
+            (kn + law.normal_stiffness, kt + law.shear_stiffness)
+        });
+        (sum.0 / pairs.len() as f64, sum.1 / pairs.len() as f64)
+    };
+    Ok((kn, kt, contact.friction))
 }
 
 fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::Result<String> {
