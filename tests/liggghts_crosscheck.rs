@@ -318,3 +318,14 @@ fn more_than_one_mpi_rank_is_refused_with_a_reason() {
     assert!(err.contains("serial-only") && err.contains("--mpi 2"), "{err}");
     assert!(engine::create("liggghts", &EngineOptions { mpi_ranks: Some(1), ..options }).is_ok());
 }
+
+#[test]
+fn a_group_naming_a_missing_particle_is_an_error_not_a_crash() {
+    use_worker();
+    let s = scene(&[([0.0, 0.0], 1.0e-4), ([2.0e-4, 0.0], 1.0e-4)], &[[0, 1]], &[("held", vec![5])]);
+    let p = protocol(&s, 1.0e-7, 10, vec![GroupMotion { group: "held".into(), velocity_m_s: [0.0, 0.0] }], None);
+    let dir = tempfile::tempdir().unwrap();
+    let options = EngineOptions { threads: None, workdir: Some(dir.path().to_path_buf()), mpi_ranks: None };
+    let err = engine::create("liggghts", &options).unwrap().run(&s, &p, &mut Recorder::default()).unwrap_err();
+    assert!(err.to_string().contains("group `held` names particle 5"), "{err}");
+}

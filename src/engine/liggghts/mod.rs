@@ -70,6 +70,19 @@ fn error_from_log(log: &Path) -> Option<String> {
     Some(lines[k..(k + 2).min(lines.len())].join(" ").trim().to_string())
 }
 
+/// `error_from_log`, looking again for a moment when the ERROR line is not
+/// there yet: once, under heavy load, a worker exited 1 with no ERROR found in
+/// its log (cause not established).
+fn error_from_log_after_exit(log: &Path) -> Option<String> {
+    for _ in 0..5 {
+        if let Some(e) = error_from_log(log) {
+            return Some(e);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    }
+    None
+}
+
 /// The worker binary: $GEPDEM_LIGGGHTS_WORKER, else beside this executable
 /// (or beside $GEPDEM_BIN, or one directory up, where a test harness in
 /// target/*/deps finds it).
@@ -337,9 +350,10 @@ fn job(scene: &Scene, protocol: &Protocol, typing: &Typing, workdir: &Path, inpu
 
 /// Writes the data file, input and job into `workdir`; returns the job's path.
 fn write_files(scene: &Scene, protocol: &Protocol, workdir: &Path) -> anyhow::Result<PathBuf> {
-    for g in protocol.motions.iter().map(|m| &m.group).chain(&protocol.probes).chain(&protocol.turning_freely) {
-        if !scene.groups.contains_key(g) {
-            bail!("the protocol names group `{g}`, which the scene does not have");
+    // A group naming a particle the scene does not have would index out of bounds below.
+    for (g, members) in &scene.groups {
+        if let Some(&i) = members.iter().find(|&&i| i as usize >= scene.particles.len()) {
+            bail!("group `{g}` names particle {i}, but the scene has {} particles", scene.particles.len());
         }
     }
     let typing = Typing::of(scene, protocol);
@@ -426,7 +440,7 @@ impl Engine for LiggghtsEngine {
             Some(s) if output.status.success() => Ok(s),
             _ => {
                 let stderr = String::from_utf8_lossy(&output.stderr).trim().to_string();
-                let reason = error_from_log(&workdir.join("log.liggghts"))
+                let reason = error_from_log_after_exit(&workdir.join("log.liggghts"))
                     .or_else(|| (!stderr.is_empty()).then_some(stderr))
                     .unwrap_or_else(|| format!("the worker exited with {}", output.status));
                 let message = format!("{reason} (input and log in {})", workdir.display());
