@@ -54,4 +54,3 @@ pub struct RunSummary {
     pub first_break_step: Option<u64>,
     pub neighbour_rebuilds: u64,
 }
-

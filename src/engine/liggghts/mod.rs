@@ -227,11 +227,9 @@ fn contact_stiffness(scene: &Scene) -> anyhow::Result<(f64, f64, f64)> {
 
 fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::Result<String> {
     let ntypes = typing.ntypes;
-    let template = TEMPLATES
-        .iter()
-        .find(|(name, _)| *name == protocol.test)
-        .map(|(_, t)| *t)
-        .with_context(|| format!("no LIGGGHTS input template for test `{}` in lammps_inputs/liggghts/", protocol.test))?;
+    let template = TEMPLATES.iter().find(|(name, _)| *name == protocol.test).map(|(_, t)| *t).with_context(|| {
+        format!("no LIGGGHTS input template for test `{}` in lammps_inputs/liggghts/", protocol.test)
+    })?;
     let (kn, kt, friction) = contact_stiffness(scene)?;
     let matrix = |v: f64| vec![format!("{v:.17e}"); ntypes * ntypes].join(" ");
     let groups: Vec<String> = std::iter::once(Typing::group_line("free", typing.free_type))

@@ -51,8 +51,12 @@ unsafe extern "C" {
     fn lammps_scatter_atoms(handle: *mut c_void, name: *const c_char, kind: c_int, count: c_int, data: *mut c_void);
     fn gepdem_liggghts_register(handle: *mut c_void);
     fn gepdem_liggghts_set_bonded(pairs: *const c_int, n: c_int);
-    fn gepdem_liggghts_attach(handle: *mut c_void, fix_id: *const c_char, callback: PostForce, ctx: *mut c_void)
-        -> c_int;
+    fn gepdem_liggghts_attach(
+        handle: *mut c_void,
+        fix_id: *const c_char,
+        callback: PostForce,
+        ctx: *mut c_void,
+    ) -> c_int;
     fn gepdem_liggghts_ranks(handle: *mut c_void) -> c_int;
     fn MPI_Finalize() -> c_int;
 }
@@ -86,7 +90,9 @@ impl Liggghts {
     fn gather(&self, name: &str, count: usize, n: usize) -> Vec<f64> {
         let mut out = vec![0.0; n * count];
         let c = CString::new(name).unwrap_or_default();
-        unsafe { lammps_gather_atoms(self.handle, c.as_ptr(), DOUBLES, count as c_int, out.as_mut_ptr() as *mut c_void) };
+        unsafe {
+            lammps_gather_atoms(self.handle, c.as_ptr(), DOUBLES, count as c_int, out.as_mut_ptr() as *mut c_void)
+        };
         out
     }
 
@@ -248,8 +254,7 @@ impl Bonds {
                 *x.add(1) = self.prescribed_x[k].y;
                 // A turning pin's first half kick (fix move leaves its spin alone).
                 if particles[k].turns_freely {
-                    *row(a.omega, self.local[k]).add(2) +=
-                        self.pin_torque[k] * (0.5 * dt / particles[k].inertia_kg_m2);
+                    *row(a.omega, self.local[k]).add(2) += self.pin_torque[k] * (0.5 * dt / particles[k].inertia_kg_m2);
                 }
             }
         }
@@ -281,8 +286,13 @@ impl Bonds {
                 let slip = relative.dot(&t) - (spin(i) * lever_i + spin(j) * lever_j);
                 let (on_j, torque_i, torque_j) = if !broken {
                     let law = &self.law[k];
-                    let change =
-                        law.update(&mut self.history[k], distance, slip * dt, (spin(j) - spin(i)) * dt, &mut self.response[k]);
+                    let change = law.update(
+                        &mut self.history[k],
+                        distance,
+                        slip * dt,
+                        (spin(j) - spin(i)) * dt,
+                        &mut self.response[k],
+                    );
                     if let Some(state) = change {
                         let label = step.max(0) as u64;
                         if state.is_broken() {
@@ -299,7 +309,11 @@ impl Bonds {
                     }
                     let r = &self.response[k];
                     let normal = r.normal_force + self.job.bonds[k].dashpot * relative.dot(&nrm);
-                    (-nrm * normal + t * r.shear_force, -lever_i * r.shear_force - r.moment, -lever_j * r.shear_force + r.moment)
+                    (
+                        -nrm * normal + t * r.shear_force,
+                        -lever_i * r.shear_force - r.moment,
+                        -lever_j * r.shear_force + r.moment,
+                    )
                 } else {
                     if self.broke_at[k] == Some(step) {
                         continue;
