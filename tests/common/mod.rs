@@ -1,6 +1,8 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod small_systems;
+
 use gepdem::config::{self, Parameters};
 use gepdem::engine::EngineOptions;
 use gepdem::virtual_tests::{self, TestOutcome};

@@ -1,0 +1,135 @@
+//! Small bonded systems run on native and on an external engine, for the
+//! LAMMPS and LIGGGHTS crosscheck tests.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+
+use gepdem::engine::{
+    self, Control, EngineOptions, Frame, GroupMotion, InitialStretch, Observer, Protocol, RunSummary, Sample,
+};
+use gepdem::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
+use native_dem::laws::SoftBondParams;
+
+/// The paper's Table 4 soft bond, as the embedded defaults carry it.
+pub fn table4() -> SoftBondParams {
+    gepdem::config::defaults().material.soft_bond()
+}
+
+pub fn scene(points: &[([f64; 2], f64)], bonds: &[[u32; 2]], groups: &[(&str, Vec<u32>)]) -> Scene {
+    let p = table4();
+    Scene {
+        particles: points
+            .iter()
+            .map(|&(position_m, radius_m)| SceneParticle { position_m, radius_m, density_kg_m3: 1400.0 })
+            .collect(),
+        bonds: bonds.iter().map(|&[i, j]| SceneBond { i, j, material: 0 }).collect(),
+        bond_materials: vec![p],
+        contact: Some(ContactMaterial { stiffness_from: p, friction: 0.5 }),
+        groups: groups.iter().map(|(n, m)| (n.to_string(), m.clone())).collect::<BTreeMap<_, _>>(),
+    }
+}
+
+/// Records every frame and sample.
+#[derive(Default)]
+pub struct Recorder {
+    pub frames: Vec<Frame>,
+    pub samples: Vec<Sample>,
+}
+
+impl Observer for Recorder {
+    fn sample(&mut self, s: &Sample) -> Control {
+        self.samples.push(s.clone());
+        Control::Continue
+    }
+    fn frame(&mut self, f: &Frame) -> anyhow::Result<()> {
+        self.frames.push(f.clone());
+        Ok(())
+    }
+}
+
+/// The LAMMPS worker is the gepdem binary and the LIGGGHTS worker its own
+/// binary, not this test harness.
+pub fn use_worker() {
+    std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
+    if let Some(worker) = option_env!("CARGO_BIN_EXE_gepdem-liggghts-worker") {
+        std::env::set_var("GEPDEM_LIGGGHTS_WORKER", worker);
+    }
+}
+
+pub fn run(name: &str, scene: &Scene, protocol: &Protocol) -> (Recorder, RunSummary) {
+    use_worker();
+    let dir = tempfile::tempdir().unwrap();
+    let mut e = engine::create(
+        name,
+        &EngineOptions { threads: Some(1), workdir: Some(dir.path().join("engine")), mpi_ranks: None },
+    )
+    .unwrap();
+    let mut rec = Recorder::default();
+    let summary = e.run(scene, protocol, &mut rec).unwrap_or_else(|err| panic!("{name}: {err}"));
+    (rec, summary)
+}
+
+pub fn protocol(
+    scene: &Scene,
+    timestep_s: f64,
+    steps: u64,
+    motions: Vec<GroupMotion>,
+    stretch: Option<InitialStretch>,
+) -> Protocol {
+    Protocol {
+        test: "ut".into(),
+        timestep_s,
+        mass_scale: 1.0,
+        inertia_scale: vec![1.0; scene.particles.len()],
+        local_damping: 0.7,
+        bond_damping_ratio: 0.0,
+        skin_m: 3e-5,
+        motions,
+        initial_stretch: stretch,
+        initial_velocity_m_s: Vec::new(),
+        initial_spin_rad_s: Vec::new(),
+        turning_freely: Vec::new(),
+        probes: vec![],
+        sample_every_steps: 1,
+        frame_every_steps: Some(1000),
+        max_steps: steps,
+    }
+}
+
+pub fn worst_position_difference(a: &Recorder, b: &Recorder, scale: f64) -> f64 {
+    assert_eq!(a.frames.len(), b.frames.len(), "frame counts differ");
+    let mut worst: f64 = 0.0;
+    for (fa, fb) in a.frames.iter().zip(&b.frames) {
+        assert_eq!(fa.step, fb.step);
+        for (pa, pb) in fa.position_m.iter().zip(&fb.position_m) {
+            worst = worst.max(((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt() / scale);
+        }
+    }
+    worst
+}
+
+/// Ten discs on a distorted triangular patch, every neighbour bonded, set moving
+/// by a stretching and shearing velocity field: normal, shear and bending all work.
+pub fn ten_disc_cluster() -> Scene {
+    let r = 1.0e-4;
+    let mut points = Vec::new();
+    for row in 0..3 {
+        let n = if row == 1 { 3 } else { 4 };
+        for c in 0..n {
+            let x = 2.0 * r * c as f64 + if row == 1 { r } else { 0.0 };
+            let wiggle = 1.0 + 0.07 * (((row * 5 + c) % 3) as f64 - 1.0);
+            points.push(([x, row as f64 * r * 3f64.sqrt()], r * wiggle));
+        }
+    }
+    let mut bonds = Vec::new();
+    for i in 0..points.len() {
+        for j in i + 1..points.len() {
+            let (a, b): (&([f64; 2], f64), &([f64; 2], f64)) = (&points[i], &points[j]);
+            let d = ((a.0[0] - b.0[0]).powi(2) + (a.0[1] - b.0[1]).powi(2)).sqrt();
+            if d < 1.1 * (a.1 + b.1) {
+                bonds.push([i as u32, j as u32]);
+            }
+        }
+    }
+    scene(&points, &bonds, &[])
+}
