@@ -50,10 +50,13 @@ const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
 // history lives at the atom of the pair that the computing rank owns; when
 // the pair moves to the partner's rank it is picked up from the ghost copy.
 const char *CONTACTS = "gepdem_contact_history";
-// 32: a coarse adherend disc touching a bond line of small adhesive discs can
-// have more than 12 unbonded neighbours (the quick DCB had). Must match the
-// d2_gepdem_contact_history width (3 × 32) in lammps_inputs/bonded_specimen.in.
-const int CONTACT_SLOTS = 32;
+// Every slot is scanned for every neighbour pair on every step, so the count
+// is kept small: 32 made the LAMMPS joint tests about twice as slow. A coarse
+// adherend disc on a bond line of small adhesive discs can have more than 12
+// unbonded neighbours (the quick reproduce DCB had), and is refused with a
+// message. Must match the d2_gepdem_contact_history width (3 × 12) in
+// lammps_inputs/bonded_specimen.in.
+const int CONTACT_SLOTS = 12;
 const int CONTACT_COLUMNS = 3;
 
 double **custom_array(Atom *atom, Error *error, const char *name, int min_cols)
@@ -379,7 +382,7 @@ class PairGepdemContact : public Pair {
     double *free_slot = nullptr;
     for (int s = 0; s < CONTACT_SLOTS && !free_slot; s++)
       if (history[a][CONTACT_COLUMNS * s] == 0.0) free_slot = &history[a][CONTACT_COLUMNS * s];
-    if (!free_slot) error->one(FLERR, std::string("gepdem/contact: more than 32 unbonded contacts on one particle (CONTACT_SLOTS)"));
+    if (!free_slot) error->one(FLERR, std::string("gepdem/contact: more than 12 unbonded contacts on one particle (CONTACT_SLOTS); use more adherend rows or a finer adhesive"));
     free_slot[0] = (double) tag[b];
     free_slot[1] = inherited ? inherited[1] : 0.0;
     free_slot[2] = now;
