@@ -51,7 +51,7 @@ const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
 // the pair moves to the partner's rank it is picked up from the ghost copy.
 const char *CONTACTS = "gepdem_contact_history";
 // Every slot is scanned for every neighbour pair on every step, so the count
-// is kept small: 32 made the LAMMPS joint tests about twice as slow. A coarse
+// is kept small: with 32 the LAMMPS joint crosscheck took 13 min in CI. A coarse
 // adherend disc on a bond line of small adhesive discs can have more than 12
 // unbonded neighbours (the quick reproduce DCB had), and is refused with a
 // message. Must match the d2_gepdem_contact_history width (3 × 12) in
