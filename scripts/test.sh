@@ -2,9 +2,9 @@
 # The README's test command. On a fresh Debian 12 machine it installs what the
 # tests need (python3-vtk9 to read the VTK output back, python3-numpy to run exported formulas; LAMMPS, Open MPI,
 # libclang and fmt for the LAMMPS engine; LIGGGHTS for the LIGGGHTS engine; Chromium to load the reproduce
-# report headless), then builds and runs every test: once with the default features (native engine only), then
-# only the LAMMPS tests with `lammps`, then only the LIGGGHTS tests with `liggghts` (the rest of the suite does
-# not change with either feature, and CI's time is nearly spent).
+# report headless), then builds and runs every test with the default features (native engine only), then only
+# the LAMMPS and LIGGGHTS tests with `lammps,liggghts` (the rest of the suite does not change with either
+# feature, and CI's time is nearly spent).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -23,12 +23,11 @@ fi
 
 cargo build --release --all-targets
 cargo test --release --workspace
-# The second pass runs only what the feature adds: the unit tests of the LAMMPS
-# engine and the test files gated on it. The native tests already ran above, and
-# rerunning them would cost CI about five minutes for nothing.
-lammps_tests=()
-for f in tests/lammps_*.rs; do lammps_tests+=(--test "$(basename "$f" .rs)"); done
-cargo test --release --features lammps --lib "${lammps_tests[@]}"
-liggghts_tests=()
-for f in tests/liggghts_*.rs; do liggghts_tests+=(--test "$(basename "$f" .rs)"); done
-cargo test --release --features liggghts "${liggghts_tests[@]}"
+# The second pass runs only what the engine features add: the library's unit
+# tests with both engines built, and the test files gated on them. The native
+# tests already ran above, and rerunning them would cost CI about eight minutes
+# for nothing; one build with both features (they coexist: LIGGGHTS runs in its
+# own worker binary) saves a third compile of the crate.
+engine_tests=()
+for f in tests/lammps_*.rs tests/liggghts_*.rs; do engine_tests+=(--test "$(basename "$f" .rs)"); done
+cargo test --release --features lammps,liggghts --lib "${engine_tests[@]}"
