@@ -3,71 +3,22 @@
 //! within the issue-3 tolerances.
 #![cfg(feature = "lammps")]
 
-use gepdem::config;
-use gepdem::engine::EngineOptions;
-use gepdem::virtual_tests::{self, TestOutcome};
+mod common;
 
-fn run(engine_name: &str, set: &[String], seed: u64) -> TestOutcome {
-    run_on(engine_name, None, set, seed)
-}
-
-fn run_on(engine_name: &str, mpi_ranks: Option<u32>, set: &[String], seed: u64) -> TestOutcome {
-    std::env::set_var("GEPDEM_BIN", env!("CARGO_BIN_EXE_gepdem"));
-    let parameters = config::load(None, set).unwrap().parameters;
-    let dir = tempfile::tempdir().unwrap();
-    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks };
-    virtual_tests::run_quietly("ut", engine_name, &options, &parameters, seed)
-        .unwrap_or_else(|err| panic!("{engine_name}: {err:#}"))
-}
-
-/// (keys of Table 2, values) for the chosen Latin-hypercube samples.
-const KEYS: [&str; 7] = ["sb_emod_mpa", "sb_kratio", "sb_rmul", "sb_ref_str_mpa", "rmin_mm", "alpha_a", "beta"];
-const POINTS: [(u64, [f64; 7]); 5] = [
-    (1, [3.627932, 5.902553, 1.349980, 6.769763, 0.197481, 1.340449, 0.875232]),
-    (2, [5.737468, 7.511233, 1.787614, 1.145207, 0.102464, 1.297101, 0.284859]),
-    (4, [5.911099, 4.779080, 0.996367, 8.231549, 0.183899, 1.431846, 0.594124]),
-    (6, [2.969019, 8.319893, 0.812412, 3.320527, 0.144479, 1.483289, 0.520532]),
-    (8, [3.937516, 2.391014, 1.453316, 3.114170, 0.176584, 1.131809, 0.230504]),
-];
-
-/// Property, relative tolerance (issue 3).
-const TOLERANCES: [(&str, f64); 4] = [
-    ("initial_modulus_mpa", 0.01),
-    ("secant_modulus_mpa", 0.01),
-    ("tensile_strength_mpa", 0.03),
-    ("peak_strain", 0.05),
-];
-
-fn compare(label: &str, set: Vec<String>, seed: u64) {
-    let native = run("native", &set, seed);
-    let lammps = run("lammps", &set, seed);
-    for (key, tolerance) in TOLERANCES {
-        let (a, b) = (native.properties[key], lammps.properties[key]);
-        match (a, b) {
-            (Some(a), Some(b)) => {
-                let diff = (b - a) / a;
-                println!("{label}: {key} native {a:.5} lammps {b:.5} ({:+.3} %)", 100.0 * diff);
-                assert!(diff.abs() <= tolerance, "{label}: {key} differs by {:.3} %", 100.0 * diff);
-            }
-            (None, None) => println!("{label}: {key} not reached on either engine"),
-            _ => panic!("{label}: {key} reached on one engine only: {a:?} vs {b:?}"),
-        }
-    }
-}
+use common::ut_crosscheck::{compare_ut, latin_hypercube_points, run_ut, TOLERANCES};
 
 #[test]
 fn ut_properties_agree_between_native_and_lammps() {
-    compare("Table 4", vec![], 1);
-    for (sample, values) in POINTS {
-        let set = KEYS.iter().zip(values).map(|(k, v)| format!("{k}={v}")).collect();
-        compare(&format!("LHS sample {sample}"), set, sample + 1);
+    compare_ut("Table 4", "lammps", vec![], 1);
+    for (label, set, seed) in latin_hypercube_points() {
+        compare_ut(&label, "lammps", set, seed);
     }
 }
 
 #[test]
 fn two_mpi_ranks_agree_with_one() {
-    let serial = run_on("lammps", Some(1), &[], 1);
-    let parallel = run_on("lammps", Some(2), &[], 1);
+    let serial = run_ut("lammps", Some(1), &[], 1);
+    let parallel = run_ut("lammps", Some(2), &[], 1);
     for (key, tolerance) in TOLERANCES {
         let (a, b) = (serial.properties[key].unwrap(), parallel.properties[key].unwrap());
         let diff = (b - a) / a;

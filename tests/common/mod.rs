@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod small_systems;
+pub mod ut_crosscheck;
 
 use gepdem::config::{self, Parameters};
 use gepdem::engine::EngineOptions;
