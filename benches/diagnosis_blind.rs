@@ -23,6 +23,9 @@
 //! replaces the default DCB overrides. `-- --tests ut,normal,shear,slj
 //! --held-out shear --set none=` is the earlier suite without the DCB.
 //!
+//! `-- --seeds LIST` sets the model's packing seeds; by default the bench
+//! leaves them to `diagnose` (1,2,3), as a user would.
+//!
 //! `GEPDEM_BIN=/path/to/gepdem` runs that binary instead of the one cargo built.
 
 use std::path::{Path, PathBuf};
@@ -92,6 +95,7 @@ fn run_case(
     case: &Case,
     tests: &str,
     held_out: &str,
+    seeds: Option<&str>,
 ) -> Result<Outcome, String> {
     let dir = root.join(case.name);
     let (twin, diag) = (dir.join("twin"), dir.join("diagnosis"));
@@ -139,7 +143,11 @@ fn run_case(
         gepdem(&args)?;
     }
     let started = Instant::now();
-    gepdem(&["diagnose", "--experiments", twin.to_str().unwrap(), "--seeds", "1,2", "--out", diag.to_str().unwrap()])?;
+    let mut args = vec!["diagnose", "--experiments", twin.to_str().unwrap(), "--out", diag.to_str().unwrap()];
+    if let Some(seeds) = seeds {
+        args.extend(["--seeds", seeds]);
+    }
+    gepdem(&args)?;
     let wall = started.elapsed().as_secs_f64();
     let truth = read_json(&twin.join("truth.json"));
     let d = read_json(&diag.join("diagnosis.json"));
@@ -192,6 +200,7 @@ fn main() {
     let only = flag("--only");
     let tests = flag("--tests").unwrap_or_else(|| TESTS.to_string());
     let held_out = flag("--held-out").unwrap_or_else(|| HELD_OUT.to_string());
+    let seeds = flag("--seeds");
     let given: Vec<String> = args.windows(2).filter(|w| w[0] == "--set").map(|w| w[1].clone()).collect();
     // `--set none=` asks for no overrides at all.
     let overrides: Vec<String> = if given.is_empty() {
@@ -205,8 +214,9 @@ fn main() {
         .join(format!("target/diagnosis-blind/{}{suffix}", tests.replace(',', "-")));
     let model = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("data/diagnosis_quick.toml");
     println!(
-        "blind diagnosis benchmark: tests {tests} (held out: {held_out}), 4 specimens, 1 % noise, model seeds 1,2, \
+        "blind diagnosis benchmark: tests {tests} (held out: {held_out}), 4 specimens, 1 % noise, model seeds {}, \
          overrides [{}]",
+        seeds.as_deref().unwrap_or("diagnose's default"),
         overrides.join(" ")
     );
     println!(
@@ -219,7 +229,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| !case.name.contains(o.as_str())) {
             continue;
         }
-        match run_case(&root, &model, &overrides, k, case, &tests, &held_out) {
+        match run_case(&root, &model, &overrides, k, case, &tests, &held_out, seeds.as_deref()) {
             Ok(o) => outcomes.push((case, o)),
             Err(e) => println!("{:<28} failed: {}", case.name, e.lines().last().unwrap_or("")),
         }
