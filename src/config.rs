@@ -191,6 +191,17 @@ pub struct EnfConfig {
     pub enf_max_deflection_mm: f64,
     pub enf_stop_fraction_of_peak: f64,
     pub enf_sample_deflection_mm: f64,
+    /// Periods of the span's first bending mode the load takes (sets the
+    /// automatic density scale). 4 by default, fewer than the DCB's 20: the
+    /// specimen starts on its static velocity field, so only changes of shape
+    /// (crack faces touching, softening, crack growth) still excite it.
+    /// Files written before it existed read 4.
+    #[serde(default = "default_enf_load_bending_periods")]
+    pub enf_load_bending_periods: f64,
+}
+
+fn default_enf_load_bending_periods() -> f64 {
+    4.0
 }
 
 /// Where a key's value came from, for error messages.
@@ -535,6 +546,12 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     )?;
     c.positive("enf.enf_max_deflection_mm", n.enf_max_deflection_mm)?;
     c.within("enf.enf_stop_fraction_of_peak", n.enf_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
+    c.rule(
+        "enf.enf_load_bending_periods",
+        n.enf_load_bending_periods,
+        n.enf_load_bending_periods >= 1.0,
+        "must be ≥ 1 (fewer periods and the load is a blow)",
+    )?;
     c.rule(
         "enf.enf_sample_deflection_mm",
         n.enf_sample_deflection_mm,

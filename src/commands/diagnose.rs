@@ -68,7 +68,7 @@ impl CachedRunner {
 impl Runner for CachedRunner {
     fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
         let parameters = toml::to_string(&case.parameters)?;
-        let key = format!("{}|{}|{}|{seed}|{}|{parameters}", case.test, self.engine, effects.describe(), case.name);
+        let key = format!("{}|{}|{}|{seed}|{}|{parameters}", case.test, self.engine, effects.cache_key(), case.name);
         let path = self.runs_dir.join(format!("{}_{:016x}.json", case.name, fingerprint(&key)));
         if let Ok(text) = std::fs::read_to_string(&path) {
             if let Ok(curve) = serde_json::from_str::<ModelCurve>(&text) {

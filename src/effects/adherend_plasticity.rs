@@ -24,14 +24,24 @@ const PARAMETER: EffectParameter = EffectParameter {
     screening: 60.0,
 };
 
-/// ζ = k_n/k_u of the plastic branch: the stress falls by 1/ζ of the elastic
-/// slope, 0.01 % here, perfectly plastic for any purpose.
-const PLASTIC_SOFTENING_FACTOR: f64 = 1e4;
 /// The bond would give out once softened to this fraction of the yield
-/// stress, after ζ·(1−γ) = 5000 yield stretches: never, in a joint test. A
-/// lattice bond that broke would hand its load to the soft contact law and
-/// let the adherend's discs overlap, which a metal adherend does not do.
+/// stress. A lattice bond that broke would hand its load to the soft contact
+/// law and let the adherend's discs overlap, which a metal adherend does not do,
+/// so the plastic branch is made to last exactly as far as the elastic bond's
+/// own (unreachable) strength: see [`plastic_softening_factor`].
 const PLASTIC_CUT: f64 = 0.5;
+
+/// ζ = k_n/k_u of the plastic branch that ends at the elastic bond's onset
+/// stretch: ζ = (σ_e − σ_y)/((1 − γ)·σ_y). The stress then falls by 1/ζ of
+/// the elastic slope (below 10⁻⁵ for any yield stress in range): perfectly
+/// plastic. Ending it there matters beyond breakage: the integrator bounds
+/// each disc's rotational inertia by the longest stretch its bonds can reach
+/// intact, and a shorter plastic branch would change that bound, and with
+/// it the run's dynamics, even at a yield stress the test never reaches.
+/// Switching the effect on must change the material, not the numerics.
+fn plastic_softening_factor(elastic_tensile_strength_pa: f64, yield_stress_pa: f64) -> f64 {
+    (elastic_tensile_strength_pa - yield_stress_pa).max(0.0) / ((1.0 - PLASTIC_CUT) * yield_stress_pa)
+}
 
 impl Effect for AdherendPlasticity {
     fn name(&self) -> &'static str {
@@ -46,19 +56,74 @@ impl Effect for AdherendPlasticity {
         &PARAMETER
     }
 
+    /// 2: the plastic branch ends at the elastic bond's onset stretch, so the
+    /// effect no longer changes the rotational inertia factors.
+    fn revision(&self) -> u32 {
+        2
+    }
+
     fn apply(&self, value: f64, scene: &mut Scene, _site: &EffectSite) {
         if value >= PARAMETER.max {
             return;
         }
         for k in materials_in(scene, BondRole::Adherend) {
             let bond = &mut scene.bond_materials[k];
-            let cohesion = 0.5 * bond.ref_strength_pa / bond.beta;
-            bond.ref_strength_pa = 2.0 * value * 1e6;
+            let elastic_tensile_strength = 0.5 * bond.ref_strength_pa;
+            let cohesion = elastic_tensile_strength / bond.beta;
+            let yield_stress = value * 1e6;
+            bond.ref_strength_pa = 2.0 * yield_stress;
             // Shear keeps its (elastic) strength: only the yield in tension and bending is added.
-            bond.beta = 0.5 * bond.ref_strength_pa / cohesion;
-            bond.softening_factor = PLASTIC_SOFTENING_FACTOR;
+            bond.beta = yield_stress / cohesion;
+            bond.softening_factor = plastic_softening_factor(elastic_tensile_strength, yield_stress);
             bond.cut = PLASTIC_CUT;
             bond.break_rule = native_dem::laws::BreakRule::Gamma;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The DCB's timestep and per-disc rotational inertia factors, without the
+    /// effect and with it at `yield_mpa`.
+    fn stepping(yield_mpa: Option<f64>) -> crate::timestep::Stepping {
+        let mut parameters = crate::config::defaults();
+        parameters.dcb.dcb_length_mm = 40.0;
+        parameters.dcb.dcb_crack_length_mm = 15.0;
+        parameters.dcb.dcb_adherend_rows = 3;
+        let mut scene = crate::virtual_tests::dcb::build_scene(&parameters, 1).unwrap();
+        if let Some(y) = yield_mpa {
+            let site = EffectSite { test: "dcb", parameters: &parameters, seed: 1, strain_rate_1_s: 1.0 };
+            AdherendPlasticity.apply(y, &mut scene, &site);
+        }
+        crate::timestep::choose(&scene, &parameters.solver, 0.05)
+    }
+
+    #[test]
+    fn switching_plasticity_on_changes_the_material_but_not_the_integrators_numbers() {
+        let base = stepping(None);
+        for yield_mpa in [990.0, 120.0, 20.0] {
+            let plastic = stepping(Some(yield_mpa));
+            assert_eq!(plastic.timestep_s, base.timestep_s, "{yield_mpa} MPa");
+            assert_eq!(plastic.mass_scale, base.mass_scale, "{yield_mpa} MPa");
+            let worst = base
+                .inertia_scale
+                .iter()
+                .zip(&plastic.inertia_scale)
+                .map(|(b, p)| (p / b - 1.0).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-9, "{yield_mpa} MPa: rotational inertia factors differ by up to {worst:e}");
+        }
+    }
+
+    #[test]
+    fn the_plastic_branch_is_flat_and_ends_where_the_elastic_bond_would_have_started_to_soften() {
+        let (elastic, yield_stress) = (3.5e13, 1.2e8);
+        let zeta = plastic_softening_factor(elastic, yield_stress);
+        assert!(1.0 / zeta < 1e-5, "the plastic branch falls by {:e} of the elastic slope", 1.0 / zeta);
+        // onset + ζ(1 − γ)σ_y, in units of 1/k_n, equals the elastic onset σ_e.
+        let end = yield_stress + zeta * (1.0 - PLASTIC_CUT) * yield_stress;
+        assert!((end / elastic - 1.0).abs() < 1e-12);
     }
 }

@@ -54,6 +54,12 @@ pub trait Effect: Sync {
     fn parameter(&self) -> &'static EffectParameter;
     /// Edits `scene` so that it carries the effect at `value`.
     fn apply(&self, value: f64, scene: &mut Scene, site: &EffectSite);
+    /// Raised whenever a change to `apply` alters the curves it gives, so
+    /// that runs cached by an earlier version (`diagnose`'s run cache) are
+    /// not mistaken for runs of this one.
+    fn revision(&self) -> u32 {
+        1
+    }
 }
 
 pub const REGISTRY: &[&dyn Effect] = &[
@@ -160,6 +166,19 @@ impl EffectSet {
         self.active.iter().map(|(e, v)| format!("{}={v}", e.name())).collect::<Vec<_>>().join(",")
     }
 
+    /// [`describe`](Self::describe) with each effect's revision where it is
+    /// past the first: the identity of the effects for a run cache.
+    pub fn cache_key(&self) -> String {
+        if self.active.is_empty() {
+            return "none".into();
+        }
+        let tag = |e: &dyn Effect, v: f64| match e.revision() {
+            1 => format!("{}={v}", e.name()),
+            r => format!("{}={v}@r{r}", e.name()),
+        };
+        self.active.iter().map(|(e, v)| tag(*e, *v)).collect::<Vec<_>>().join(",")
+    }
+
     pub fn apply(&self, scene: &mut Scene, site: &EffectSite) {
         for (effect, value) in &self.active {
             effect.apply(*value, scene, site);
@@ -188,6 +207,14 @@ pub fn materials_in(scene: &Scene, role: BondRole) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_cache_key_carries_a_revision_past_the_first_and_the_description_does_not() {
+        let set = EffectSet::parse("compression_stiffening=8,adherend_plasticity=60").unwrap();
+        assert_eq!(set.describe(), "compression_stiffening=8,adherend_plasticity=60");
+        assert_eq!(set.cache_key(), "compression_stiffening=8,adherend_plasticity=60@r2");
+        assert_eq!(EffectSet::none().cache_key(), "none");
+    }
 
     #[test]
     fn parse_reads_names_and_values_and_refuses_bad_input() {

@@ -72,11 +72,6 @@ pub fn create() -> Box<dyn VirtualTest> {
 pub const LOAD_NOSE: &str = "load_nose";
 pub const SUPPORTS: &str = "supports";
 
-/// The load takes this many periods of the span's first bending mode. Fewer
-/// than the DCB's 20: the specimen starts on its static velocity field, so
-/// only the changes of shape (crack faces touching, softening, crack growth)
-/// still excite it.
-const LOAD_PERIODS: f64 = 4.0;
 /// The nose starts at full speed: the inertial spike of the first moments is
 /// over once the deflection passes this fraction of the maximum.
 const START_UP_FRACTION: f64 = 0.02;
@@ -182,8 +177,8 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
     Ok(scene)
 }
 
-/// Density scale that keeps the loading `LOAD_PERIODS` times slower than the
-/// first bending period of the span with the arms side by side,
+/// Density scale that makes the loading last `enf.enf_load_bending_periods`
+/// first bending periods of the span with the arms side by side,
 /// T₁ = 2π/ω, ω = (π/2L)²·c·h/√12, c = √(E/ρ).
 fn density_scale(p: &Parameters, arm: &AdherendMaterial) -> f64 {
     let n = &p.enf;
@@ -192,7 +187,7 @@ fn density_scale(p: &Parameters, arm: &AdherendMaterial) -> f64 {
     let omega = (std::f64::consts::PI / span).powi(2) * c * h / 12f64.sqrt();
     let period = 2.0 * std::f64::consts::PI / omega;
     let load_time = n.enf_max_deflection_mm * 1e-3 / p.joint.load_speed_m_s;
-    ((load_time / LOAD_PERIODS / period).powi(2)).max(1.0)
+    ((load_time / n.enf_load_bending_periods / period).powi(2)).max(1.0)
 }
 
 /// Initial stiffness (Pa/m) of an interlaminar model's traction–separation
