@@ -68,7 +68,16 @@ impl CachedRunner {
 impl Runner for CachedRunner {
     fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
         let parameters = toml::to_string(&case.parameters)?;
-        let key = format!("{}|{}|{}|{seed}|{}|{parameters}", case.test, self.engine, effects.cache_key(), case.name);
+        // A run belongs to the gepdem that made it: an upgrade redoes it, and so does
+        // a change to an effect's curves within a version (its revision).
+        let key = format!(
+            "{}|{}|{}|{}|{seed}|{}|{parameters}",
+            env!("CARGO_PKG_VERSION"),
+            case.test,
+            self.engine,
+            effects.cache_key(),
+            case.name
+        );
         let path = self.runs_dir.join(format!("{}_{:016x}.json", case.name, fingerprint(&key)));
         if let Ok(text) = std::fs::read_to_string(&path) {
             if let Ok(curve) = serde_json::from_str::<ModelCurve>(&text) {
