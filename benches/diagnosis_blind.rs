@@ -7,7 +7,7 @@
 //! the error in the recovered magnitude, and the mean fraction of the gap
 //! closed on held-out tests.
 //!
-//! `cargo bench --bench diagnosis_blind` (about 30–55 minutes on two cores;
+//! `cargo bench --bench diagnosis_blind` (about 60 minutes on two cores;
 //! `-- --only NAME` runs the cases whose name contains NAME). Runs are
 //! cached under target/diagnosis-blind/, so a rerun resumes.
 //!
