@@ -87,16 +87,20 @@ struct Outcome {
     held_out_closed: Option<f64>,
 }
 
-fn run_case(
-    root: &Path,
-    model: &Path,
-    overrides: &[String],
-    k: usize,
-    case: &Case,
-    tests: &str,
-    held_out: &str,
-    seeds: Option<&str>,
-) -> Result<Outcome, String> {
+/// What every case of one suite shares.
+struct Suite {
+    /// The suite's cache folder.
+    root: PathBuf,
+    model: PathBuf,
+    overrides: Vec<String>,
+    tests: String,
+    held_out: String,
+    /// The model's packing seeds; `None` leaves them to `diagnose`.
+    seeds: Option<String>,
+}
+
+fn run_case(suite: &Suite, k: usize, case: &Case) -> Result<Outcome, String> {
+    let Suite { root, model, overrides, tests, held_out, seeds } = suite;
     let dir = root.join(case.name);
     let (twin, diag) = (dir.join("twin"), dir.join("diagnosis"));
     let seed = (100 + k).to_string();
@@ -145,7 +149,7 @@ fn run_case(
     let started = Instant::now();
     let mut args = vec!["diagnose", "--experiments", twin.to_str().unwrap(), "--out", diag.to_str().unwrap()];
     if let Some(seeds) = seeds {
-        args.extend(["--seeds", seeds]);
+        args.extend(["--seeds", seeds.as_str()]);
     }
     gepdem(&args)?;
     let wall = started.elapsed().as_secs_f64();
@@ -219,6 +223,7 @@ fn main() {
         seeds.as_deref().unwrap_or("diagnose's default"),
         overrides.join(" ")
     );
+    let suite = Suite { root, model, overrides, tests, held_out, seeds };
     println!(
         "{:<28} {:<52} {:<24} {:>10} {:>8} {:>15} {:>10} {:>7}",
         "case", "withheld", "verdict", "recovered", "error", "interval", "held-out", "wall s"
@@ -229,7 +234,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| !case.name.contains(o.as_str())) {
             continue;
         }
-        match run_case(&root, &model, &overrides, k, case, &tests, &held_out, seeds.as_deref()) {
+        match run_case(&suite, k, case) {
             Ok(o) => outcomes.push((case, o)),
             Err(e) => println!("{:<28} failed: {}", case.name, e.lines().last().unwrap_or("")),
         }
