@@ -160,22 +160,23 @@ impl EffectSet {
 
     /// `name=value,...`, the form `parse` reads; `none` when empty.
     pub fn describe(&self) -> String {
-        if self.active.is_empty() {
-            return "none".into();
-        }
-        self.active.iter().map(|(e, v)| format!("{}={v}", e.name())).collect::<Vec<_>>().join(",")
+        self.joined(|e, v| format!("{}={v}", e.name()))
     }
 
     /// [`describe`](Self::describe) with each effect's revision where it is
     /// past the first: the identity of the effects for a run cache.
     pub fn cache_key(&self) -> String {
+        self.joined(|e, v| match e.revision() {
+            1 => format!("{}={v}", e.name()),
+            r => format!("{}={v}@r{r}", e.name()),
+        })
+    }
+
+    /// The active effects, each written by `tag`, comma-separated; "none" without any.
+    fn joined(&self, tag: impl Fn(&dyn Effect, f64) -> String) -> String {
         if self.active.is_empty() {
             return "none".into();
         }
-        let tag = |e: &dyn Effect, v: f64| match e.revision() {
-            1 => format!("{}={v}", e.name()),
-            r => format!("{}={v}@r{r}", e.name()),
-        };
         self.active.iter().map(|(e, v)| tag(*e, *v)).collect::<Vec<_>>().join(",")
     }
 
