@@ -81,9 +81,10 @@ fn read_json(path: &Path) -> serde_json::Value {
 
 struct Outcome {
     correct: bool,
-    magnitude_error: Option<f64>,
-    /// Whether the withheld value lies in the interval the tests cannot tell apart.
-    truth_in_interval: Option<bool>,
+    /// Per withheld effect the verdict names, when it names every withheld one.
+    magnitude_errors: Vec<f64>,
+    /// Per such effect: whether its withheld value lies in the interval the tests cannot tell apart.
+    truth_in_interval: Vec<bool>,
     held_out_closed: Option<f64>,
 }
 
@@ -170,18 +171,29 @@ fn run_case(suite: &Suite, k: usize, case: &Case) -> Result<Outcome, String> {
                 .collect()
         })
         .unwrap_or_default();
-    let correct = if withheld.is_empty() { verdict == "none" } else { withheld.iter().any(|w| w.0 == verdict) };
+    // A pair's verdict names both effects, `a+b`: it is right when every
+    // effect it names was withheld, and complete when it names them all.
+    let named: Vec<&str> = verdict.split('+').collect();
+    let correct = if withheld.is_empty() {
+        verdict == "none"
+    } else {
+        named.iter().all(|n| withheld.iter().any(|w| w.0 == *n))
+    };
+    let complete = correct && !withheld.is_empty() && withheld.iter().all(|w| named.contains(&w.0.as_str()));
     let top = &d["ranking"][0];
-    let (mut magnitude_error, mut recovered, mut interval) = (None, None, None);
-    if let [(effect, parameter, value)] = withheld.as_slice() {
-        if *effect == verdict {
-            let v = top["parameters"][parameter.as_str()].as_f64();
-            recovered = v;
-            magnitude_error = v.map(|v| (v - value).abs() / value.abs());
-            interval = top["parameter_interval"][0].as_f64().zip(top["parameter_interval"][1].as_f64());
+    let (mut recovered, mut magnitude_errors, mut intervals, mut truth_in_interval) = (vec![], vec![], vec![], vec![]);
+    if complete {
+        for (_, parameter, value) in &withheld {
+            let v = top["parameters"][parameter.as_str()].as_f64().unwrap_or(f64::NAN);
+            let i = &top["parameter_interval"][parameter.as_str()];
+            let (lo, hi) = (i[0].as_f64().unwrap_or(f64::NAN), i[1].as_f64().unwrap_or(f64::NAN));
+            recovered.push(format!("{v:.3}"));
+            magnitude_errors.push((v - value).abs() / value.abs());
+            intervals.push(format!("{lo:.3}–{hi:.3}"));
+            truth_in_interval.push(lo <= *value && *value <= hi);
         }
     }
-    let truth_in_interval = interval.zip(withheld.first()).map(|((lo, hi), w)| lo <= w.2 && w.2 <= hi);
+    let or_dash = |v: Vec<String>| if v.is_empty() { "-".to_string() } else { v.join("/") };
     let held_out_closed =
         if correct && !withheld.is_empty() { top["held_out_gap_closed_fraction"].as_f64() } else { None };
     println!(
@@ -189,13 +201,13 @@ fn run_case(suite: &Suite, k: usize, case: &Case) -> Result<Outcome, String> {
         case.name,
         if case.effects.is_empty() { "(none)" } else { case.effects },
         verdict,
-        recovered.map_or("-".into(), |v| format!("{v:.3}")),
-        magnitude_error.map_or("-".into(), |e| format!("{:.0} %", 100.0 * e)),
-        interval.map_or("-".into(), |(lo, hi)| format!("{lo:.3}–{hi:.3}")),
+        or_dash(recovered),
+        or_dash(magnitude_errors.iter().map(|e| format!("{:.0} %", 100.0 * e)).collect()),
+        or_dash(intervals),
         held_out_closed.map_or("-".into(), |c| format!("{:.0} %", 100.0 * c)),
         wall
     );
-    Ok(Outcome { correct, magnitude_error, truth_in_interval, held_out_closed })
+    Ok(Outcome { correct, magnitude_errors, truth_in_interval, held_out_closed })
 }
 
 fn main() {
@@ -243,20 +255,20 @@ fn main() {
     let correct = outcomes.iter().filter(|o| o.1.correct).count();
     let nulls: Vec<_> = outcomes.iter().filter(|o| o.0.effects.is_empty()).collect();
     let false_positive = nulls.iter().filter(|o| !o.1.correct).count();
-    let errors: Vec<f64> = outcomes.iter().filter_map(|o| o.1.magnitude_error).collect();
+    let errors: Vec<f64> = outcomes.iter().flat_map(|o| o.1.magnitude_errors.iter().copied()).collect();
     let closed: Vec<f64> = outcomes.iter().filter_map(|o| o.1.held_out_closed).collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     println!("\ncases: {}   wall time: {:.0} s", outcomes.len(), started.elapsed().as_secs_f64());
     println!("top-1 identification: {correct}/{} = {:.0} %  (goal ≥ 90 %)", outcomes.len(), 100.0 * correct as f64 / n);
     println!("false positives on the null twin: {false_positive}/{}  (goal 0)", nulls.len());
     println!(
-        "recovered magnitude error (single effects identified): mean {:.0} %, worst {:.0} %, within 25 %: {}/{}",
+        "recovered magnitude error (every withheld effect named): mean {:.0} %, worst {:.0} %, within 25 %: {}/{}",
         100.0 * mean(&errors),
         100.0 * errors.iter().cloned().fold(0.0, f64::max),
         errors.iter().filter(|e| **e <= 0.25).count(),
         errors.len()
     );
-    let intervals: Vec<bool> = outcomes.iter().filter_map(|o| o.1.truth_in_interval).collect();
+    let intervals: Vec<bool> = outcomes.iter().flat_map(|o| o.1.truth_in_interval.iter().copied()).collect();
     println!(
         "withheld value inside the interval the tests cannot tell apart: {}/{}",
         intervals.iter().filter(|i| **i).count(),

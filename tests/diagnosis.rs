@@ -164,6 +164,31 @@ fn a_twin_keeps_its_truth_apart_and_the_blind_diagnosis_finds_it() {
 }
 
 #[test]
+fn a_twin_with_two_effects_is_named_as_the_pair_with_both_magnitudes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (exp, out) = (tmp.path().join("twin"), tmp.path().join("diagnosis"));
+    // Voids soften the bulk (UT), a weak interface the interlaminar models:
+    // either alone fits part of the pattern.
+    twin(&exp, "voids=0.15,interface_degradation=0.6");
+    let (d, _) = diagnose(&exp, &out);
+    let verdict = d["verdict"].as_str().unwrap();
+    let mut named: Vec<&str> = verdict.split('+').collect();
+    named.sort();
+    assert_eq!(named, ["interface_degradation", "voids"], "{}", d["summary"]);
+    let top = &d["ranking"][0];
+    for (parameter, withheld) in [("void_fraction", 0.15), ("interface_strength_factor", 0.6)] {
+        let value = top["parameters"][parameter].as_f64().unwrap();
+        assert!((value / withheld - 1.0).abs() < 0.25, "{parameter}: recovered {value}, withheld {withheld}");
+    }
+    // The pair closes clearly more than its better member alone.
+    let single = d["ranking"].as_array().unwrap().iter().find(|r| !r["effect"].as_str().unwrap().contains('+')).unwrap();
+    let gain = top["gap_closed_fraction"].as_f64().unwrap() - single["gap_closed_fraction"].as_f64().unwrap();
+    assert!(gain >= gepdem::diagnosis::PAIR_MIN_GAIN, "the pair gains only {gain}: {}", d["summary"]);
+    assert!(top["held_out_gap_closed_fraction"].as_f64().unwrap() >= 0.7, "{}", d["summary"]);
+    assert!(out.join(format!("gap_map_with_{verdict}.svg")).exists());
+}
+
+#[test]
 fn a_null_twin_gives_the_verdict_none() {
     let tmp = tempfile::tempdir().unwrap();
     let (exp, out) = (tmp.path().join("twin"), tmp.path().join("diagnosis"));

@@ -252,6 +252,7 @@ fn write_outputs(
         "summary": d.summary,
         "gaps": d.gaps,
         "ranking": d.ranking,
+        "rejected_pair": d.rejected_pair,
         "screening": d.screening,
         "location": d.location,
         "seeds": d.seeds,

@@ -150,6 +150,26 @@ pub fn unstuck(surrogate: &Surrogate, proposed: f64, last_run: f64) -> f64 {
     }
 }
 
+/// The value to run before trusting a proposal that lies beyond every value
+/// run so far, where the surrogate only extrapolates the last two runs: the
+/// outermost run's departure from neutral doubled (at least 5 % of the range
+/// further out), within the range. `None` when the proposal is bracketed.
+///
+/// A saturating response needs this: the DCB suite's κ = 15 twin ran 10, 5.5
+/// and 10.46, then stopped at 10.53, just past the last run, because the
+/// noise between 10 and 10.46 was all the surrogate knew above 10.
+pub fn bracketing_probe(surrogate: &Surrogate, proposed: f64, neutral: f64, range: (f64, f64)) -> Option<f64> {
+    let (lowest, highest) = (surrogate.points.first()?.0, surrogate.points.last()?.0);
+    let step = |edge: f64| (edge - neutral).abs().max(0.05 * (range.1 - range.0));
+    if proposed > highest && highest < range.1 {
+        Some((highest + step(highest)).min(range.1))
+    } else if proposed < lowest && lowest > range.0 {
+        Some((lowest - step(lowest)).max(range.0))
+    } else {
+        None
+    }
+}
+
 /// Grid points over a parameter's range when the surrogate's best value is sought.
 const FIT_GRID: usize = 801;
 
@@ -251,6 +271,94 @@ pub fn indistinguishable_interval(
     (grid[lo], grid[hi])
 }
 
+/// Two effects on together: each one's own changes, as its single-effect
+/// surrogate predicts them, plus per cell the interaction measured where the
+/// pair was last run (none before the pair has run). Additive is the right
+/// first guess for effects that act on different parts of the model (voids
+/// in the bulk, a weak interface at the adherends); the measured interaction
+/// corrects it where they meet.
+#[derive(Clone, Debug)]
+pub struct PairSurrogate<'a> {
+    pub members: [&'a Surrogate; 2],
+    pub interaction: Vec<f64>,
+}
+
+/// Coordinate sweeps of the pair fit: each sweep refits one member with the
+/// other held, then the other.
+const PAIR_SWEEPS: usize = 20;
+
+impl<'a> PairSurrogate<'a> {
+    pub fn new(first: &'a Surrogate, second: &'a Surrogate, cells: usize) -> PairSurrogate<'a> {
+        PairSurrogate { members: [first, second], interaction: vec![0.0; cells] }
+    }
+
+    pub fn predict(&self, values: [f64; 2], k: usize) -> Option<f64> {
+        Some(self.members[0].predict(values[0], k)? + self.members[1].predict(values[1], k)? + self.interaction[k])
+    }
+
+    /// Records the pair's measured changes at `values`: what the sum of the
+    /// members' predictions misses there becomes the interaction.
+    pub fn measured(&mut self, values: [f64; 2], delta: &[Option<f64>]) {
+        for (k, d) in delta.iter().enumerate() {
+            let (Some(d), Some(a), Some(b)) =
+                (d, self.members[0].predict(values[0], k), self.members[1].predict(values[1], k))
+            else {
+                continue;
+            };
+            self.interaction[k] = d - a - b;
+        }
+    }
+
+    /// The base means with member `held` on at `value` (and the interaction):
+    /// against them, the other member is fitted as a single effect.
+    fn base_with(&self, base_mean: &[f64], held: usize, value: f64) -> Vec<f64> {
+        (0..base_mean.len())
+            .map(|k| base_mean[k] + self.members[held].predict(value, k).unwrap_or(0.0) + self.interaction[k])
+            .collect()
+    }
+
+    /// Least squares in scatters over the cells `use_cell` selects, by
+    /// coordinate sweeps from `start` (each a one-effect [`fit`]).
+    pub fn fit(
+        &self,
+        cells: &[Cell],
+        experiment_mean: &[f64],
+        base_mean: &[f64],
+        ranges: [(f64, f64); 2],
+        start: [f64; 2],
+        use_cell: impl Fn(&Cell) -> bool,
+    ) -> [f64; 2] {
+        let mut v = start;
+        for _ in 0..PAIR_SWEEPS {
+            let before = v;
+            for m in 0..2 {
+                let base = self.base_with(base_mean, 1 - m, v[1 - m]);
+                v[m] = fit(self.members[m], cells, experiment_mean, &base, ranges[m], &use_cell);
+            }
+            if v == before {
+                break;
+            }
+        }
+        v
+    }
+
+    /// Each member's [`indistinguishable_interval`] with the other held at its fitted value.
+    pub fn intervals(
+        &self,
+        cells: &[Cell],
+        experiment_mean: &[f64],
+        base_mean: &[f64],
+        ranges: [(f64, f64); 2],
+        fitted: [f64; 2],
+        use_cell: impl Fn(&Cell) -> bool,
+    ) -> [(f64, f64); 2] {
+        [0, 1].map(|m| {
+            let base = self.base_with(base_mean, 1 - m, fitted[1 - m]);
+            indistinguishable_interval(self.members[m], cells, experiment_mean, &base, ranges[m], &use_cell)
+        })
+    }
+}
+
 /// 1 − |gap after| / |gap before| over the significant cells `select` takes,
 /// each gap in the cell's scatter; `None` when there is no such cell.
 pub fn gap_closed(
@@ -277,8 +385,9 @@ pub fn gap_closed(
 /// A confirmed candidate's figures, with bootstrap standard deviations.
 #[derive(Clone, Debug, Serialize)]
 pub struct Confirmation {
-    pub value: f64,
-    pub value_uncertainty: f64,
+    /// One per fitted parameter.
+    pub values: Vec<f64>,
+    pub value_uncertainties: Vec<f64>,
     pub gap_closed_fraction: Option<f64>,
     pub uncertainty: Option<f64>,
     pub held_out_gap_closed_fraction: Option<f64>,
@@ -286,13 +395,13 @@ pub struct Confirmation {
 }
 
 /// Resamples specimens and packing seeds (paired between the base and the
-/// model with the effect) `replicates` times and recomputes the fitted value
-/// and the gap closed on every replicate.
+/// model with the effect) `replicates` times and recomputes the fitted
+/// values (`refit` from the experiment and base means per cell) and the gap
+/// closed on every replicate.
 pub fn bootstrap(
     cells: &[Cell],
     after: &[Vec<f64>],
-    surrogate: &Surrogate,
-    range: (f64, f64),
+    refit: &dyn Fn(&[f64], &[f64]) -> Vec<f64>,
     replicates: usize,
     seed: u64,
 ) -> Confirmation {
@@ -303,9 +412,8 @@ pub fn bootstrap(
         )
     };
     let after_mean = |a: &[Vec<f64>]| a.iter().map(|v| (!v.is_empty()).then(|| mean(v))).collect::<Vec<_>>();
-    let calibration = |c: &Cell| !c.held_out;
     let (e, b) = means(cells, &|c| c.experiment.clone(), &|c| c.base.clone());
-    let value = fit(surrogate, cells, &e, &b, range, calibration);
+    let fitted = refit(&e, &b);
     let closed = gap_closed(cells, &e, &b, &after_mean(after), |_| true);
     let held_out = gap_closed(cells, &e, &b, &after_mean(after), |c| c.held_out);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -335,7 +443,7 @@ pub fn bootstrap(
         let (e, b) =
             means(cells, &|c| pick(&c.experiment, &specimen_draw[c.case]), &|c| pick(&c.base, &seed_draw[c.case]));
         let a: Vec<Vec<f64>> = cells.iter().zip(after).map(|(c, a)| pick(a, &seed_draw[c.case])).collect();
-        values.push(fit(surrogate, cells, &e, &b, range, calibration));
+        values.push(refit(&e, &b));
         if let Some(x) = gap_closed(cells, &e, &b, &after_mean(&a), |_| true) {
             closes.push(x);
         }
@@ -344,9 +452,11 @@ pub fn bootstrap(
         }
     }
     let sd = |v: &[f64]| super::gaps::Stats::of(v.iter().map(|&x| Some(x))).filter(|s| s.count > 1).map(|s| s.std_dev);
+    let value_uncertainties =
+        (0..fitted.len()).map(|i| sd(&values.iter().map(|v: &Vec<f64>| v[i]).collect::<Vec<_>>()).unwrap_or(0.0)).collect();
     Confirmation {
-        value,
-        value_uncertainty: sd(&values).unwrap_or(0.0),
+        values: fitted,
+        value_uncertainties,
         gap_closed_fraction: closed,
         uncertainty: closed.and(sd(&closes)),
         held_out_gap_closed_fraction: held_out,
@@ -394,6 +504,21 @@ mod tests {
     }
 
     #[test]
+    fn a_proposal_past_every_run_is_bracketed_first_and_a_bracketed_one_is_not() {
+        let mut s = Surrogate::new(1.0, 1);
+        s.add(10.0, vec![Some(5.0)]);
+        s.add(5.5, vec![Some(4.0)]);
+        assert_eq!(bracketing_probe(&s, 10.5, 1.0, (1.0, 30.0)), Some(19.0));
+        assert_eq!(bracketing_probe(&s, 7.0, 1.0, (1.0, 30.0)), None);
+        // Within the range, and below the runs for an effect whose neutral is its maximum.
+        let mut weak = Surrogate::new(1.0, 1);
+        weak.add(0.45, vec![Some(-3.0)]);
+        assert_eq!(bracketing_probe(&weak, 0.41, 1.0, (0.1, 1.0)), Some(0.1));
+        s.add(30.0, vec![Some(5.1)]);
+        assert_eq!(bracketing_probe(&s, 31.0, 1.0, (1.0, 30.0)), None);
+    }
+
+    #[test]
     fn a_saturating_response_is_bounded_below_only_and_a_linear_one_on_both_sides() {
         // Two calibration cells, gaps of 6 scatters each, 8 specimens and 8 seeds
         // and a scatter of 1 (standard error 0.35).
@@ -431,9 +556,44 @@ mod tests {
         let v = fit(&surrogate, &cells, &e, &b, (0.0, 10.0), |c| !c.held_out);
         assert!((v - 3.0).abs() < 0.02, "{v}");
         let after: Vec<Vec<f64>> = slopes.iter().map(|s| vec![1.0 + v * s; 2]).collect();
-        let c = bootstrap(&cells, &after, &surrogate, (0.0, 10.0), 50, 1);
+        let refit = |e: &[f64], b: &[f64]| vec![fit(&surrogate, &cells, e, b, (0.0, 10.0), |c: &Cell| !c.held_out)];
+        let c = bootstrap(&cells, &after, &refit, 50, 1);
+        assert!((c.values[0] - 3.0).abs() < 0.02 && c.value_uncertainties[0] < 0.1, "{c:?}");
         assert!(c.held_out_gap_closed_fraction.unwrap() > 0.95, "{c:?}");
         assert!(c.gap_closed_fraction.unwrap() > 0.95, "{c:?}");
         assert!(c.uncertainty.unwrap() < 0.1, "{c:?}");
+    }
+
+    #[test]
+    fn the_pair_fit_recovers_two_effects_that_each_alone_fit_only_in_part() {
+        // Effect a moves cells 0 and 1, effect b cells 1 and 2; the experiment
+        // was made with a = 2 and b = 3 and an interaction of +0.5 on cell 1.
+        let (a, b) = ([0.5, 0.5, 0.0], [0.0, 0.4, 0.3]);
+        let truth = |va: f64, vb: f64| -> Vec<f64> {
+            (0..3).map(|k| a[k] * va + b[k] * vb + if k == 1 { 0.5 } else { 0.0 }).collect()
+        };
+        let cells: Vec<Cell> = truth(2.0, 3.0).iter().enumerate().map(|(k, d)| cell(k, 1.0 + d, 1.0, false)).collect();
+        let (e, base): (Vec<f64>, Vec<f64>) = cells.iter().map(|c| (mean(&c.experiment), mean(&c.base))).unzip();
+        let linear = |slopes: [f64; 3]| {
+            let mut s = Surrogate::new(0.0, 3);
+            for v in [1.0, 10.0] {
+                s.add(v, slopes.iter().map(|s| Some(s * v)).collect());
+            }
+            s
+        };
+        let (sa, sb) = (linear(a), linear(b));
+        let ranges = [(0.0, 10.0), (0.0, 10.0)];
+        // Alone, a overshoots to make up for b's share of cell 1.
+        let alone = fit(&sa, &cells, &e, &base, ranges[0], |_| true);
+        assert!(alone > 2.5, "{alone}");
+        let mut pair = PairSurrogate::new(&sa, &sb, 3);
+        let first = pair.fit(&cells, &e, &base, ranges, [alone, 0.0], |_| true);
+        // Measuring the pair once teaches the surrogate the interaction.
+        pair.measured(first, &truth(first[0], first[1]).into_iter().map(Some).collect::<Vec<_>>());
+        let v = pair.fit(&cells, &e, &base, ranges, first, |_| true);
+        assert!((v[0] - 2.0).abs() < 0.05 && (v[1] - 3.0).abs() < 0.05, "{first:?} → {v:?}");
+        let [ia, ib] = pair.intervals(&cells, &e, &base, ranges, v, |_| true);
+        assert!(ia.0 <= 2.0 && 2.0 <= ia.1 && ib.0 <= 3.0 && 3.0 <= ib.1, "{ia:?} {ib:?}");
+        assert!(ia.1 - ia.0 < 1.0 && ib.1 - ib.0 < 1.5, "{ia:?} {ib:?}");
     }
 }

@@ -56,7 +56,8 @@ pub struct PhaseGap {
     pub z: Option<f64>,
     /// Larger than `significance` scatters, or reached by one side only.
     pub significant: bool,
-    /// Set when only one side reaches the phase (e.g. the model never softens to half its peak).
+    /// Set when only one side reaches the phase (e.g. the model never softens
+    /// to 80 % of its peak), or when a side's curves all end at their peak.
     pub note: Option<String>,
 }
 
@@ -74,6 +75,7 @@ pub fn phase_gaps(
         .map(|&phase| {
             let e = Stats::of(experiment.iter().map(|p| p.get(phase)));
             let m = Stats::of(model.iter().map(|p| p.get(phase)));
+            let shown = |side: &[PhaseValues]| side.iter().any(|p| p.observed(phase));
             let mut g = PhaseGap {
                 test: test.into(),
                 phase,
@@ -98,14 +100,16 @@ pub fn phase_gaps(
                     g.z = Some(gap / s);
                     g.significant = (gap / s).abs() > significance;
                 }
-                (Some(_), None) => {
+                (Some(_), None) if shown(model) => {
                     g.significant = true;
                     g.note = Some("the experiment reaches this phase, the model does not".into());
                 }
-                (None, Some(_)) => {
+                (None, Some(_)) if shown(experiment) => {
                     g.significant = true;
                     g.note = Some("the model reaches this phase, the experiment does not".into());
                 }
+                (Some(_), None) => g.note = Some("not shown by the model: its curves end at their peak".into()),
+                (None, Some(_)) => g.note = Some("not shown by the experiment: its curves end at their peak".into()),
                 (None, None) => g.note = Some("reached by neither".into()),
             }
             g
@@ -118,7 +122,7 @@ mod tests {
     use super::*;
 
     fn values(v: f64) -> PhaseValues {
-        PhaseValues { values: [Some(v); 6], at_x: [0.0; 6], toe: 0.0 }
+        PhaseValues { values: [Some(v); 6], past_peak: true, at_x: [0.0; 6], toe: 0.0 }
     }
 
     #[test]
@@ -144,5 +148,16 @@ mod tests {
         let softening = &g[Phase::PostPeakSoftening as usize];
         assert!(softening.significant && softening.note.as_deref().unwrap().contains("model does not"));
         assert!(!g[Phase::PeakLoad as usize].significant);
+        // Experiment curves that end at their peak (a tear outside the
+        // extensometer) do not show the post-peak: that is no gap.
+        let mut cut = values(1.0);
+        cut.past_peak = false;
+        cut.values[Phase::PostPeakSoftening as usize] = None;
+        cut.values[Phase::EnergyToFailure as usize] = None;
+        let g = phase_gaps("ut", Role::Calibration, ("-", "Pa"), &[cut.clone(), cut], &[values(1.0)], 2.0);
+        for phase in [Phase::PostPeakSoftening, Phase::EnergyToFailure] {
+            let gap = &g[phase as usize];
+            assert!(!gap.significant && gap.note.as_deref().unwrap().contains("end at their peak"), "{gap:?}");
+        }
     }
 }

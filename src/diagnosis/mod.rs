@@ -145,14 +145,18 @@ impl Default for Settings {
 
 #[derive(Clone, Debug, Serialize)]
 pub struct RankedEffect {
+    /// One effect's name, or two joined by `+` when a pair fitted together
+    /// closes clearly more than either alone (see [`PAIR_MIN_GAIN`]).
     pub effect: String,
     /// Parameter name → fitted value.
     pub parameters: BTreeMap<String, f64>,
-    pub parameter_uncertainty: f64,
-    /// The parameter values the fitting tests cannot tell from the fitted one
-    /// ([`attribution::indistinguishable_interval`]); an end at the parameter's
-    /// range limit means the tests bound it on the other side only.
-    pub parameter_interval: [f64; 2],
+    /// Parameter name → bootstrap standard deviation of the fitted value.
+    pub parameter_uncertainty: BTreeMap<String, f64>,
+    /// Parameter name → the values the fitting tests cannot tell from the
+    /// fitted one ([`attribution::indistinguishable_interval`]; for a pair,
+    /// with the other member held at its fitted value); an end at the
+    /// parameter's range limit means the tests bound it on the other side only.
+    pub parameter_interval: BTreeMap<String, [f64; 2]>,
     /// Of the significant gaps on every test (in scatters).
     pub gap_closed_fraction: Option<f64>,
     pub uncertainty: Option<f64>,
@@ -162,8 +166,8 @@ pub struct RankedEffect {
     /// The tests that fixed the parameter: "calibration", or "all" when the
     /// calibration tests do not respond to the effect.
     pub fitted_on: String,
-    /// Parameter values run while fitting.
-    pub values_run: Vec<f64>,
+    /// Parameter name → the values run while fitting, in order.
+    pub values_run: BTreeMap<String, Vec<f64>>,
     pub gaps_after: Vec<PhaseGap>,
     #[serde(skip)]
     pub curves_after: Vec<ModelCurve>,
@@ -179,6 +183,9 @@ pub struct Diagnosis {
     /// which gaps, if any, the library leaves unexplained.
     pub verdict: String,
     pub summary: String,
+    /// The two leading effects fitted together, when they did not close
+    /// enough more than the first alone to name both (see [`pair_preferred`]).
+    pub rejected_pair: Option<RankedEffect>,
     pub location: Option<location::Location>,
     pub seeds: Vec<u64>,
     pub significance: f64,
@@ -200,18 +207,32 @@ const MIN_GAP_CLOSED: f64 = 0.2;
 /// an effect cannot be fitted there.
 const MIN_CALIBRATION_RESPONSE: f64 = 1.0;
 
-/// An effect is confirmed when it closes at least `MIN_GAP_CLOSED` of the
-/// gaps, by more than twice its bootstrap uncertainty, at a value that is
-/// not the neutral one: a spurious gap in the scatter's tail is fitted by a
-/// token amount of some effect, closing little and uncertainly.
+/// A pair names both effects only if it closes at least this much more of
+/// the gaps than the better of the two alone, beyond twice the combined
+/// uncertainty: a second parameter always fits some of the scatter.
+pub const PAIR_MIN_GAIN: f64 = 0.1;
+
+/// An effect (or each member of a pair) is confirmed when it closes at least
+/// `MIN_GAP_CLOSED` of the gaps, by more than twice its bootstrap
+/// uncertainty, at a value that is not the neutral one: a spurious gap in the
+/// scatter's tail is fitted by a token amount of some effect, closing little
+/// and uncertainly.
 pub fn confirmed(r: &RankedEffect) -> bool {
     let Some(closed) = r.gap_closed_fraction else { return false };
-    let effect = effects::find(&r.effect).ok();
-    let off_neutral = effect.is_some_and(|e| {
-        let p = e.parameter();
-        r.parameters.get(p.name).is_some_and(|v| (v - p.neutral).abs() >= MIN_DEPARTURE * (p.max - p.min))
+    let off_neutral = r.effect.split('+').all(|name| {
+        effects::find(name).is_ok_and(|e| {
+            let p = e.parameter();
+            r.parameters.get(p.name).is_some_and(|v| (v - p.neutral).abs() >= MIN_DEPARTURE * (p.max - p.min))
+        })
     });
     closed >= MIN_GAP_CLOSED && closed > 2.0 * r.uncertainty.unwrap_or(0.0) && off_neutral
+}
+
+/// Whether `pair` should rank above `single`, the better of its members alone.
+pub fn pair_preferred(pair: &RankedEffect, single: &RankedEffect) -> bool {
+    let (Some(p), Some(q)) = (pair.gap_closed_fraction, single.gap_closed_fraction) else { return false };
+    let combined = pair.uncertainty.unwrap_or(0.0).hypot(single.uncertainty.unwrap_or(0.0));
+    confirmed(pair) && p - q >= PAIR_MIN_GAIN && p - q > 2.0 * combined
 }
 
 /// Runs `jobs` (case index, effects, seed) in parallel; results in job order.
@@ -261,6 +282,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         ranking: vec![],
         verdict: "none".into(),
         summary: String::new(),
+        rejected_pair: None,
         location: None,
         seeds: seeds.clone(),
         significance: s.significance,
@@ -296,19 +318,38 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     let leading = screened
         .iter()
         .filter(|c| c.0.scale > 0.0 && c.0.explained_fraction >= MIN_EXPLAINED.max(CANDIDATE_SHARE * best));
+    let mut fitted: Vec<Fitted> = vec![];
     for (screening, effect, delta) in leading.take(s.candidates) {
         runner.progress(&format!(
             "confirming {} (explains {:.0} % in screening)",
             effect.name(),
             100.0 * screening.explained_fraction
         ));
-        d.ranking.push(confirm(cases, runner, s, &cells, &base, *effect, delta)?);
+        fitted.push(confirm(cases, runner, s, &cells, &base, *effect, delta)?);
     }
-    d.ranking.sort_by(|a, b| {
-        b.gap_closed_fraction
-            .unwrap_or(f64::NEG_INFINITY)
-            .total_cmp(&a.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY))
-    });
+    let closed = |r: &RankedEffect| r.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY);
+    fitted.sort_by(|a, b| closed(&b.ranked).total_cmp(&closed(&a.ranked)));
+    // Two effects may be at work: when the two leading ones are each
+    // confirmed and the first leaves room, they are fitted together.
+    let pair = match fitted.as_slice() {
+        [first, second, ..]
+            if confirmed(&first.ranked)
+                && confirmed(&second.ranked)
+                && closed(&first.ranked) <= 1.0 - PAIR_MIN_GAIN =>
+        {
+            runner.progress(&format!("fitting {} and {} together", first.effect.name(), second.effect.name()));
+            Some(confirm_pair(cases, runner, s, &cells, &base, [first, second])?)
+        }
+        _ => None,
+    };
+    d.ranking = fitted.into_iter().map(|f| f.ranked).collect();
+    if let Some(pair) = pair {
+        if pair_preferred(&pair, &d.ranking[0]) {
+            d.ranking.insert(0, pair);
+        } else {
+            d.rejected_pair = Some(pair);
+        }
+    }
     d.verdict = match d.ranking.first() {
         Some(top) if confirmed(top) => top.effect.clone(),
         _ => "none".into(),
@@ -391,68 +432,58 @@ fn deltas(cells: &[Cell], base: &[&[ModelCurve]], runs: &[ModelCurve]) -> Vec<Op
         .collect()
 }
 
-fn confirm(
+/// A confirmed single effect, with what fitting it in a pair reuses.
+struct Fitted {
+    effect: &'static dyn Effect,
+    surrogate: Surrogate,
+    /// Whether the calibration tests alone fixed its value.
+    on_calibration: bool,
+    ranked: RankedEffect,
+}
+
+/// The tests a candidate is fitted on: the calibration tests, or every test
+/// when the calibration tests do not respond to it.
+fn fitting_cases(cases: &[Case], on_calibration: bool) -> Vec<usize> {
+    (0..cases.len()).filter(|&k| !on_calibration || cases[k].role == Role::Calibration).collect()
+}
+
+/// Runs `set` on the fitting cases (first seed) and returns each cell's change
+/// from the base; `None` on cells of the other cases.
+fn fitting_deltas(
     cases: &[Case],
     runner: &dyn Runner,
     s: &Settings,
     cells: &[Cell],
     base: &[&[ModelCurve]],
-    effect: &'static dyn Effect,
-    screening_delta: &[Option<f64>],
-) -> anyhow::Result<RankedEffect> {
-    let p = effect.parameter();
-    let range = (p.min, p.max);
-    let mut surrogate = Surrogate::new(p.neutral, cells.len());
-    surrogate.add(p.screening, screening_delta.to_vec());
-    let e: Vec<f64> = cells.iter().map(|c| attribution::mean(&c.experiment)).collect();
-    let b: Vec<f64> = cells.iter().map(|c| attribution::mean(&c.base)).collect();
-    let response: f64 = cells
-        .iter()
-        .zip(screening_delta)
-        .filter(|(c, _)| !c.held_out)
-        .filter_map(|(c, d)| d.map(|d| (d / c.scatter).powi(2)))
-        .sum();
-    let on_calibration = response >= MIN_CALIBRATION_RESPONSE;
-    let use_cell = |c: &Cell| !on_calibration || !c.held_out;
-    let calibration_cases: Vec<usize> =
-        (0..cases.len()).filter(|&k| !on_calibration || cases[k].role == Role::Calibration).collect();
-    let mut values_run = vec![p.screening];
-    // The first refinement runs halfway from neutral to the screening value:
-    // responses that saturate (or set in late) are curved there, and a
-    // straight line from neutral to the screening value would misplace a
-    // magnitude below it, with every later refinement starting from there.
-    let halfway = 0.5 * (p.neutral + p.screening);
-    for refinement in 0..s.refinements + 1 {
-        let v = if refinement == 0 {
-            halfway
-        } else {
-            // Converged when the surrogate's best value was run already (to 1 % of
-            // the range); only a proposal that still moves is checked for creeping.
-            let proposed = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
-            if surrogate.points.iter().any(|(u, _)| (u - proposed).abs() <= 0.01 * (range.1 - range.0)) {
-                break;
-            }
-            attribution::unstuck(&surrogate, proposed, *values_run.last().unwrap())
-        };
-        let set = single(effect, v)?;
-        let jobs: Vec<_> = calibration_cases.iter().map(|&k| (k, set.clone(), s.seeds[0])).collect();
-        let runs = run_all(cases, runner, &jobs)?;
-        let mut by_case = vec![ModelCurve::default(); cases.len()];
-        for (&k, r) in calibration_cases.iter().zip(runs) {
-            by_case[k] = r;
-        }
-        let delta = cells
-            .iter()
-            .zip(deltas(cells, base, &by_case))
-            .map(|(c, d)| if calibration_cases.contains(&c.case) { d } else { None })
-            .collect();
-        surrogate.add(v, delta);
-        values_run.push(v);
+    fitting: &[usize],
+    set: &EffectSet,
+) -> anyhow::Result<Vec<Option<f64>>> {
+    let jobs: Vec<_> = fitting.iter().map(|&k| (k, set.clone(), s.seeds[0])).collect();
+    let runs = run_all(cases, runner, &jobs)?;
+    let mut by_case = vec![ModelCurve::default(); cases.len()];
+    for (&k, r) in fitting.iter().zip(runs) {
+        by_case[k] = r;
     }
-    let fitted = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
-    let (lo, hi) = attribution::indistinguishable_interval(&surrogate, cells, &e, &b, range, use_cell);
-    runner.progress(&format!("verifying {}={fitted:.4} on every test", effect.name()));
-    let set = single(effect, fitted)?;
+    Ok(cells.iter().zip(deltas(cells, base, &by_case)).map(|(c, d)| if fitting.contains(&c.case) { d } else { None }).collect())
+}
+
+/// A fitted candidate on every test and seed: its gaps, curves, and the
+/// bootstrap of its fitted values and of the gap it closes.
+struct Verified {
+    confirmation: Confirmation,
+    gaps_after: Vec<PhaseGap>,
+    curves_after: Vec<ModelCurve>,
+}
+
+fn verify(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    cells: &[Cell],
+    set: &EffectSet,
+    refit: &dyn Fn(&[f64], &[f64]) -> Vec<f64>,
+) -> anyhow::Result<Verified> {
+    runner.progress(&format!("verifying {} on every test", set.describe()));
     let jobs: Vec<_> = (0..cases.len())
         .flat_map(|k| s.seeds.iter().map(move |&seed| (k, seed)))
         .map(|(k, seed)| (k, set.clone(), seed))
@@ -463,53 +494,175 @@ fn confirm(
         cells.iter().map(|c| after[c.case].iter().filter_map(|r| value(r, c.phase)).collect()).collect();
     let after_cells: Vec<Vec<f64>> =
         after_cells.into_iter().map(|v| if v.len() == s.seeds.len() { v } else { vec![] }).collect();
-    let mut confirmation: Confirmation =
-        attribution::bootstrap(cells, &after_cells, &surrogate, range, s.bootstrap, s.bootstrap_seed);
-    confirmation.value = fitted;
+    let confirmation = attribution::bootstrap(cells, &after_cells, refit, s.bootstrap, s.bootstrap_seed);
     let gaps_after = cases
         .iter()
         .zip(&after)
         .flat_map(|(c, runs)| {
             let m: Vec<PhaseValues> = runs.iter().filter_map(ModelCurve::phases).collect();
-            gaps::phase_gaps(
-                &c.name,
-                c.role,
-                (si_unit(c.x_quantity), si_unit(c.y_quantity)),
-                &c.experiment,
-                &m,
-                s.significance,
-            )
+            let units = (si_unit(c.x_quantity), si_unit(c.y_quantity));
+            gaps::phase_gaps(&c.name, c.role, units, &c.experiment, &m, s.significance)
         })
         .collect();
-    values_run.push(fitted);
-    Ok(RankedEffect {
-        effect: effect.name().into(),
-        parameters: [(p.name.to_string(), fitted)].into(),
-        parameter_uncertainty: confirmation.value_uncertainty,
-        parameter_interval: [lo, hi],
-        gap_closed_fraction: confirmation.gap_closed_fraction,
-        uncertainty: confirmation.uncertainty,
-        held_out_gap_closed_fraction: confirmation.held_out_gap_closed_fraction,
-        held_out_uncertainty: confirmation.held_out_uncertainty,
+    Ok(Verified { confirmation, gaps_after, curves_after: after.iter().map(|r| r[0].clone()).collect() })
+}
+
+/// The ranking entry of `members` (effect, fitted value, interval, values run) once verified.
+fn ranked(
+    members: &[(&'static dyn Effect, f64, [f64; 2], Vec<f64>)],
+    on_calibration: bool,
+    v: Verified,
+) -> RankedEffect {
+    let name = |i: usize| members[i].0.parameter().name.to_string();
+    let per_member = |f: &dyn Fn(usize) -> f64| (0..members.len()).map(|i| (name(i), f(i))).collect();
+    let c = v.confirmation;
+    RankedEffect {
+        effect: members.iter().map(|m| m.0.name()).collect::<Vec<_>>().join("+"),
+        parameters: per_member(&|i| members[i].1),
+        parameter_uncertainty: per_member(&|i| c.value_uncertainties[i]),
+        parameter_interval: (0..members.len()).map(|i| (name(i), members[i].2)).collect(),
+        gap_closed_fraction: c.gap_closed_fraction,
+        uncertainty: c.uncertainty,
+        held_out_gap_closed_fraction: c.held_out_gap_closed_fraction,
+        held_out_uncertainty: c.held_out_uncertainty,
         fitted_on: if on_calibration { "calibration".into() } else { "all".into() },
-        values_run,
-        gaps_after,
-        curves_after: after.iter().map(|r| r[0].clone()).collect(),
-    })
+        values_run: (0..members.len()).map(|i| (name(i), members[i].3.clone())).collect(),
+        gaps_after: v.gaps_after,
+        curves_after: v.curves_after,
+    }
+}
+
+fn confirm(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    cells: &[Cell],
+    base: &[&[ModelCurve]],
+    effect: &'static dyn Effect,
+    screening_delta: &[Option<f64>],
+) -> anyhow::Result<Fitted> {
+    let p = effect.parameter();
+    let range = (p.min, p.max);
+    let mut surrogate = Surrogate::new(p.neutral, cells.len());
+    surrogate.add(p.screening, screening_delta.to_vec());
+    let (e, b) = cell_means(cells);
+    let response: f64 = cells
+        .iter()
+        .zip(screening_delta)
+        .filter(|(c, _)| !c.held_out)
+        .filter_map(|(c, d)| d.map(|d| (d / c.scatter).powi(2)))
+        .sum();
+    let on_calibration = response >= MIN_CALIBRATION_RESPONSE;
+    let use_cell = |c: &Cell| !on_calibration || !c.held_out;
+    let fitting = fitting_cases(cases, on_calibration);
+    let mut values_run = vec![p.screening];
+    // The first refinement runs halfway from neutral to the screening value:
+    // responses that saturate (or set in late) are curved there, and a
+    // straight line from neutral to the screening value would misplace a
+    // magnitude below it, with every later refinement starting from there.
+    let halfway = 0.5 * (p.neutral + p.screening);
+    for refinement in 0..s.refinements + 1 {
+        let v = if refinement == 0 {
+            halfway
+        } else {
+            // A proposal past every run is bracketed first. Converged when the
+            // surrogate's best value was run already (to 1 % of the range); only
+            // a proposal that still moves is checked for creeping.
+            let proposed = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
+            if let Some(probe) = attribution::bracketing_probe(&surrogate, proposed, p.neutral, range) {
+                probe
+            } else if surrogate.points.iter().any(|(u, _)| (u - proposed).abs() <= 0.01 * (range.1 - range.0)) {
+                break;
+            } else {
+                attribution::unstuck(&surrogate, proposed, *values_run.last().unwrap())
+            }
+        };
+        let delta = fitting_deltas(cases, runner, s, cells, base, &fitting, &single(effect, v)?)?;
+        surrogate.add(v, delta);
+        values_run.push(v);
+    }
+    let fitted = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
+    let (lo, hi) = attribution::indistinguishable_interval(&surrogate, cells, &e, &b, range, use_cell);
+    values_run.push(fitted);
+    let refit = |e: &[f64], b: &[f64]| vec![attribution::fit(&surrogate, cells, e, b, range, use_cell)];
+    let verified = verify(cases, runner, s, cells, &single(effect, fitted)?, &refit)?;
+    let ranked = ranked(&[(effect, fitted, [lo, hi], values_run)], on_calibration, verified);
+    Ok(Fitted { effect, surrogate, on_calibration, ranked })
+}
+
+/// Refinement runs (calibration tests, first seed) when two effects are fitted together.
+const PAIR_REFINEMENTS: usize = 3;
+
+/// The two leading confirmed effects fitted together, each starting from
+/// its own fit, through a [`attribution::PairSurrogate`] built from their
+/// single-effect runs and corrected by runs of the pair.
+fn confirm_pair(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    cells: &[Cell],
+    base: &[&[ModelCurve]],
+    members: [&Fitted; 2],
+) -> anyhow::Result<RankedEffect> {
+    let on_calibration = members.iter().all(|m| m.on_calibration);
+    let use_cell = |c: &Cell| !on_calibration || !c.held_out;
+    let fitting = fitting_cases(cases, on_calibration);
+    let ranges = members.map(|m| (m.effect.parameter().min, m.effect.parameter().max));
+    let (e, b) = cell_means(cells);
+    let mut pair = attribution::PairSurrogate::new(&members[0].surrogate, &members[1].surrogate, cells.len());
+    let pair_set = |v: [f64; 2]| -> anyhow::Result<EffectSet> {
+        let mut set = single(members[0].effect, v[0])?;
+        set.push(members[1].effect, v[1])?;
+        Ok(set)
+    };
+    let start = members.map(|m| m.ranked.parameters[m.effect.parameter().name]);
+    let mut runs: Vec<[f64; 2]> = vec![];
+    for _ in 0..PAIR_REFINEMENTS {
+        let proposed = pair.fit(cells, &e, &b, ranges, start, use_cell);
+        let close = |r: &[f64; 2]| (0..2).all(|m| (r[m] - proposed[m]).abs() <= 0.01 * (ranges[m].1 - ranges[m].0));
+        if runs.iter().any(close) {
+            break;
+        }
+        let delta = fitting_deltas(cases, runner, s, cells, base, &fitting, &pair_set(proposed)?)?;
+        pair.measured(proposed, &delta);
+        runs.push(proposed);
+    }
+    let fitted = pair.fit(cells, &e, &b, ranges, start, use_cell);
+    let intervals = pair.intervals(cells, &e, &b, ranges, fitted, use_cell);
+    let refit = |e: &[f64], b: &[f64]| pair.fit(cells, e, b, ranges, fitted, use_cell).to_vec();
+    let verified = verify(cases, runner, s, cells, &pair_set(fitted)?, &refit)?;
+    let member = |m: usize| {
+        let mut run: Vec<f64> = runs.iter().map(|r| r[m]).collect();
+        run.push(fitted[m]);
+        (members[m].effect, fitted[m], [intervals[m].0, intervals[m].1], run)
+    };
+    Ok(ranked(&[member(0), member(1)], on_calibration, verified))
+}
+
+/// Per cell: the experiment's mean and the base model's.
+fn cell_means(cells: &[Cell]) -> (Vec<f64>, Vec<f64>) {
+    cells.iter().map(|c| (attribution::mean(&c.experiment), attribution::mean(&c.base))).unzip()
 }
 
 /// "at least 7.8: the tests cannot tell larger values apart", when the
 /// indistinguishable interval runs to one end of the parameter's range.
 fn one_sided_bound(r: &RankedEffect) -> Option<String> {
-    let p = effects::find(&r.effect).ok()?.parameter();
-    let [lo, hi] = r.parameter_interval;
-    if hi >= p.max && lo > p.min {
-        Some(format!("at least {lo:.3}: the fitting tests cannot tell larger values apart"))
-    } else if lo <= p.min && hi < p.max {
-        Some(format!("at most {hi:.3}: the fitting tests cannot tell smaller values apart"))
-    } else {
-        None
-    }
+    let bounds: Vec<String> = r
+        .effect
+        .split('+')
+        .filter_map(|name| {
+            let p = effects::find(name).ok()?.parameter();
+            let [lo, hi] = *r.parameter_interval.get(p.name)?;
+            if hi >= p.max && lo > p.min {
+                Some(format!("{} at least {lo:.3}: the fitting tests cannot tell larger values apart", p.name))
+            } else if lo <= p.min && hi < p.max {
+                Some(format!("{} at most {hi:.3}: the fitting tests cannot tell smaller values apart", p.name))
+            } else {
+                None
+            }
+        })
+        .collect();
+    (!bounds.is_empty()).then(|| bounds.join("; "))
 }
 
 fn single(effect: &'static dyn Effect, value: f64) -> anyhow::Result<EffectSet> {
@@ -526,18 +679,19 @@ fn summary(d: &Diagnosis) -> String {
         key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal)
     });
     let mut parts: Vec<String> = vec![];
+    let pct = |f: Option<f64>, u: Option<f64>| match (f, u) {
+        (Some(f), Some(u)) => format!("{:.0} % ± {:.0} %", 100.0 * f, 100.0 * u),
+        (Some(f), None) => format!("{:.0} %", 100.0 * f),
+        _ => "none".into(),
+    };
     for (k, r) in d.ranking.iter().enumerate() {
-        let pct = |f: Option<f64>, u: Option<f64>| match (f, u) {
-            (Some(f), Some(u)) => format!("{:.0} % ± {:.0} %", 100.0 * f, 100.0 * u),
-            (Some(f), None) => format!("{:.0} %", 100.0 * f),
-            _ => "none".into(),
-        };
-        let (name, value) = r.parameters.iter().next().map(|(n, v)| (n.clone(), *v)).unwrap_or_default();
+        let values: Vec<String> = r.parameters.iter().map(|(n, v)| format!("{n} = {v:.3}")).collect();
+        let values = values.join(", ");
         if k == 0 {
             let place = worst.map_or(String::new(), |g| format!(" (largest: {} {})", g.test, g.phase.words()));
             let bound = one_sided_bound(r).map_or(String::new(), |b| format!("; {b}"));
             parts.push(format!(
-                "{} ({name} = {value:.3}{bound}) closes {} of the gaps beyond the scatter{place}, {} on the held-out tests",
+                "{} ({values}{bound}) closes {} of the gaps beyond the scatter{place}, {} on the held-out tests",
                 r.effect,
                 pct(r.gap_closed_fraction, r.uncertainty),
                 pct(r.held_out_gap_closed_fraction, r.held_out_uncertainty)
@@ -546,7 +700,16 @@ fn summary(d: &Diagnosis) -> String {
             parts.push(format!("{} {}", r.effect, pct(r.gap_closed_fraction, r.uncertainty)));
         }
     }
-    let others = d.screening.len().saturating_sub(d.ranking.len());
+    if let Some(r) = &d.rejected_pair {
+        parts.push(format!(
+            "{} fitted together close {}, not {:.0} % more than the first alone beyond their uncertainty: one effect is named",
+            r.effect.replace('+', " and "),
+            pct(r.gap_closed_fraction, r.uncertainty),
+            100.0 * PAIR_MIN_GAIN
+        ));
+    }
+    let singles = d.ranking.iter().filter(|r| !r.effect.contains('+')).count();
+    let others = d.screening.len().saturating_sub(singles);
     if others > 0 {
         parts.push(format!("the other {others} effects do not match the pattern in screening"));
     }

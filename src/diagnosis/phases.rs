@@ -83,11 +83,21 @@ const FAILURE_FRACTION: f64 = 0.2;
 /// Points of the centred moving average that takes measurement noise off a curve.
 const SMOOTHING_POINTS: usize = 5;
 
+/// The phases read after the peak: a curve that ends at its peak does not show them.
+const AFTER_PEAK: [Phase; 2] = [Phase::PostPeakSoftening, Phase::EnergyToFailure];
+
 /// One curve's phases; `None` where the curve does not reach the phase
-/// (e.g. no softening to 80 % of the peak before it ends).
+/// (e.g. no softening to 80 % of the peak before it ends) or does not show it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PhaseValues {
     pub values: [Option<f64>; 6],
+    /// Whether the curve goes on past its peak. One that ends there says
+    /// nothing of what follows: an extensometer stops at the peak when the
+    /// specimen tears outside its gauge (ASTM D638 calls such a break
+    /// invalid), and a test stopped while the load still rises has no
+    /// softening to show. Its post-peak phases are unobserved, not unreached.
+    #[serde(skip)]
+    pub past_peak: bool,
     /// Abscissa where each phase is read on the aligned curve, for locating a gap.
     #[serde(skip)]
     pub at_x: [f64; 6],
@@ -98,6 +108,11 @@ pub struct PhaseValues {
 impl PhaseValues {
     pub fn get(&self, phase: Phase) -> Option<f64> {
         self.values[phase as usize]
+    }
+
+    /// Whether the curve covers the phase, reached or not.
+    pub fn observed(&self, phase: Phase) -> bool {
+        self.past_peak || !AFTER_PEAK.contains(&phase)
     }
 }
 
@@ -157,14 +172,16 @@ pub fn measure(x: &[f64], y: &[f64]) -> Option<PhaseValues> {
     let softening_end = drop_to(SOFTENING_END);
     let failure = drop_to(FAILURE_FRACTION).unwrap_or(*x.last().expect("non-empty"));
     let energy = area(x, &y, toe, failure);
+    // Within the smoothing window of the end, the peak may be the end itself.
+    let past_peak = peak_index + SMOOTHING_POINTS < x.len();
     let nonlinearity = if at_peak > 0.0 { 1.0 - peak / (slope * at_peak) } else { 0.0 };
     let values = [
         Some(slope),
         Some(nonlinearity),
         Some(peak),
         Some(at_peak),
-        softening_end.map(|e| e - x[peak_index]),
-        Some(energy),
+        softening_end.map(|e| e - x[peak_index]).filter(|_| past_peak),
+        Some(energy).filter(|_| past_peak),
     ];
     let at_x = [
         x[linear_end],
@@ -174,7 +191,7 @@ pub fn measure(x: &[f64], y: &[f64]) -> Option<PhaseValues> {
         softening_end.unwrap_or(failure),
         failure,
     ];
-    Some(PhaseValues { values, at_x: at_x.map(|v| v - toe), toe })
+    Some(PhaseValues { values, past_peak, at_x: at_x.map(|v| v - toe), toe })
 }
 
 /// Least-squares line through `points`: (slope, intercept).
@@ -274,6 +291,17 @@ mod tests {
         let p = measure(&x, &y).unwrap();
         assert_eq!(p.get(Phase::PostPeakSoftening), None);
         assert!(p.get(Phase::PrePeakNonlinearity).unwrap() > 0.3, "{p:?}");
+        // Still rising at its end: what follows the peak is not observed.
+        assert!(!p.observed(Phase::PostPeakSoftening) && !p.observed(Phase::EnergyToFailure));
+        assert!(p.observed(Phase::PeakLoad) && p.get(Phase::EnergyToFailure).is_none());
+        // A curve that falls a little and stops observed its post-peak, and never softened to 80 %.
+        let (x, mut y) = (x.clone(), y.clone());
+        let top = *y.last().unwrap();
+        y.extend((1..=20).map(|i| top * (1.0 - 0.005 * i as f64)));
+        let x: Vec<f64> = (0..y.len()).map(|i| i as f64 * 0.01).collect();
+        let q = measure(&x, &y).unwrap();
+        assert!(q.observed(Phase::PostPeakSoftening) && q.get(Phase::PostPeakSoftening).is_none(), "{q:?}");
+        assert!(q.get(Phase::EnergyToFailure).is_some());
         assert!(measure(&x, &vec![0.0; 200]).is_none());
     }
 }

@@ -616,10 +616,15 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
                 .map(|p| p.iter().map(|(k, v)| format!("{k} = {}", num(v.as_f64(), 3))).collect::<Vec<_>>().join(", "))
                 .unwrap_or_default();
             let pct = |v: Option<f64>| v.map_or("–".into(), |v| format!("{:.0} %", 100.0 * v));
-            let interval = match (r["parameter_interval"][0].as_f64(), r["parameter_interval"][1].as_f64()) {
-                (Some(lo), Some(hi)) => format!("{} – {}", num(Some(lo), 3), num(Some(hi), 3)),
-                _ => "–".into(),
-            };
+            let interval = r["parameter_interval"]
+                .as_object()
+                .map(|p| {
+                    p.iter()
+                        .map(|(k, i)| format!("{k}: {} – {}", num(i[0].as_f64(), 3), num(i[1].as_f64(), 3)))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                })
+                .unwrap_or_else(|| "–".into());
             vec![
                 r["effect"].as_str().unwrap_or("–").into(),
                 params,
