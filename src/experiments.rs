@@ -72,7 +72,7 @@ pub enum Loading {
 
 /// A monotonic curve may step back by this fraction of its abscissa range
 /// (extensometer jitter) without being called non-monotonic.
-const MONOTONIC_TOLERANCE: f64 = 1e-3;
+pub const MONOTONIC_TOLERANCE: f64 = 1e-3;
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -181,7 +181,8 @@ fn a_twin_with_two_effects_is_named_as_the_pair_with_both_magnitudes() {
         assert!((value / withheld - 1.0).abs() < 0.25, "{parameter}: recovered {value}, withheld {withheld}");
     }
     // The pair closes clearly more than its better member alone.
-    let single = d["ranking"].as_array().unwrap().iter().find(|r| !r["effect"].as_str().unwrap().contains('+')).unwrap();
+    let single =
+        d["ranking"].as_array().unwrap().iter().find(|r| !r["effect"].as_str().unwrap().contains('+')).unwrap();
     let gain = top["gap_closed_fraction"].as_f64().unwrap() - single["gap_closed_fraction"].as_f64().unwrap();
     assert!(gain >= gepdem::diagnosis::PAIR_MIN_GAIN, "the pair gains only {gain}: {}", d["summary"]);
     assert!(top["held_out_gap_closed_fraction"].as_f64().unwrap() >= 0.7, "{}", d["summary"]);

@@ -452,8 +452,9 @@ pub fn bootstrap(
         }
     }
     let sd = |v: &[f64]| super::gaps::Stats::of(v.iter().map(|&x| Some(x))).filter(|s| s.count > 1).map(|s| s.std_dev);
-    let value_uncertainties =
-        (0..fitted.len()).map(|i| sd(&values.iter().map(|v: &Vec<f64>| v[i]).collect::<Vec<_>>()).unwrap_or(0.0)).collect();
+    let value_uncertainties = (0..fitted.len())
+        .map(|i| sd(&values.iter().map(|v: &Vec<f64>| v[i]).collect::<Vec<_>>()).unwrap_or(0.0))
+        .collect();
     Confirmation {
         values: fitted,
         value_uncertainties,

@@ -464,7 +464,11 @@ fn fitting_deltas(
     for (&k, r) in fitting.iter().zip(runs) {
         by_case[k] = r;
     }
-    Ok(cells.iter().zip(deltas(cells, base, &by_case)).map(|(c, d)| if fitting.contains(&c.case) { d } else { None }).collect())
+    Ok(cells
+        .iter()
+        .zip(deltas(cells, base, &by_case))
+        .map(|(c, d)| if fitting.contains(&c.case) { d } else { None })
+        .collect())
 }
 
 /// A fitted candidate on every test and seed: its gaps, curves, and the

@@ -295,7 +295,7 @@ mod tests {
         assert!(!p.observed(Phase::PostPeakSoftening) && !p.observed(Phase::EnergyToFailure));
         assert!(p.observed(Phase::PeakLoad) && p.get(Phase::EnergyToFailure).is_none());
         // A curve that falls a little and stops observed its post-peak, and never softened to 80 %.
-        let (x, mut y) = (x.clone(), y.clone());
+        let mut y = y;
         let top = *y.last().unwrap();
         y.extend((1..=20).map(|i| top * (1.0 - 0.005 * i as f64)));
         let x: Vec<f64> = (0..y.len()).map(|i| i as f64 * 0.01).collect();

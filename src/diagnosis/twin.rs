@@ -7,7 +7,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
-use crate::experiments::Quantity;
+use crate::experiments::{Quantity, MONOTONIC_TOLERANCE};
 
 /// Points a twin's specimen curve is resampled to (a lab file's resolution).
 pub const TWIN_POINTS: usize = 250;
@@ -41,11 +41,29 @@ pub fn to_header_unit(q: Quantity, v: f64) -> f64 {
     }
 }
 
-/// The curve resampled to `TWIN_POINTS` evenly spaced samples of the run
-/// (every engine sample is a time step apart), with Gaussian noise of
-/// standard deviation `noise` × the peak ordinate added to the ordinate.
+/// How many points of the abscissa `x` come before it first goes back by
+/// more than the experiment format allows a monotonic test
+/// ([`MONOTONIC_TOLERANCE`] of the range so far, never more than it allows
+/// the whole curve). A lab's extensometer record ends there: the gauge
+/// unloads when the specimen starts to tear outside it.
+pub fn monotonic_len(x: &[f64]) -> usize {
+    let (mut lowest, mut reached) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (k, &v) in x.iter().enumerate() {
+        if v < reached - MONOTONIC_TOLERANCE * (reached - lowest) {
+            return k;
+        }
+        lowest = lowest.min(v);
+        reached = reached.max(v);
+    }
+    x.len()
+}
+
+/// The curve up to [`monotonic_len`], resampled to `TWIN_POINTS` evenly
+/// spaced samples of the run (every engine sample is a time step apart),
+/// with Gaussian noise of standard deviation `noise` × the peak ordinate
+/// added to the ordinate.
 pub fn noisy_specimen(x: &[f64], y: &[f64], noise: f64, seed: u64) -> (Vec<f64>, Vec<f64>) {
-    let n = x.len();
+    let n = monotonic_len(x).min(y.len());
     if n == 0 {
         return (vec![], vec![]);
     }
@@ -74,5 +92,18 @@ mod tests {
         assert!((sd - 0.2).abs() < 0.04 && (mean - 10.0).abs() < 0.05, "{mean} {sd}");
         assert_eq!(noisy_specimen(&x, &y, 0.02, 7), (xs, ys));
         assert_ne!(specimen_seed(1, 0), specimen_seed(1, 1));
+    }
+
+    #[test]
+    fn a_gauge_that_steps_back_ends_the_specimen_there_and_jitter_does_not() {
+        // Rises to 1, steps back by 0.5 % of the range at point 601, then goes on to 2.
+        let mut x: Vec<f64> = (0..=600).map(|i| i as f64 / 600.0).collect();
+        x.extend((0..400).map(|i| 0.995 + i as f64 / 400.0));
+        assert_eq!(monotonic_len(&x), 601);
+        let (xs, _) = noisy_specimen(&x, &vec![1.0; x.len()], 0.0, 1);
+        assert_eq!(*xs.last().unwrap(), 1.0);
+        // Back by 0.04 % of the range so far: extensometer jitter, kept.
+        let jitter: Vec<f64> = (0..1000).map(|i| i as f64 * 1e-3 - if i == 500 { 1.2e-3 } else { 0.0 }).collect();
+        assert_eq!(monotonic_len(&jitter), 1000);
     }
 }
