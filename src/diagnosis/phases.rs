@@ -80,6 +80,10 @@ const TOE_LOAD_FRACTION: f64 = 0.02;
 const SOFTENING_END: f64 = 0.8;
 /// Failure, for the energy: the load has fallen below this fraction of the peak.
 const FAILURE_FRACTION: f64 = 0.2;
+/// A curve has gone past its peak once its load falls this far below it: a
+/// plateau that ends within its noise (an extensometer crawling on while the
+/// specimen tears outside its gauge) has not.
+const PAST_PEAK_DROP: f64 = 0.05;
 /// Points of the centred moving average that takes measurement noise off a curve.
 const SMOOTHING_POINTS: usize = 5;
 
@@ -91,7 +95,8 @@ const AFTER_PEAK: [Phase; 2] = [Phase::PostPeakSoftening, Phase::EnergyToFailure
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PhaseValues {
     pub values: [Option<f64>; 6],
-    /// Whether the curve goes on past its peak. One that ends there says
+    /// Whether the curve goes on past its peak (its load falls more than
+    /// `PAST_PEAK_DROP` below it). One that ends there says
     /// nothing of what follows: an extensometer stops at the peak when the
     /// specimen tears outside its gauge (ASTM D638 calls such a break
     /// invalid), and a test stopped while the load still rises has no
@@ -172,8 +177,7 @@ pub fn measure(x: &[f64], y: &[f64]) -> Option<PhaseValues> {
     let softening_end = drop_to(SOFTENING_END);
     let failure = drop_to(FAILURE_FRACTION).unwrap_or(*x.last().expect("non-empty"));
     let energy = area(x, &y, toe, failure);
-    // Within the smoothing window of the end, the peak may be the end itself.
-    let past_peak = peak_index + SMOOTHING_POINTS < x.len();
+    let past_peak = y[peak_index..].iter().any(|&v| v < (1.0 - PAST_PEAK_DROP) * peak);
     let nonlinearity = if at_peak > 0.0 { 1.0 - peak / (slope * at_peak) } else { 0.0 };
     let values = [
         Some(slope),
@@ -302,6 +306,12 @@ mod tests {
         let q = measure(&x, &y).unwrap();
         assert!(q.observed(Phase::PostPeakSoftening) && q.get(Phase::PostPeakSoftening).is_none(), "{q:?}");
         assert!(q.get(Phase::EnergyToFailure).is_some());
+        // A plateau that ends within 2 % of its peak, with noise on it, has not gone past it.
+        let mut plateau = y[..200].to_vec();
+        plateau.extend((0..40).map(|i| top * (1.0 - 0.01 * (i % 3) as f64)));
+        let x: Vec<f64> = (0..plateau.len()).map(|i| i as f64 * 0.01).collect();
+        let r = measure(&x, &plateau).unwrap();
+        assert!(!r.observed(Phase::EnergyToFailure) && r.get(Phase::EnergyToFailure).is_none(), "{r:?}");
         assert!(measure(&x, &vec![0.0; 200]).is_none());
     }
 }
