@@ -12,7 +12,10 @@
 //!    calibration tests through a [`attribution::Surrogate`] refined by runs;
 //! 4. verification at the fitted value on every test and seed, with a
 //!    bootstrap over specimens and seeds → the ranking and the verdict;
-//! 5. [`location::locate`] on the base model at the largest gap.
+//! 5. when the two leading candidates are both confirmed and the first leaves
+//!    room, the pair fitted together ([`attribution::PairSurrogate`]) and
+//!    verified the same way; it ranks first only if it closes clearly more;
+//! 6. [`location::locate`] on the base model at the largest gap.
 
 pub mod attribution;
 pub mod gaps;
