@@ -600,9 +600,9 @@ fn confirm(
 /// Refinement runs (calibration tests, first seed) when two effects are fitted together.
 const PAIR_REFINEMENTS: usize = 3;
 
-/// The two leading confirmed effects fitted together, each starting from
-/// its own fit, through a [`attribution::PairSurrogate`] built from their
-/// single-effect runs and corrected by runs of the pair.
+/// The two leading confirmed effects fitted together through a
+/// [`attribution::PairSurrogate`] built from their single-effect runs and
+/// corrected by runs of the pair.
 fn confirm_pair(
     cases: &[Case],
     runner: &dyn Runner,
@@ -622,7 +622,13 @@ fn confirm_pair(
         set.push(members[1].effect, v[1])?;
         Ok(set)
     };
-    let start = members.map(|m| m.ranked.parameters[m.effect.parameter().name]);
+    // From the better member's own fit and the other at neutral, the sweeps
+    // can only lower the surrogate's misfit: starting both at their single
+    // values would count a shared part of the gaps twice (large-strain
+    // stiffening and strain rate both stiffen the UT curve; started there, the
+    // pair closed 4 % against 76 % for stiffening alone).
+    let start =
+        [members[0].ranked.parameters[members[0].effect.parameter().name], members[1].effect.parameter().neutral];
     let mut runs: Vec<[f64; 2]> = vec![];
     for _ in 0..PAIR_REFINEMENTS {
         let proposed = pair.fit(cells, &e, &b, ranges, start, use_cell);
