@@ -52,6 +52,8 @@ struct CachedRunner {
     runs_dir: PathBuf,
     started: std::time::Instant,
     done: Mutex<usize>,
+    /// Per case: the longest a simulated (not cached) run of it took, in seconds.
+    seconds: Mutex<BTreeMap<String, f64>>,
 }
 
 /// FNV-1a: a stable name for a run's cache file.
@@ -84,6 +86,7 @@ impl Runner for CachedRunner {
                 return Ok(curve);
             }
         }
+        let run_started = std::time::Instant::now();
         let outcome = virtual_tests::run_with_effects(
             &case.test,
             &self.engine,
@@ -94,6 +97,11 @@ impl Runner for CachedRunner {
         )?;
         let curve = diagnosis::model_curve(&outcome, case.x_quantity, case.y_quantity)?;
         output::write_atomic(&path, serde_json::to_string(&curve)?.as_bytes())?;
+        let took = run_started.elapsed().as_secs_f64();
+        let mut seconds = self.seconds.lock().expect("run times lock");
+        let longest = seconds.entry(case.name.clone()).or_insert(0.0);
+        *longest = longest.max(took);
+        drop(seconds);
         let mut done = self.done.lock().expect("progress lock");
         *done += 1;
         eprintln!(
@@ -128,6 +136,10 @@ impl Runner for CachedRunner {
         let curve = diagnosis::model_curve(&outcome, case.x_quantity, case.y_quantity)?;
         let groups = virtual_tests::scene_groups(&case.test, &case.parameters, seed)?;
         Ok((curve, frames.into_inner().expect("frames lock"), groups))
+    }
+
+    fn cost_hint(&self, case: &Case) -> f64 {
+        self.seconds.lock().expect("run times lock").get(&case.name).copied().unwrap_or(0.0)
     }
 
     fn progress(&self, message: &str) {
@@ -217,7 +229,13 @@ pub fn run(args: DiagnoseArgs) -> Result<(), Failure> {
         .with_context(|| format!("cannot create {}", runs_dir.display()))
         .map_err(input)?;
     let runner =
-        CachedRunner { engine: args.engine.clone(), runs_dir, started: std::time::Instant::now(), done: Mutex::new(0) };
+        CachedRunner {
+            engine: args.engine.clone(),
+            runs_dir,
+            started: std::time::Instant::now(),
+            done: Mutex::new(0),
+            seconds: Mutex::new(BTreeMap::new()),
+        };
     let settings =
         Settings { seeds, significance: args.significance, candidates: args.candidates, ..Settings::default() };
     let pool = rayon::ThreadPoolBuilder::new()

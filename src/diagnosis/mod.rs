@@ -25,7 +25,9 @@ pub mod twin;
 
 use std::collections::BTreeMap;
 
-use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
+use std::sync::Mutex;
+
 use serde::Serialize;
 
 use crate::config::Parameters;
@@ -73,6 +75,11 @@ pub trait Runner: Sync {
     fn frames(&self, case: &Case, seed: u64) -> anyhow::Result<(ModelCurve, Vec<Frame>, BTreeMap<String, Vec<u32>>)>;
     /// Called as stages start and runs finish.
     fn progress(&self, _message: &str) {}
+    /// How long a run of `case` is expected to take, in any unit (0 when
+    /// unknown): the longest runs are started first.
+    fn cost_hint(&self, _case: &Case) -> f64 {
+        0.0
+    }
 }
 
 pub fn si_unit(q: Quantity) -> &'static str {
@@ -239,20 +246,54 @@ pub fn pair_preferred(pair: &RankedEffect, single: &RankedEffect) -> bool {
 }
 
 /// Runs `jobs` (case index, effects, seed) in parallel; results in job order.
+///
+/// The jobs go longest first (by the runner's [`Runner::cost_hint`]), each
+/// to the next free worker: left to the end, the long runs of a stage (the
+/// DCBs of the case study, 36 s each against 4 s for a UT) ran one after
+/// the other beside an idle core. The order of execution changes no result.
+/// After a failure no further job starts; finished runs stay in the runner's cache.
 fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
-    jobs.par_iter()
-        .map(|(k, effects, seed)| {
-            let curve = runner.run(&cases[*k], effects, *seed).map_err(|e| {
-                anyhow::anyhow!(
-                    "{} (--test {}), effects {}, seed {seed}: {e:#}",
-                    cases[*k].name,
-                    cases[*k].test,
-                    effects.describe()
-                )
-            })?;
-            Ok(curve)
-        })
-        .collect()
+    let cost = |j: usize| runner.cost_hint(&cases[jobs[j].0]);
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let results: Vec<Mutex<Option<anyhow::Result<ModelCurve>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    rayon::scope(|scope| {
+        for _ in 0..rayon::current_num_threads().min(jobs.len()) {
+            scope.spawn(|_| {
+                while !failed.load(AtomicOrdering::Relaxed) {
+                    let Some(&j) = order.get(next.fetch_add(1, AtomicOrdering::Relaxed)) else { break };
+                    let (k, effects, seed) = &jobs[j];
+                    let result = runner.run(&cases[*k], effects, *seed).map_err(|e| {
+                        anyhow::anyhow!(
+                            "{} (--test {}), effects {}, seed {seed}: {e:#}",
+                            cases[*k].name,
+                            cases[*k].test,
+                            effects.describe()
+                        )
+                    });
+                    failed.fetch_or(result.is_err(), AtomicOrdering::Relaxed);
+                    *results[j].lock().expect("result slot") = Some(result);
+                }
+            });
+        }
+    });
+    let mut curves = Vec::with_capacity(jobs.len());
+    let mut first_error = None;
+    for slot in results {
+        match slot.into_inner().expect("result slot") {
+            Some(Ok(curve)) => curves.push(curve),
+            Some(Err(e)) => {
+                first_error.get_or_insert(e);
+            }
+            None => {}
+        }
+    }
+    match first_error {
+        Some(e) => Err(e),
+        None => Ok(curves),
+    }
 }
 
 /// The phase value of `curve` in cell `phase`, if measurable.
@@ -264,9 +305,16 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     anyhow::ensure!(!s.seeds.is_empty(), "the diagnosis needs at least one packing seed");
     let seeds = &s.seeds;
     runner.progress(&format!("base model: {} tests × {} seeds", cases.len(), seeds.len()));
-    let jobs: Vec<_> =
-        (0..cases.len()).flat_map(|k| seeds.iter().map(move |&seed| (k, EffectSet::none(), seed))).collect();
-    let base_runs = run_all(cases, runner, &jobs)?;
+    // The first seed of every test first: the time each took orders the rest.
+    let first: Vec<_> = (0..cases.len()).map(|k| (k, EffectSet::none(), seeds[0])).collect();
+    let rest: Vec<_> =
+        (0..cases.len()).flat_map(|k| seeds[1..].iter().map(move |&seed| (k, EffectSet::none(), seed))).collect();
+    let (first_runs, rest_runs) = (run_all(cases, runner, &first)?, run_all(cases, runner, &rest)?);
+    let mut rest_runs = rest_runs.into_iter();
+    let base_runs: Vec<ModelCurve> = first_runs
+        .into_iter()
+        .flat_map(|f| std::iter::once(f).chain(rest_runs.by_ref().take(seeds.len() - 1).collect::<Vec<_>>()))
+        .collect();
     let base: Vec<&[ModelCurve]> = base_runs.chunks(seeds.len()).collect();
     let base_phases: Vec<Vec<PhaseValues>> =
         base.iter().map(|runs| runs.iter().filter_map(ModelCurve::phases).collect()).collect();
