@@ -228,14 +228,13 @@ pub fn run(args: DiagnoseArgs) -> Result<(), Failure> {
     std::fs::create_dir_all(&runs_dir)
         .with_context(|| format!("cannot create {}", runs_dir.display()))
         .map_err(input)?;
-    let runner =
-        CachedRunner {
-            engine: args.engine.clone(),
-            runs_dir,
-            started: std::time::Instant::now(),
-            done: Mutex::new(0),
-            seconds: Mutex::new(BTreeMap::new()),
-        };
+    let runner = CachedRunner {
+        engine: args.engine.clone(),
+        runs_dir,
+        started: std::time::Instant::now(),
+        done: Mutex::new(0),
+        seconds: Mutex::new(BTreeMap::new()),
+    };
     let settings =
         Settings { seeds, significance: args.significance, candidates: args.candidates, ..Settings::default() };
     let pool = rayon::ThreadPoolBuilder::new()
