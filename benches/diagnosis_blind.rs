@@ -173,7 +173,7 @@ fn run_case(suite: &Suite, k: usize, case: &Case) -> Result<Outcome, String> {
         .unwrap_or_default();
     // A pair's verdict names both effects, `a+b`: it is right when every
     // effect it names was withheld, and complete when it names them all.
-    let named: Vec<&str> = verdict.split('+').collect();
+    let named: Vec<&str> = verdict.split(gepdem::diagnosis::PAIR_SEPARATOR).collect();
     let correct =
         if withheld.is_empty() { verdict == "none" } else { named.iter().all(|n| withheld.iter().any(|w| w.0 == *n)) };
     let complete = correct && !withheld.is_empty() && withheld.iter().all(|w| named.contains(&w.0.as_str()));

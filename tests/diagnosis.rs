@@ -172,7 +172,7 @@ fn a_twin_with_two_effects_is_named_as_the_pair_with_both_magnitudes() {
     twin(&exp, "voids=0.15,interface_degradation=0.6");
     let (d, _) = diagnose(&exp, &out);
     let verdict = d["verdict"].as_str().unwrap();
-    let mut named: Vec<&str> = verdict.split('+').collect();
+    let mut named: Vec<&str> = verdict.split(gepdem::diagnosis::PAIR_SEPARATOR).collect();
     named.sort();
     assert_eq!(named, ["interface_degradation", "voids"], "{}", d["summary"]);
     let top = &d["ranking"][0];
@@ -181,8 +181,12 @@ fn a_twin_with_two_effects_is_named_as_the_pair_with_both_magnitudes() {
         assert!((value / withheld - 1.0).abs() < 0.25, "{parameter}: recovered {value}, withheld {withheld}");
     }
     // The pair closes clearly more than its better member alone.
-    let single =
-        d["ranking"].as_array().unwrap().iter().find(|r| !r["effect"].as_str().unwrap().contains('+')).unwrap();
+    let single = d["ranking"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| !r["effect"].as_str().unwrap().contains(gepdem::diagnosis::PAIR_SEPARATOR))
+        .unwrap();
     let gain = top["gap_closed_fraction"].as_f64().unwrap() - single["gap_closed_fraction"].as_f64().unwrap();
     assert!(gain >= gepdem::diagnosis::PAIR_MIN_GAIN, "the pair gains only {gain}: {}", d["summary"]);
     assert!(top["held_out_gap_closed_fraction"].as_f64().unwrap() >= 0.7, "{}", d["summary"]);

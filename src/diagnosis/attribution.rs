@@ -31,6 +31,11 @@ pub fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
+/// Per cell: the experiment's mean and the base model's.
+pub fn cell_means(cells: &[Cell]) -> (Vec<f64>, Vec<f64>) {
+    cells.iter().map(|c| (mean(&c.experiment), mean(&c.base))).unzip()
+}
+
 impl Cell {
     /// The gap in scatters, experiment − model.
     pub fn z(&self) -> f64 {
@@ -412,7 +417,7 @@ pub fn bootstrap(
         )
     };
     let after_mean = |a: &[Vec<f64>]| a.iter().map(|v| (!v.is_empty()).then(|| mean(v))).collect::<Vec<_>>();
-    let (e, b) = means(cells, &|c| c.experiment.clone(), &|c| c.base.clone());
+    let (e, b) = cell_means(cells);
     let fitted = refit(&e, &b);
     let closed = gap_closed(cells, &e, &b, &after_mean(after), |_| true);
     let held_out = gap_closed(cells, &e, &b, &after_mean(after), |c| c.held_out);

@@ -183,6 +183,16 @@ pub struct RankedEffect {
     pub curves_after: Vec<ModelCurve>,
 }
 
+/// Joins the members' names in a pair's `effect` (and so in the verdict).
+pub const PAIR_SEPARATOR: char = '+';
+
+impl RankedEffect {
+    /// The effects the entry switches on: one, or the two of a pair.
+    pub fn members(&self) -> impl Iterator<Item = Result<&'static dyn Effect, effects::EffectError>> + '_ {
+        self.effect.split(PAIR_SEPARATOR).map(effects::find)
+    }
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct Diagnosis {
     pub gaps: Vec<PhaseGap>,
@@ -229,8 +239,8 @@ pub const PAIR_MIN_GAIN: f64 = 0.1;
 /// and uncertainly.
 pub fn confirmed(r: &RankedEffect) -> bool {
     let Some(closed) = r.gap_closed_fraction else { return false };
-    let off_neutral = r.effect.split('+').all(|name| {
-        effects::find(name).is_ok_and(|e| {
+    let off_neutral = r.members().all(|e| {
+        e.is_ok_and(|e| {
             let p = e.parameter();
             r.parameters.get(p.name).is_some_and(|v| (v - p.neutral).abs() >= MIN_DEPARTURE * (p.max - p.min))
         })
@@ -279,21 +289,8 @@ fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]
             });
         }
     });
-    let mut curves = Vec::with_capacity(jobs.len());
-    let mut first_error = None;
-    for slot in results {
-        match slot.into_inner().expect("result slot") {
-            Some(Ok(curve)) => curves.push(curve),
-            Some(Err(e)) => {
-                first_error.get_or_insert(e);
-            }
-            None => {}
-        }
-    }
-    match first_error {
-        Some(e) => Err(e),
-        None => Ok(curves),
-    }
+    // Jobs left unstarted after a failure have no result; the first error (in job order) is returned.
+    results.into_iter().filter_map(|slot| slot.into_inner().expect("result slot")).collect()
 }
 
 /// The phase value of `curve` in cell `phase`, if measurable.
@@ -572,7 +569,7 @@ fn ranked(
     let per_member = |f: &dyn Fn(usize) -> f64| (0..members.len()).map(|i| (name(i), f(i))).collect();
     let c = v.confirmation;
     RankedEffect {
-        effect: members.iter().map(|m| m.0.name()).collect::<Vec<_>>().join("+"),
+        effect: members.iter().map(|m| m.0.name()).collect::<Vec<_>>().join(&PAIR_SEPARATOR.to_string()),
         parameters: per_member(&|i| members[i].1),
         parameter_uncertainty: per_member(&|i| c.value_uncertainties[i]),
         parameter_interval: (0..members.len()).map(|i| (name(i), members[i].2)).collect(),
@@ -600,7 +597,7 @@ fn confirm(
     let range = (p.min, p.max);
     let mut surrogate = Surrogate::new(p.neutral, cells.len());
     surrogate.add(p.screening, screening_delta.to_vec());
-    let (e, b) = cell_means(cells);
+    let (e, b) = attribution::cell_means(cells);
     let response: f64 = cells
         .iter()
         .zip(screening_delta)
@@ -663,7 +660,7 @@ fn confirm_pair(
     let use_cell = |c: &Cell| !on_calibration || !c.held_out;
     let fitting = fitting_cases(cases, on_calibration);
     let ranges = members.map(|m| (m.effect.parameter().min, m.effect.parameter().max));
-    let (e, b) = cell_means(cells);
+    let (e, b) = attribution::cell_means(cells);
     let mut pair = attribution::PairSurrogate::new(&members[0].surrogate, &members[1].surrogate, cells.len());
     let pair_set = |v: [f64; 2]| -> anyhow::Result<EffectSet> {
         let mut set = single(members[0].effect, v[0])?;
@@ -700,19 +697,13 @@ fn confirm_pair(
     Ok(ranked(&[member(0), member(1)], on_calibration, verified))
 }
 
-/// Per cell: the experiment's mean and the base model's.
-fn cell_means(cells: &[Cell]) -> (Vec<f64>, Vec<f64>) {
-    cells.iter().map(|c| (attribution::mean(&c.experiment), attribution::mean(&c.base))).unzip()
-}
-
 /// "at least 7.8: the tests cannot tell larger values apart", when the
 /// indistinguishable interval runs to one end of the parameter's range.
 fn one_sided_bound(r: &RankedEffect) -> Option<String> {
     let bounds: Vec<String> = r
-        .effect
-        .split('+')
-        .filter_map(|name| {
-            let p = effects::find(name).ok()?.parameter();
+        .members()
+        .filter_map(|e| {
+            let p = e.ok()?.parameter();
             let [lo, hi] = *r.parameter_interval.get(p.name)?;
             if hi >= p.max && lo > p.min {
                 Some(format!("{} at least {lo:.3}: the fitting tests cannot tell larger values apart", p.name))
@@ -764,12 +755,12 @@ fn summary(d: &Diagnosis) -> String {
     if let Some(r) = &d.rejected_pair {
         parts.push(format!(
             "{} fitted together close {}, not {:.0} % more than the first alone beyond their uncertainty: one effect is named",
-            r.effect.replace('+', " and "),
+            r.effect.replace(PAIR_SEPARATOR, " and "),
             pct(r.gap_closed_fraction, r.uncertainty),
             100.0 * PAIR_MIN_GAIN
         ));
     }
-    let singles = d.ranking.iter().filter(|r| !r.effect.contains('+')).count();
+    let singles = d.ranking.iter().filter(|r| r.members().count() == 1).count();
     let others = d.screening.len().saturating_sub(singles);
     if others > 0 {
         parts.push(format!("the other {others} effects do not match the pattern in screening"));
