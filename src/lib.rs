@@ -4,7 +4,8 @@
 //! * [`scene`]: specimens as plain data no engine owns;
 //! * [`engine`]: the narrow engine interface and the engine registry;
 //! * [`virtual_tests`]: virtual experiments, one file each, registered by name;
-//! * [`properties`]: macroscopic properties read off measured curves;
+//! * [`reduction`]: the properties read off a test's curve, virtual or lab, by one function per test;
+//! * [`joint_theory`]: the analytic joint theories the virtual tests are checked against;
 //! * [`config`]: the parameter file and its checks;
 //! * [`output`]: JSON, CSV, SVG and VTK writers (the only module that does I/O besides the CLI).
 
@@ -18,11 +19,12 @@ pub mod diagnosis;
 pub mod effects;
 pub mod engine;
 pub mod experiments;
+pub mod joint_theory;
 pub mod gep;
 pub mod models;
 pub mod output;
+pub mod reduction;
 pub mod paper;
-pub mod properties;
 pub mod reproduce;
 pub mod sampling;
 pub mod scene;

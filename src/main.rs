@@ -46,12 +46,8 @@ enum Command {
     Study(commands::study::Study),
     /// Run one virtual experiment on several engines and compare their properties.
     Crosscheck(CrosscheckArgs),
-    /// Check an experiments folder (manifest.toml and its curves) and summarise it.
-    Experiments {
-        /// The folder holding manifest.toml (docs/experiments.md).
-        #[arg(long)]
-        experiments: PathBuf,
-    },
+    /// Check an experiments folder (manifest.toml and its curves), or reduce its lab curves (`experiments reduce`).
+    Experiments(commands::experiments::ExperimentsCommand),
     /// Make synthetic experiments with withheld effects (manifest, CSVs, model.toml; truth.json apart).
     Twin(commands::twin::TwinArgs),
     /// Find where a calibrated model misses the experiments, which unmodelled effect explains it, and how far it closes the gap.
@@ -209,7 +205,7 @@ fn main() -> ExitCode {
         Command::LammpsRun { script } => gepdem::engine::lammps::run_script(&script).map_err(Failure::Run),
         #[cfg(feature = "lammps")]
         Command::LammpsWorker { job } => gepdem::engine::lammps::run_worker(&job).map_err(Failure::Run),
-        Command::Experiments { experiments } => check_experiments(&experiments),
+        Command::Experiments(c) => commands::experiments::run(c),
         Command::Effects { json } => commands::effects::list(json),
         Command::Twin(args) => commands::twin::run(args),
         Command::Diagnose(args) => commands::diagnose::run(args),
@@ -231,30 +227,6 @@ fn main() -> ExitCode {
             ExitCode::from(1)
         }
     }
-}
-
-fn check_experiments(dir: &Path) -> Result<(), Failure> {
-    let e = gepdem::experiments::load(dir).map_err(|e| Failure::Input(e.into()))?;
-    println!(
-        "{}: {} tests{}",
-        dir.display(),
-        e.tests.len(),
-        if e.description.is_empty() { String::new() } else { format!(" ({})", e.description) }
-    );
-    for t in &e.tests {
-        let points: usize = t.curves.iter().map(|c| c.x.len()).sum();
-        println!(
-            "  {:<16} --test {:<12} {:<11} {} specimens, {} points, {} against {}",
-            t.name,
-            t.entry.test,
-            t.entry.role.to_string(),
-            t.curves.len(),
-            points,
-            t.curves[0].y_column,
-            t.curves[0].x_column
-        );
-    }
-    Ok(())
 }
 
 fn simulate(args: SimulateArgs) -> Result<(), Failure> {

@@ -4,7 +4,8 @@
 
 mod common;
 
-use gepdem::properties::{cbbm_dcb, crack_length_correction, DcbOnFoundation};
+use gepdem::joint_theory::DcbOnFoundation;
+use gepdem::reduction::cbbm::{cbbm_dcb, crack_length_correction, ArmModuli};
 
 fn beam(k: f64) -> DcbOnFoundation {
     // Aluminium arms 3 mm thick, a = 35 mm (the default specimen).
@@ -61,13 +62,13 @@ fn cbbm_returns_the_crack_length_and_g_of_a_timoshenko_dcb() {
     let (h, e, g12, a0): (f64, f64, f64, f64) = (3e-3, 70e9, 70e9 / 2.66, 35e-3);
     let compliance = |a: f64, g: f64| 8.0 * a.powi(3) / (e * h.powi(3)) + 12.0 * a / (5.0 * h * g);
     for shear_modulus in [g12, 1e6 * g12] {
-        let delta = crack_length_correction(e, shear_modulus, h);
+        let delta = crack_length_correction(e, e, shear_modulus, h);
         let c0 = compliance(a0 + delta, shear_modulus);
         // Three points along an R-curve: crack lengths 40, 55, 70 mm (plus Δ), loads in N/m.
         let cracks: Vec<f64> = [40e-3, 55e-3, 70e-3].iter().map(|a| a + delta).collect();
         let loads = [9000.0, 7000.0, 5500.0];
         let openings: Vec<f64> = cracks.iter().zip(&loads).map(|(&a, &p)| compliance(a, shear_modulus) * p).collect();
-        let r = cbbm_dcb(&loads, &openings, c0, a0, h, e, shear_modulus).unwrap();
+        let r = cbbm_dcb(&loads, &openings, c0, a0, h, ArmModuli::isotropic(e, shear_modulus)).unwrap();
         assert!((r.flexural_modulus_pa / e - 1.0).abs() < 1e-9);
         for k in 0..3 {
             assert!((r.equivalent_crack_m[k] / cracks[k] - 1.0).abs() < 0.02, "a_e {:?}", r.equivalent_crack_m);

@@ -8,7 +8,6 @@ mod common;
 
 use std::process::{Command, Output};
 
-use gepdem::properties;
 
 /// A shorter ENF (2L = 50 mm, a0 = 15 mm, 5 mm overhangs) loaded only until
 /// just past the load at which the empty pre-crack's faces touch, slowly
@@ -28,7 +27,7 @@ fn enf_initial_compliance_matches_two_beams_on_an_elastic_interface_within_5_per
     let p = |k: &str| outcome.properties[k].unwrap_or_else(|| panic!("{k} missing"));
     let (measured, theory) = (p("initial_compliance_mm_per_n_per_mm"), p("beam_theory_compliance_mm_per_n_per_mm"));
     let (e, nu): (f64, f64) = (70e9, 0.3);
-    let bonded = properties::enf_compliance_perfect_bond(15e-3, 25e-3, 3e-3, e, e / (2.0 * (1.0 + nu))) * 1e6;
+    let bonded = gepdem::joint_theory::enf_compliance_perfect_bond(15e-3, 25e-3, 3e-3, e, e / (2.0 * (1.0 + nu))) * 1e6;
     let error = measured / theory - 1.0;
     println!(
         "ENF 2L = 50 mm, a0 = 15 mm, {} particles: initial compliance {measured:.5} mm per N/mm, two beams on an \
@@ -63,7 +62,7 @@ fn cbbm_recovers_the_fracture_energy_of_a_beam_theory_curve_with_a_growing_crack
         deflection.push(compliance(a, l, h, e, g) * critical(a));
     }
     let c0 = deflection[0] / load[0];
-    let cbbm = properties::cbbm_enf(&load, &deflection, c0, a0, l, h, g).expect("a positive bending compliance");
+    let cbbm = gepdem::reduction::cbbm::cbbm_enf(&load, &deflection, c0, a0, l, h, g).expect("a positive bending compliance");
     assert!((cbbm.flexural_modulus_pa / e - 1.0).abs() < 1e-9, "E_f = {} Pa", cbbm.flexural_modulus_pa);
     for (k, &a) in growing.iter().enumerate() {
         let (ae, g_ii) = (cbbm.equivalent_crack_m[50 + k], cbbm.energy_release_rate_j_m2[50 + k]);

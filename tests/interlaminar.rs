@@ -3,7 +3,7 @@
 
 mod common;
 
-use gepdem::properties::{traction_separation, TRAPEZOIDAL_PLATEAU};
+use gepdem::reduction::traction_separation::{traction_separation, TRAPEZOIDAL_PLATEAU};
 use gepdem::specimen::joint::{self, ADHEREND_BOTTOM, ADHEREND_TOP, ADHESIVE};
 
 #[test]

@@ -5,6 +5,7 @@
 pub mod calibrate;
 pub mod diagnose;
 pub mod effects;
+pub mod experiments;
 pub mod regress;
 pub mod reproduce;
 pub mod sensitivity;

@@ -7,7 +7,6 @@ pub mod report;
 pub mod runner;
 
 use crate::experiments::{Experiments, Quantity};
-use crate::properties;
 use plan::UserTargets;
 
 /// The share of the peak at which a traction–separation curve counts as failed (paper §4.2).
@@ -20,7 +19,7 @@ const END_OF_FAILURE: f64 = 0.25;
 /// for a curve whose recording stopped between 10 % and 25 % of the peak
 /// (a test machine's stop criterion, noise about the threshold), to its end.
 fn fracture_energy(separation_mm: &[f64], traction_mpa: &[f64]) -> Option<f64> {
-    if let Some(law) = properties::traction_separation(separation_mm, traction_mpa, FRACTURE_THRESHOLD) {
+    if let Some(law) = crate::reduction::traction_separation::traction_separation(separation_mm, traction_mpa, FRACTURE_THRESHOLD) {
         return Some(law.fracture_energy_n_per_mm);
     }
     let peak = traction_mpa.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -56,7 +55,7 @@ pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
                         )));
                     }
                     let stress_mpa: Vec<f64> = c.y.iter().map(|s| s * 1e-6).collect();
-                    let p = properties::bulk(&c.x, &stress_mpa)
+                    let p = crate::reduction::bulk::bulk(&c.x, &stress_mpa)
                         .ok_or_else(|| context(&format!("{} has no peak", c.file.display())))?;
                     let secant = p.secant_modulus_mpa.ok_or_else(|| {
                         context(&format!("{} does not reach a strain of 0.1 before its peak", c.file.display()))

@@ -24,7 +24,7 @@ use super::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, Te
 use crate::adherend;
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
-use crate::properties::{self, DcbOnFoundation};
+use crate::joint_theory::DcbOnFoundation;
 use crate::scene::Scene;
 use crate::specimen::joint::{self, AdherendSpec, JointGeometry, ADHEREND_BOTTOM, ADHEREND_TOP, ADHESIVE};
 use crate::timestep;
@@ -146,10 +146,10 @@ struct Layer {
     reported_fracture_energy_n_per_mm: Option<f64>,
 }
 
-fn layer_from(curve: &Curve, reading: Option<properties::TractionSeparation>) -> Result<Layer, TestError> {
+fn layer_from(curve: &Curve, reading: Option<crate::reduction::traction_separation::TractionSeparation>) -> Result<Layer, TestError> {
     let separation = curve.column("separation_mm").unwrap_or_default();
     let traction = curve.column("traction_mpa").unwrap_or_default();
-    let slope = properties::initial_traction_slope(&separation, &traction, ELASTIC_TRACTION_FRACTION)
+    let slope = crate::reduction::traction_separation::initial_traction_slope(&separation, &traction, ELASTIC_TRACTION_FRACTION)
         .filter(|k| *k > 0.0)
         .ok_or_else(|| {
             TestError::Setup("the normal interlaminar model gave no initial traction–separation slope".into())
@@ -199,7 +199,7 @@ fn compliance_over(opening: &[f64], load: &[f64], window_mm: (f64, f64)) -> Opti
         .filter(|(&o, _)| o >= window_mm.0)
         .map(|(&o, &l)| (l, o))
         .collect();
-    properties::least_squares_slope(&points).filter(|c| *c > 0.0)
+    crate::reduction::least_squares_slope(&points).filter(|c| *c > 0.0)
 }
 
 impl VirtualTest for DoubleCantileverBeam {
@@ -283,13 +283,20 @@ impl VirtualTest for DoubleCantileverBeam {
         let cbbm = c0.and_then(|c0| {
             let p_si: Vec<f64> = load.iter().map(|l| l * 1e3).collect();
             let d_si: Vec<f64> = opening.iter().map(|o| o * 1e-3).collect();
-            properties::cbbm_dcb(&p_si, &d_si, c0 * 1e-6, beam.a_m, beam.h_m, beam.e_pa, beam.g_pa)
+            crate::reduction::cbbm::cbbm_dcb(
+                &p_si,
+                &d_si,
+                c0 * 1e-6,
+                beam.a_m,
+                beam.h_m,
+                crate::reduction::cbbm::ArmModuli::isotropic(beam.e_pa, beam.g_pa),
+            )
         });
         // G_IC: the mean of the R-curve over propagation (after the peak, load above half of it).
         // Only once the curve goes on past its peak is there any propagation.
         let propagated = peak_k + 1 < load.len();
         let g_ic = cbbm.as_ref().filter(|_| propagated).and_then(|c| {
-            properties::propagation_mean(&load, peak_k, peak, PLATEAU_LOAD_FRACTION, |k| {
+            crate::reduction::cbbm::propagation_mean(&load, peak_k, peak, PLATEAU_LOAD_FRACTION, |k| {
                 Some(c.energy_release_rate_j_m2[k] * 1e-3)
             })
         });
@@ -302,7 +309,7 @@ impl VirtualTest for DoubleCantileverBeam {
         // C₀, has that point's compliance.
         let g_foundation = c0.filter(|_| propagated).and_then(|c0| {
             let scale = compliance * 1e6 / c0;
-            properties::propagation_mean(&load, peak_k, peak, PLATEAU_LOAD_FRACTION, |k| {
+            crate::reduction::cbbm::propagation_mean(&load, peak_k, peak, PLATEAU_LOAD_FRACTION, |k| {
                 let c = opening[k] / load[k] * 1e-6 * scale;
                 (load[k] > 0.0)
                     .then(|| beam.crack_length_at_compliance(c))

@@ -20,7 +20,7 @@
 //! theory C = (3a³ + 2L³)/(8EBh³) + 3L/(10GBh) is therefore far off (0.0221
 //! against 0.099 mm per N/mm for the default geometry); the beam theory
 //! this test reports is the two Timoshenko arms on an elastic interface
-//! ([`properties::enf_compliance_on_interface`]), with the roller links'
+//! ([`crate::joint_theory::enf_compliance_on_interface`]), with the roller links'
 //! small lateral and rotational stiffness. Its k_s and k_n are the initial
 //! slopes of the `shear` and `normal` interlaminar models for the same
 //! parameters, whose rigid rows are discs of the layer's r_min like the
@@ -58,7 +58,7 @@ use super::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, Te
 use crate::adherend::{self, AdherendMaterial};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
-use crate::properties::{self, Arm, EnfInterfaceModel, EnfInterfaceSolution};
+use crate::joint_theory::{Arm, EnfInterfaceModel, EnfInterfaceSolution};
 use crate::scene::{Scene, SceneBond, SceneParticle};
 use crate::specimen::joint::{self, AdherendSpec, JointGeometry, ADHEREND_BOTTOM, ADHEREND_TOP, ADHESIVE};
 use crate::timestep;
@@ -200,7 +200,7 @@ pub fn initial_stiffness_pa_per_m(curve: &Curve) -> Option<f64> {
     let (from, to) = (first_above(STIFFNESS_FIT_TRACTIONS[0])?, first_above(STIFFNESS_FIT_TRACTIONS[1])?);
     let points: Vec<(f64, f64)> = (from..=to).map(|k| (s[k], t[k])).collect();
     // MPa per mm = 10⁹ Pa/m.
-    properties::least_squares_slope(&points).map(|k| k * 1e9)
+    crate::reduction::least_squares_slope(&points).map(|k| k * 1e9)
 }
 
 /// The beam model of this specimen for interface stiffnesses k_s, k_n (Pa/m).
@@ -238,7 +238,7 @@ pub fn interface_model(p: &Parameters, scene: &Scene, k_s: f64, k_n: f64) -> Res
 /// The roller links as the beam model sees them: a lateral spring k_s·A at
 /// the point where the link meets the arm's outer face (the arm disc's lever
 /// is its radius), and a rotational spring k_n·I.
-fn roller_springs(scene: &Scene) -> Result<Vec<properties::PointSpring>, TestError> {
+fn roller_springs(scene: &Scene) -> Result<Vec<crate::joint_theory::PointSpring>, TestError> {
     let roller = scene.bond_materials.len() as u16 - 1;
     let mut springs = Vec::new();
     for b in scene.bonds.iter().filter(|b| b.material == roller) {
@@ -258,7 +258,7 @@ fn roller_springs(scene: &Scene) -> Result<Vec<properties::PointSpring>, TestErr
             d,
         );
         let outward = (anchor.position_m[1] - arm_disc.position_m[1]).signum();
-        springs.push(properties::PointSpring {
+        springs.push(crate::joint_theory::PointSpring {
             x_m: arm_disc.position_m[0],
             top,
             y_offset_m: arm_disc.position_m[1] - centroid + outward * law.lever_i * d,
@@ -343,7 +343,7 @@ fn interlaminar(
     parameters: &Parameters,
     seed: u64,
     effects: &crate::effects::EffectSet,
-) -> Result<(TestOutcome, Option<properties::TractionSeparation>), TestError> {
+) -> Result<(TestOutcome, Option<crate::reduction::traction_separation::TractionSeparation>), TestError> {
     let mut on_frame = |_: &Frame| Ok(());
     let on_progress = |_| {};
     let mut ctx =
@@ -377,7 +377,7 @@ impl VirtualTest for EndNotchedFlexure {
         let mut scene = build_scene(&parameters, ctx.seed)?;
         ctx.apply_effects(&mut scene, "enf", super::joint_strain_rate(&parameters));
         let model = interface_model(&parameters, &scene, k_s, k_n)?;
-        let solution = properties::enf_compliance_on_interface(&model)
+        let solution = crate::joint_theory::enf_compliance_on_interface(&model)
             .ok_or_else(|| TestError::Setup("the ENF beam model is singular".into()))?;
         let mut solver = parameters.solver.clone();
         if solver.density_scale.value().is_none() {
@@ -433,7 +433,7 @@ impl VirtualTest for EndNotchedFlexure {
             .filter(|&k| load[k] > 0.1 * fit_limit && load[k] < fit_limit)
             .map(|k| (load[k], deflection[k]))
             .collect();
-        let c0 = properties::least_squares_slope(&elastic).filter(|c| *c > 0.0);
+        let c0 = crate::reduction::least_squares_slope(&elastic).filter(|c| *c > 0.0);
         let beam = solution.compliance_m_per_n_per_m * 1e6; // m per N/m → mm per N/mm
         let (e, nu) = (arm.youngs_modulus_gpa * 1e9, arm.poisson_ratio);
         let g_shear = e / (2.0 * (1.0 + nu));
@@ -442,11 +442,11 @@ impl VirtualTest for EndNotchedFlexure {
         let cbbm = c0.and_then(|c0| {
             let p_si: Vec<f64> = load.iter().map(|l| l * 1e3).collect();
             let d_si: Vec<f64> = deflection.iter().map(|d| d * 1e-3).collect();
-            properties::cbbm_enf(&p_si, &d_si, c0 * 1e-6, a0, half_span, h, g_shear)
+            crate::reduction::cbbm::cbbm_enf(&p_si, &d_si, c0 * 1e-6, a0, half_span, h, g_shear)
         });
         // G_IIc: the mean of the R-curve over propagation (after the peak, load above half of it).
         let g_iic = cbbm.as_ref().and_then(|c| {
-            properties::propagation_mean(&load, peak_k, peak, PLATEAU_LOAD_FRACTION, |k| {
+            crate::reduction::cbbm::propagation_mean(&load, peak_k, peak, PLATEAU_LOAD_FRACTION, |k| {
                 Some(c.energy_release_rate_j_m2[k] * 1e-3)
             })
         });

@@ -12,7 +12,7 @@ use native_dem::dim;
 use super::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, Frame, GroupMotion, InitialStretch, Observer, Protocol, Sample};
-use crate::properties::{self, TractionSeparation};
+use crate::reduction::traction_separation::TractionSeparation;
 use crate::scene::Scene;
 use crate::specimen::joint::{self, ADHEREND_BOTTOM, ADHEREND_TOP};
 use crate::timestep;
@@ -210,7 +210,7 @@ pub fn run_scene(
     let curve = Curve { headers: CURVE_HEADERS.map(String::from).to_vec(), rows: gauge.rows };
     let separation = curve.column("separation_mm").unwrap_or_default();
     let traction = curve.column("traction_mpa").unwrap_or_default();
-    let reading = properties::traction_separation(&separation, &traction, j.fracture_threshold);
+    let reading = crate::reduction::traction_separation::traction_separation(&separation, &traction, j.fracture_threshold);
     let mut props = BTreeMap::new();
     let values = reading.map(|r| {
         [

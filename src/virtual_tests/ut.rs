@@ -9,7 +9,6 @@ use native_dem::dim;
 use super::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample};
-use crate::properties;
 use crate::scene::Scene;
 use crate::specimen;
 use crate::timestep::{self, Stepping};
@@ -244,7 +243,7 @@ impl VirtualTest for UniaxialTension {
         let curve = Curve { headers: CURVE_HEADERS.map(String::from).to_vec(), rows: ext.rows };
         let strain = curve.column("eng_strain").unwrap_or_default();
         let stress = curve.column("eng_stress_mpa").unwrap_or_default();
-        let bulk = properties::bulk(&strain, &stress);
+        let bulk = crate::reduction::bulk::bulk(&strain, &stress);
         let mut props = BTreeMap::new();
         props.insert("tensile_strength_mpa".to_string(), bulk.map(|b| b.tensile_strength_mpa));
         props.insert("peak_strain".to_string(), bulk.map(|b| b.peak_strain));
@@ -253,12 +252,12 @@ impl VirtualTest for UniaxialTension {
         props.insert("energy_to_failure_mj_m3".to_string(), bulk.map(|b| b.energy_to_failure_mj_m3));
         let lateral = curve.column("lateral_strain").unwrap_or_default();
         let pre_peak = bulk.map_or(0, |b| strain.iter().position(|&e| e == b.peak_strain).map_or(0, |k| k + 1));
-        let poisson = properties::interpolate_first_crossing(
+        let poisson = crate::reduction::interpolate_first_crossing(
             &strain[..pre_peak],
             &lateral[..pre_peak],
-            properties::SECANT_STRAIN,
+            crate::reduction::bulk::SECANT_STRAIN,
         )
-        .map(|l| -l / properties::SECANT_STRAIN);
+        .map(|l| -l / crate::reduction::bulk::SECANT_STRAIN);
         props.insert("poisson_ratio".to_string(), poisson);
         // A tear outside the gauge unloads it: its strain falls back below ε_p
         // and ε_p itself is then unreliable (paper §3.2).

@@ -26,6 +26,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub mod specimen;
+
 pub const MANIFEST: &str = "manifest.toml";
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -56,6 +58,9 @@ pub struct TestEntry {
     pub adherends: Vec<String>,
     #[serde(default)]
     pub geometry: BTreeMap<String, f64>,
+    /// The specimen's dimensions (`[tests.NAME.specimen]`, keys in [`specimen::keys`]).
+    #[serde(default)]
+    pub specimen: BTreeMap<String, f64>,
     /// "monotonic" (the default): the abscissa may not go back; "cyclic" allows unloading.
     #[serde(default)]
     pub loading: Loading,
@@ -108,14 +113,31 @@ pub struct Curve {
     pub x: Vec<f64>,
     pub y: Vec<f64>,
     pub time_s: Option<Vec<f64>>,
+    /// An extensometer's strain beside a displacement column (UT).
+    pub extensometer_strain: Option<Vec<f64>>,
+    /// The curve as the file gave it (SI), before the specimen's dimensions
+    /// turned it into the test's quantities.
+    pub raw: RawCurve,
+    /// What the conversion assumed, for a report.
+    pub notes: Vec<String>,
     /// The file line of each point, for messages.
     #[serde(skip)]
     pub lines: Vec<usize>,
 }
 
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RawCurve {
+    pub x_quantity: Option<Quantity>,
+    pub y_quantity: Option<Quantity>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+}
+
 #[derive(Clone, Debug, Serialize)]
 pub struct ExperimentTest {
     pub name: String,
+    /// The manifest line of its `[tests.NAME]` table, for messages.
+    pub line: usize,
     pub entry: TestEntry,
     pub curves: Vec<Curve>,
 }
@@ -195,7 +217,33 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
         if entry.specimens.is_empty() {
             return Err(fail("specimens is empty: list at least one CSV file".into()));
         }
-        let curves = entry.specimens.iter().map(|f| load_curve(&dir.join(f))).collect::<Result<Vec<_>, _>>()?;
+        let specimen_line = table_line(&text, &format!("{name}.specimen"));
+        let specimen_fail = |message: String| ExperimentError::Entry {
+            path: shown.clone(),
+            line: if specimen_line > 1 { specimen_line } else { line },
+            test: name.clone(),
+            message,
+        };
+        specimen::check(&entry.test, &entry.specimen).map_err(specimen_fail)?;
+        let mut curves = entry.specimens.iter().map(|f| load_curve(&dir.join(f))).collect::<Result<Vec<_>, _>>()?;
+        if entry.loading == Loading::Monotonic {
+            for c in &curves {
+                check_monotonic(c, name)?;
+            }
+        }
+        if !entry.specimen.is_empty() {
+            for c in &mut curves {
+                c.notes = specimen::convert(&entry.test, &entry.specimen, c).map_err(specimen_fail)?;
+            }
+        }
+        for c in &curves {
+            specimen::check_load(&entry.test, &entry.specimen, c).map_err(|e| ExperimentError::Cell {
+                path: c.file.display().to_string(),
+                line: c.lines.get(e.point).copied().unwrap_or(0),
+                column: if e.column_is_load { c.y_column.clone() } else { c.x_column.clone() },
+                message: e.message,
+            })?;
+        }
         let first = &curves[0];
         if let Some(other) =
             curves.iter().find(|c| c.x_quantity != first.x_quantity || c.y_quantity != first.y_quantity)
@@ -210,12 +258,7 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
                 other.x_quantity
             )));
         }
-        if entry.loading == Loading::Monotonic {
-            for c in &curves {
-                check_monotonic(c, name)?;
-            }
-        }
-        tests.push(ExperimentTest { name: name.clone(), entry: entry.clone(), curves });
+        tests.push(ExperimentTest { name: name.clone(), line, entry: entry.clone(), curves });
     }
     if let Some(held) = tests.iter().find(|t| t.entry.role == Role::HeldOut) {
         if !tests.iter().any(|t| t.entry.role == Role::Calibration) {
@@ -300,11 +343,19 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
     let shown = path.display().to_string();
     let unreadable =
         |e: &dyn std::fmt::Display| ExperimentError::Unreadable { path: shown.clone(), message: e.to_string() };
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| unreadable(&e))?;
+    let bytes = std::fs::read(path).map_err(|e| unreadable(&e))?;
+    let is_blank = |line: &[u8]| line.iter().all(u8::is_ascii_whitespace) || line.first() == Some(&b'#');
+    if bytes.split(|&b| b == b'\n').all(is_blank) {
+        return Err(ExperimentError::Curve {
+            path: shown,
+            message: format!(
+                "the file is empty: a specimen CSV has a header row with units (e.g. displacement_mm,load_n) and at \
+                 least {MIN_POINTS} data rows"
+            ),
+        });
+    }
+    let mut reader =
+        csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(bytes.as_slice());
     let headers: Vec<String> = reader.headers().map_err(|e| unreadable(&e))?.iter().map(str::to_string).collect();
     let header_error = |message: String| ExperimentError::Header { path: shown.clone(), message };
     let classified: Vec<Option<(Quantity, f64)>> = headers.iter().map(|h| classify(h)).collect();
@@ -316,23 +367,45 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
             )));
         }
     }
-    let pick = |want_x: bool| -> Result<usize, ExperimentError> {
-        let found: Vec<usize> =
-            (0..headers.len()).filter(|&k| classified[k].is_some_and(|(q, _)| is_abscissa(q) == want_x)).collect();
-        let what = if want_x { "abscissa (strain or a displacement)" } else { "ordinate (stress or load)" };
-        match found.as_slice() {
-            [k] => Ok(*k),
-            [] => Err(header_error(format!("no {what} column among: {}", headers.join(", ")))),
-            several => Err(header_error(format!(
-                "more than one {what} column: {}",
-                several.iter().map(|&k| headers[k].as_str()).collect::<Vec<_>>().join(", ")
-            ))),
+    let of = |want_x: bool| -> Vec<usize> {
+        (0..headers.len()).filter(|&k| classified[k].is_some_and(|(q, _)| is_abscissa(q) == want_x)).collect()
+    };
+    let names = |ks: &[usize]| ks.iter().map(|&k| headers[k].as_str()).collect::<Vec<_>>().join(", ");
+    let abscissae = of(true);
+    let quantity = |k: usize| classified[k].expect("classified").0;
+    // A displacement with a strain beside it is a machine's crosshead and its extensometer.
+    let (xk, extensometer) = match abscissae.as_slice() {
+        [k] => (*k, None),
+        [a, b] if quantity(*a) != quantity(*b) => {
+            if quantity(*a) == Quantity::Displacement {
+                (*a, Some(*b))
+            } else {
+                (*b, Some(*a))
+            }
+        }
+        [] => {
+            return Err(header_error(format!(
+                "no abscissa column (strain or a displacement) among: {}",
+                headers.join(", ")
+            )))
+        }
+        several => {
+            return Err(header_error(format!(
+                "more than one abscissa column: {}; give one displacement and at most one extensometer strain",
+                names(several)
+            )))
         }
     };
-    let (xk, yk) = (pick(true)?, pick(false)?);
+    let yk = match of(false).as_slice() {
+        [k] => *k,
+        [] => {
+            return Err(header_error(format!("no ordinate column (stress or load) among: {}", headers.join(", "))))
+        }
+        several => return Err(header_error(format!("more than one ordinate column: {}", names(several)))),
+    };
     let (xq, xf) = classified[xk].expect("classified");
     let (yq, yf) = classified[yk].expect("classified");
-    let (mut x, mut y, mut t, mut lines) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut x, mut y, mut t, mut e, mut lines) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for record in reader.records() {
         let record = record.map_err(|e| unreadable(&e))?;
         let line = record.position().map_or(0, |p| p.line() as usize);
@@ -348,6 +421,9 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
         lines.push(line);
         x.push(cell(xk)? * xf);
         y.push(cell(yk)? * yf);
+        if let Some(k) = extensometer {
+            e.push(cell(k)? * classified[k].expect("classified").1);
+        }
         if let Some(k) = time {
             let v = cell(k)?;
             if t.last().is_some_and(|&prev| v < prev) {
@@ -373,9 +449,12 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
         y_quantity: yq,
         x_column: headers[xk].clone(),
         y_column: headers[yk].clone(),
+        raw: RawCurve { x_quantity: Some(xq), y_quantity: Some(yq), x: x.clone(), y: y.clone() },
         x,
         y,
         time_s: time.map(|_| t),
+        extensometer_strain: extensometer.map(|_| e),
+        notes: Vec::new(),
         lines,
     })
 }
