@@ -138,6 +138,8 @@ pub struct ExperimentTest {
     pub name: String,
     /// The manifest line of its `[tests.NAME]` table, for messages.
     pub line: usize,
+    /// The line of its `[tests.NAME.specimen]` table, or of `[tests.NAME]` when written inline.
+    pub specimen_line: usize,
     pub entry: TestEntry,
     pub curves: Vec<Curve>,
 }
@@ -258,7 +260,11 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
                 other.x_quantity
             )));
         }
-        tests.push(ExperimentTest { name: name.clone(), line, entry: entry.clone(), curves });
+        tests.push(ExperimentTest {
+            name: name.clone(),
+            line,
+            specimen_line: if specimen_line > 1 { specimen_line } else { line },
+            entry: entry.clone(), curves });
     }
     if let Some(held) = tests.iter().find(|t| t.entry.role == Role::HeldOut) {
         if !tests.iter().any(|t| t.entry.role == Role::Calibration) {

@@ -58,7 +58,7 @@ pub struct ReductionError {
 }
 
 pub fn reduce(t: &ExperimentTest) -> Result<TestReduction, ReductionError> {
-    let fail = |message: String| ReductionError { test: t.name.clone(), line: t.line, message };
+    let fail = |message: String| ReductionError { test: t.name.clone(), line: t.specimen_line, message };
     let dims = &t.entry.specimen;
     let mut specimens = Vec::new();
     for c in &t.curves {
