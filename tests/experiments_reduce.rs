@@ -33,7 +33,8 @@ fn dcb_csv(gc_n_per_mm: f64) -> String {
     let g = e / (2.0 * (1.0 + ISOTROPIC_POISSON));
     let delta = crack_length_correction(e, e, g, h);
     let compliance = |a: f64| 8.0 * (a + delta).powi(3) / (e * h.powi(3)) + 12.0 * (a + delta) / (5.0 * g * h);
-    let load_at = |a: f64| (gc_n_per_mm * 1e3 / (12.0 * (a + delta).powi(2) / (e * h.powi(3)) + 6.0 / (5.0 * g * h))).sqrt();
+    let load_at =
+        |a: f64| (gc_n_per_mm * 1e3 / (12.0 * (a + delta).powi(2) / (e * h.powi(3)) + 6.0 / (5.0 * g * h))).sqrt();
     let mut s = String::from("# a synthetic DCB, as an Instron would export it\ntime_s,displacement_mm,load_n\n");
     let p0 = load_at(a0);
     let mut t = 0.0;
@@ -78,7 +79,8 @@ fn a_lab_dcb_with_only_its_manifest_keys_reduces_to_its_fracture_energy() {
     let out = tmp.path().join("reduced");
     let run = reduce(tmp.path(), &out);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("reduce.json")).unwrap()).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("reduce.json")).unwrap()).unwrap();
     let test = &doc["tests"][0];
     for (k, expected) in [2.0, 2.2].iter().enumerate() {
         let props = &test["specimens"][k]["properties"];
@@ -147,7 +149,8 @@ specimen = { width_mm = 5.0, thickness_mm = 2.0 }
     let out = tmp.path().join("reduced");
     let run = reduce(tmp.path(), &out);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("reduce.json")).unwrap()).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("reduce.json")).unwrap()).unwrap();
     let props = |t: usize| doc["tests"][t]["specimens"][0]["properties"].clone();
     let (crosshead, extensometer) = (props(0), props(1));
     for p in [&crosshead, &extensometer] {
@@ -201,7 +204,13 @@ fn bad_lab_data_is_refused_with_file_line_and_key() {
     );
     // A key no DCB has.
     refused(
-        |d| write(d, "manifest.toml", &DCB_MANIFEST.replace("width_mm = 25.0", "width_mm = 25.0\ngauge_length_mm = 3.0")),
+        |d| {
+            write(
+                d,
+                "manifest.toml",
+                &DCB_MANIFEST.replace("width_mm = 25.0", "width_mm = 25.0\ngauge_length_mm = 3.0"),
+            )
+        },
         &["manifest.toml:8", "gauge_length_mm", "arm_thickness_mm"],
     );
     // Kilonewtons written as newtons: the arms would carry hundreds of GPa.
@@ -252,7 +261,8 @@ specimen = { arm_thickness_mm = 10.0, width_mm = 20.0, initial_crack_mm = 162.0,
     let out = tmp.path().join("reduced");
     let run = reduce(tmp.path(), &out);
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("reduce.json")).unwrap()).unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("reduce.json")).unwrap()).unwrap();
     let g = doc["tests"][0]["specimens"][0]["properties"]["fracture_energy_n_per_mm"].as_f64().unwrap();
     let peak_k = reference.iter().enumerate().max_by(|a, b| a.1[1].total_cmp(&b.1[1])).unwrap().0;
     let plateau: Vec<f64> =

@@ -34,7 +34,11 @@ where
             break;
         }
     }
-    eprintln!("{name}: {rounds} rounds of {} cases in {:.1} s", Config::default().cases, started.elapsed().as_secs_f64());
+    eprintln!(
+        "{name}: {rounds} rounds of {} cases in {:.1} s",
+        Config::default().cases,
+        started.elapsed().as_secs_f64()
+    );
 }
 
 /// Loads a folder made of `manifest` and `files`; a panic fails the case.
@@ -54,14 +58,19 @@ fn load(manifest: &[u8], files: &[(&str, Vec<u8>)]) {
     }
 }
 
-const MANIFEST_OK: &str = "[tests.t]\ntest = \"dcb\"\nrole = \"calibration\"\nloading_rate_m_s = 0.1\nspecimens = [\"a.csv\"]\n";
+const MANIFEST_OK: &str =
+    "[tests.t]\ntest = \"dcb\"\nrole = \"calibration\"\nloading_rate_m_s = 0.1\nspecimens = [\"a.csv\"]\n";
 
 #[test]
 fn arbitrary_bytes_never_panic_the_parsers() {
-    fuzz("bytes", (prop::collection::vec(any::<u8>(), 0..600), prop::collection::vec(any::<u8>(), 0..600)), |(m, c)| {
-        load(&m, &[("a.csv", c.clone())]);
-        load(MANIFEST_OK.as_bytes(), &[("a.csv", c)]);
-    });
+    fuzz(
+        "bytes",
+        (prop::collection::vec(any::<u8>(), 0..600), prop::collection::vec(any::<u8>(), 0..600)),
+        |(m, c)| {
+            load(&m, &[("a.csv", c.clone())]);
+            load(MANIFEST_OK.as_bytes(), &[("a.csv", c)]);
+        },
+    );
 }
 
 fn cell() -> impl Strategy<Value = String> {
@@ -78,8 +87,19 @@ fn cell() -> impl Strategy<Value = String> {
 
 fn header() -> impl Strategy<Value = String> {
     prop::sample::select(vec![
-        "displacement_mm", "strain", "strain_percent", "load_n", "load_kn", "load_n_per_mm", "stress_mpa",
-        "time_s", "opening_mm", "separation_mm", "traction_mpa", "colour", "",
+        "displacement_mm",
+        "strain",
+        "strain_percent",
+        "load_n",
+        "load_kn",
+        "load_n_per_mm",
+        "stress_mpa",
+        "time_s",
+        "opening_mm",
+        "separation_mm",
+        "traction_mpa",
+        "colour",
+        "",
     ])
     .prop_map(str::to_string)
 }
@@ -87,8 +107,17 @@ fn header() -> impl Strategy<Value = String> {
 fn dimension() -> impl Strategy<Value = String> {
     (
         prop::sample::select(vec![
-            "width_mm", "thickness_mm", "gauge_length_mm", "arm_thickness_mm", "initial_crack_mm", "half_span_mm",
-            "overlap_mm", "bonded_area_mm2", "adherend_modulus_gpa", "adherend_shear_modulus_gpa", "unknown_mm",
+            "width_mm",
+            "thickness_mm",
+            "gauge_length_mm",
+            "arm_thickness_mm",
+            "initial_crack_mm",
+            "half_span_mm",
+            "overlap_mm",
+            "bonded_area_mm2",
+            "adherend_modulus_gpa",
+            "adherend_shear_modulus_gpa",
+            "unknown_mm",
         ]),
         prop_oneof![(-10.0f64..100.0).prop_map(|v| v.to_string()), Just("nan".to_string()), Just("\"x\"".into())],
     )

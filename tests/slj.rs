@@ -4,7 +4,7 @@
 mod common;
 
 use gepdem::adherend;
-use gepdem::gepdem::joint_theory::goland_reissner_shear_concentration;
+use gepdem::joint_theory::goland_reissner_shear_concentration;
 
 /// Slope of the `shear` interlaminar model's elastic traction–separation
 /// line (Pa per m of slip): the layer's shear stiffness per unit area,

@@ -148,7 +148,9 @@ fn reduce(dir: &Path, out: &Path) -> Result<(), Failure> {
     for entry in std::fs::read_dir(&staging).context("cannot list the staging folder").map_err(io)? {
         let entry = entry.context("cannot list the staging folder").map_err(io)?;
         let to = out.join(entry.file_name());
-        std::fs::rename(entry.path(), &to).with_context(|| format!("cannot move {} into place", to.display())).map_err(io)?;
+        std::fs::rename(entry.path(), &to)
+            .with_context(|| format!("cannot move {} into place", to.display()))
+            .map_err(io)?;
     }
     std::fs::remove_dir(&staging).ok();
     for r in &reductions {
@@ -194,7 +196,12 @@ fn write_plots(dir: &Path, t: &experiments::ExperimentTest, r: &TestReduction) -
                 let rc = s.r_curve.as_ref()?;
                 Some(plot::Series {
                     label: short(Path::new(&s.file)),
-                    points: rc.equivalent_crack_mm.iter().copied().zip(rc.energy_release_rate_n_per_mm.iter().copied()).collect(),
+                    points: rc
+                        .equivalent_crack_mm
+                        .iter()
+                        .copied()
+                        .zip(rc.energy_release_rate_n_per_mm.iter().copied())
+                        .collect(),
                 })
             })
             .collect();

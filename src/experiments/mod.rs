@@ -264,7 +264,9 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
             name: name.clone(),
             line,
             specimen_line: if specimen_line > 1 { specimen_line } else { line },
-            entry: entry.clone(), curves });
+            entry: entry.clone(),
+            curves,
+        });
     }
     if let Some(held) = tests.iter().find(|t| t.entry.role == Role::HeldOut) {
         if !tests.iter().any(|t| t.entry.role == Role::Calibration) {
@@ -360,8 +362,7 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
             ),
         });
     }
-    let mut reader =
-        csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(bytes.as_slice());
+    let mut reader = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(bytes.as_slice());
     let headers: Vec<String> = reader.headers().map_err(|e| unreadable(&e))?.iter().map(str::to_string).collect();
     let header_error = |message: String| ExperimentError::Header { path: shown.clone(), message };
     let classified: Vec<Option<(Quantity, f64)>> = headers.iter().map(|h| classify(h)).collect();
@@ -404,9 +405,7 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
     };
     let yk = match of(false).as_slice() {
         [k] => *k,
-        [] => {
-            return Err(header_error(format!("no ordinate column (stress or load) among: {}", headers.join(", "))))
-        }
+        [] => return Err(header_error(format!("no ordinate column (stress or load) among: {}", headers.join(", ")))),
         several => return Err(header_error(format!("more than one ordinate column: {}", names(several)))),
     };
     let (xq, xf) = classified[xk].expect("classified");

@@ -90,10 +90,7 @@ pub fn check(test: &str, specimen: &BTreeMap<String, f64>) -> Result<(), String>
 /// A dimension the reduction of `test` needs and that is missing, as the message that names it.
 pub fn missing(test: &str, specimen: &BTreeMap<String, f64>, name: &str, file: &str) -> String {
     let meaning = keys(test).iter().find(|k| k.name == name).map_or("", |k| k.meaning);
-    format!(
-        "specimen.{name} is missing: {file} needs {meaning} ({name}); the specimen table gives {}",
-        given(specimen)
-    )
+    format!("specimen.{name} is missing: {file} needs {meaning} ({name}); the specimen table gives {}", given(specimen))
 }
 
 fn given(specimen: &BTreeMap<String, f64>) -> String {
@@ -201,7 +198,8 @@ pub fn check_load(test: &str, specimen: &BTreeMap<String, f64>, curve: &Curve) -
             },
         });
     }
-    let (peak_k, peak) = curve.y.iter().copied().enumerate().fold((0, f64::NEG_INFINITY), |a, (k, v)| if v > a.1 { (k, v) } else { a });
+    let (peak_k, peak) =
+        curve.y.iter().copied().enumerate().fold((0, f64::NEG_INFINITY), |a, (k, v)| if v > a.1 { (k, v) } else { a });
     let stress = nominal_stress(test, specimen, curve.y_quantity, peak);
     if let Some((stress, what)) = stress.filter(|(s, _)| *s > IMPOSSIBLE_STRESS_PA) {
         return Err(PointError {

@@ -170,7 +170,12 @@ pub fn cbbm_enf(
         crack.push(ae);
         energy.push(9.0 * p * p * ae * ae / (16.0 * ef * h_m.powi(3)));
     }
-    Some(Cbbm { flexural_modulus_pa: ef, shear_modulus_pa: g_pa, equivalent_crack_m: crack, energy_release_rate_j_m2: energy })
+    Some(Cbbm {
+        flexural_modulus_pa: ef,
+        shear_modulus_pa: g_pa,
+        equivalent_crack_m: crack,
+        energy_release_rate_j_m2: energy,
+    })
 }
 
 /// [`cbbm_enf`] with the arm's shear modulus resolved as the user knows it:
@@ -213,10 +218,8 @@ pub fn propagation_mean(
     load_fraction: f64,
     energy_at: impl Fn(usize) -> Option<f64>,
 ) -> Option<f64> {
-    let plateau: Vec<f64> = propagation_points(load, peak_k, peak, load_fraction)
-        .filter_map(energy_at)
-        .filter(|g| g.is_finite())
-        .collect();
+    let plateau: Vec<f64> =
+        propagation_points(load, peak_k, peak, load_fraction).filter_map(energy_at).filter(|g| g.is_finite()).collect();
     (!plateau.is_empty()).then(|| plateau.iter().sum::<f64>() / plateau.len() as f64)
 }
 

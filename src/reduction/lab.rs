@@ -63,7 +63,9 @@ pub fn reduce(t: &ExperimentTest) -> Result<TestReduction, ReductionError> {
     let mut specimens = Vec::new();
     for c in &t.curves {
         let file = c.file.display().to_string();
-        let need = |name: &str| dims.get(name).copied().ok_or_else(|| fail(specimen::missing(&t.entry.test, dims, name, &file)));
+        let need = |name: &str| {
+            dims.get(name).copied().ok_or_else(|| fail(specimen::missing(&t.entry.test, dims, name, &file)))
+        };
         let mut reading = match t.entry.test.as_str() {
             "ut" => reduce_ut(c, dims, &file).map_err(fail)?,
             "dcb" | "enf" => {
@@ -88,7 +90,8 @@ pub fn reduce(t: &ExperimentTest) -> Result<TestReduction, ReductionError> {
         }
         let n = values.len() as f64;
         let mean = values.iter().sum::<f64>() / n;
-        let var = if values.len() > 1 { values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+        let var =
+            if values.len() > 1 { values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) } else { 0.0 };
         summary.insert(name, Summary { mean, std_dev: var.sqrt(), specimens: values.len(), of: specimens.len() });
     }
     Ok(TestReduction { name: t.name.clone(), test: t.entry.test.clone(), role: t.entry.role, specimens, summary })
@@ -124,7 +127,10 @@ fn reduce_ut(c: &Curve, dims: &BTreeMap<String, f64>, file: &str) -> Result<Spec
         ],
     );
     if p.secant_modulus_mpa.is_none() {
-        r.notes.push(format!("the curve does not reach a strain of {} before its peak: no secant modulus", bulk::SECANT_STRAIN));
+        r.notes.push(format!(
+            "the curve does not reach a strain of {} before its peak: no secant modulus",
+            bulk::SECANT_STRAIN
+        ));
     }
     Ok(r)
 }
@@ -186,7 +192,9 @@ fn reduce_fracture(
     );
     match &plateau {
         Some(p) => r.notes.push(format!("{key}: {}", p.how)),
-        None => r.notes.push(format!("{key}: the curve ends at its peak, so no crack propagated and there is no plateau")),
+        None => {
+            r.notes.push(format!("{key}: the curve ends at its peak, so no crack propagated and there is no plateau"))
+        }
     }
     if moduli.longitudinal_pa.is_none() {
         r.notes.push("the arms' modulus is fitted from the initial compliance (CBBM's E_f)".into());
@@ -213,9 +221,13 @@ fn reduce_lap_joint(c: &Curve) -> SpecimenReading {
     let (scale, unit) = if per_width { (1e-3, "n_per_mm") } else { (1.0, "n") };
     let load: Vec<f64> = c.y.iter().map(|v| v * scale).collect();
     let j = lap_joint::lap_joint(&displacement_mm, &load);
-    let raw_peak_n = (c.raw.y_quantity == Some(Quantity::Load))
-        .then(|| c.raw.y.iter().copied().fold(f64::NEG_INFINITY, f64::max));
-    let names = [format!("peak_load_{unit}"), format!("initial_stiffness_{unit}_per_mm"), format!("energy_to_failure_{}", unit.replacen("n", "n_mm", 1))];
+    let raw_peak_n =
+        (c.raw.y_quantity == Some(Quantity::Load)).then(|| c.raw.y.iter().copied().fold(f64::NEG_INFINITY, f64::max));
+    let names = [
+        format!("peak_load_{unit}"),
+        format!("initial_stiffness_{unit}_per_mm"),
+        format!("energy_to_failure_{}", unit.replacen("n", "n_mm", 1)),
+    ];
     let mut r = reading(
         &c.file.display().to_string(),
         vec![

@@ -65,7 +65,8 @@ mod tests {
     fn reads_a_bilinear_joint() {
         // 2 kN/mm to a 1 kN peak at 0.5 mm, then down to nothing at 1.5 mm.
         let d: Vec<f64> = (0..=150).map(|k| k as f64 * 0.01).collect();
-        let load: Vec<f64> = d.iter().map(|&x| if x <= 0.5 { 2000.0 * x } else { (1000.0 * (1.5 - x)).max(0.0) }).collect();
+        let load: Vec<f64> =
+            d.iter().map(|&x| if x <= 0.5 { 2000.0 * x } else { (1000.0 * (1.5 - x)).max(0.0) }).collect();
         let j = lap_joint(&d, &load).unwrap();
         assert!((j.peak_load - 1000.0).abs() < 1e-9);
         assert!((j.displacement_at_peak_mm - 0.5).abs() < 1e-12);

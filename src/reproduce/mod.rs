@@ -19,7 +19,9 @@ const END_OF_FAILURE: f64 = 0.25;
 /// for a curve whose recording stopped between 10 % and 25 % of the peak
 /// (a test machine's stop criterion, noise about the threshold), to its end.
 fn fracture_energy(separation_mm: &[f64], traction_mpa: &[f64]) -> Option<f64> {
-    if let Some(law) = crate::reduction::traction_separation::traction_separation(separation_mm, traction_mpa, FRACTURE_THRESHOLD) {
+    if let Some(law) =
+        crate::reduction::traction_separation::traction_separation(separation_mm, traction_mpa, FRACTURE_THRESHOLD)
+    {
         return Some(law.fracture_energy_n_per_mm);
     }
     let peak = traction_mpa.iter().copied().fold(f64::NEG_INFINITY, f64::max);

@@ -146,14 +146,21 @@ struct Layer {
     reported_fracture_energy_n_per_mm: Option<f64>,
 }
 
-fn layer_from(curve: &Curve, reading: Option<crate::reduction::traction_separation::TractionSeparation>) -> Result<Layer, TestError> {
+fn layer_from(
+    curve: &Curve,
+    reading: Option<crate::reduction::traction_separation::TractionSeparation>,
+) -> Result<Layer, TestError> {
     let separation = curve.column("separation_mm").unwrap_or_default();
     let traction = curve.column("traction_mpa").unwrap_or_default();
-    let slope = crate::reduction::traction_separation::initial_traction_slope(&separation, &traction, ELASTIC_TRACTION_FRACTION)
-        .filter(|k| *k > 0.0)
-        .ok_or_else(|| {
-            TestError::Setup("the normal interlaminar model gave no initial traction–separation slope".into())
-        })?;
+    let slope = crate::reduction::traction_separation::initial_traction_slope(
+        &separation,
+        &traction,
+        ELASTIC_TRACTION_FRACTION,
+    )
+    .filter(|k| *k > 0.0)
+    .ok_or_else(|| {
+        TestError::Setup("the normal interlaminar model gave no initial traction–separation slope".into())
+    })?;
     let peak = traction.iter().cloned().fold(0.0, f64::max);
     let energy_to_end: f64 =
         separation.windows(2).zip(traction.windows(2)).map(|(s, t)| 0.5 * (t[0] + t[1]) * (s[1] - s[0])).sum();

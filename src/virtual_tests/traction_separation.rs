@@ -210,7 +210,8 @@ pub fn run_scene(
     let curve = Curve { headers: CURVE_HEADERS.map(String::from).to_vec(), rows: gauge.rows };
     let separation = curve.column("separation_mm").unwrap_or_default();
     let traction = curve.column("traction_mpa").unwrap_or_default();
-    let reading = crate::reduction::traction_separation::traction_separation(&separation, &traction, j.fracture_threshold);
+    let reading =
+        crate::reduction::traction_separation::traction_separation(&separation, &traction, j.fracture_threshold);
     let mut props = BTreeMap::new();
     let values = reading.map(|r| {
         [
