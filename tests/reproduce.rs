@@ -112,7 +112,7 @@ fn bad_input_is_refused_before_any_stage_starts() {
     // A stage marked done whose output is damaged.
     let out = tmp.path().join("damaged");
     let stages = gepdem::reproduce::plan::stages(
-        &gepdem::reproduce::plan::Settings { quick: true, engine: "native".into(), experiments: None },
+        &gepdem::reproduce::plan::Settings { quick: true, engine: "native".into(), ..Default::default() },
         &Default::default(),
     );
     let sensitivity = &stages[2];
@@ -153,7 +153,7 @@ fn a_folder_made_with_other_settings_is_not_mixed_with_a_new_run() {
 }
 
 #[test]
-fn targets_from_experiments_are_the_specimens_mean_properties() {
+fn targets_from_experiments_are_the_calibration_specimens_mean_properties() {
     let tmp = tempfile::tempdir().unwrap();
     let exp = tmp.path().join("twin");
     let made = common::cheap_twin(&exp, "");
@@ -169,8 +169,10 @@ fn targets_from_experiments_are_the_specimens_mean_properties() {
         let own = ut.properties[name].unwrap();
         assert!((value / own - 1.0).abs() < 0.15, "{name}: {value} from the specimens, {own} from the model");
     }
+    // The shear test is held out, so only G_IC, from the normal test, is a target.
     let inter = common::run("interlaminar", &model, 1);
-    assert_eq!(targets.fracture.len(), 2, "{:?}", targets.fracture);
+    assert_eq!(targets.fracture.len(), 1, "{:?}", targets.fracture);
+    assert_eq!(targets.fracture[0].0, gepdem::reproduce::plan::FRACTURE_PROPERTIES[0]);
     for (name, value) in &targets.fracture {
         let own = inter.properties[name].unwrap();
         assert!((value / own - 1.0).abs() < 0.15, "{name}: {value} from the specimens, {own} from the model");

@@ -19,6 +19,16 @@ pub struct ReproduceArgs {
     /// The user's own curves (docs/experiments.md) in place of the default targets.
     #[arg(long)]
     pub experiments: Option<PathBuf>,
+    /// The base model (a parameter file over the Teroson defaults): the
+    /// adhesive's density, the adherends, the bond-line thickness and the
+    /// specimens' geometry. Every run that is not a calibrated one starts from it.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Campaign boxes in the shape of data/designs.toml: its [bulk] and
+    /// [interlaminar] replace the built-in ones. Without one, and with
+    /// --experiments, the boxes are derived from the lab's UT properties.
+    #[arg(long)]
+    pub design_file: Option<PathBuf>,
     /// Commands run at once inside a stage (default: one per core).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -39,7 +49,35 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
         }
         None => (None, plan::UserTargets::default()),
     };
-    let settings = plan::Settings { quick: args.quick, engine: args.engine.clone(), experiments };
+    let absolute = |p: &PathBuf| std::fs::canonicalize(p).unwrap_or_else(|_| p.clone());
+    if let Some(p) = &args.params {
+        gepdem::config::load(Some(p), &[]).map_err(|e| input(anyhow::anyhow!("--params: {e}")))?;
+    }
+    let mut targets = targets;
+    if let Some(file) = &args.design_file {
+        let text = std::fs::read_to_string(file)
+            .map_err(|e| input(anyhow::anyhow!("--design-file {}: cannot read: {e}", file.display())))?;
+        for name in ["bulk", "interlaminar"] {
+            if text.lines().any(|l| l.trim() == format!("[{name}]")) {
+                gepdem::campaign::design(name, Some((&file.display().to_string(), &text)))
+                    .map_err(|e| input(anyhow::anyhow!("--design-file: {e}")))?;
+                targets.designs_in_file.push(name.to_string());
+            }
+        }
+        if targets.designs_in_file.is_empty() {
+            return Err(input(anyhow::anyhow!(
+                "--design-file {}: has neither a [bulk] nor an [interlaminar] design (data/designs.toml shows the shape)",
+                file.display()
+            )));
+        }
+    }
+    let settings = plan::Settings {
+        quick: args.quick,
+        engine: args.engine.clone(),
+        experiments,
+        params: args.params.as_ref().map(absolute),
+        design_file: args.design_file.as_ref().map(absolute),
+    };
     let stages = plan::stages(&settings, &targets);
     runner::prepare(&args.out, &settings, &stages).map_err(|e| input(e.into()))?;
     let exe =

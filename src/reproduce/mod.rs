@@ -37,11 +37,12 @@ fn mean(values: &[f64]) -> f64 {
 
 /// The calibration targets a user's experiments give: bulk properties from
 /// the mean of the UT specimens' properties, fracture energies from the
-/// `normal` and `shear` traction–separation curves. Tests of other types
-/// only take part in the gap diagnosis.
+/// `normal` and `shear` traction–separation curves. Only calibration-role
+/// tests count: a held-out test must stay out of every fit. Tests of other
+/// types and roles only take part in the gap diagnosis.
 pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
     let mut targets = UserTargets::default();
-    for t in &experiments.tests {
+    for t in experiments.with_role(crate::experiments::Role::Calibration) {
         let context =
             |what: &str| format!("{}: test `{}` (`{}`): {what}", experiments.dir.display(), t.name, t.entry.test);
         match t.entry.test.as_str() {

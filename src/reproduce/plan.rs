@@ -13,12 +13,20 @@ use serde::{Deserialize, Serialize};
 use crate::paper;
 
 /// What the user asked for; a rerun in the same folder must ask for the same.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Settings {
     pub quick: bool,
     pub engine: String,
     /// Absolute path of the user's experiments folder, if any.
     pub experiments: Option<PathBuf>,
+    /// Absolute path of the base model (`--params`): the adhesive's density,
+    /// adherends, thickness and geometry; every run starts from it.
+    #[serde(default)]
+    pub params: Option<PathBuf>,
+    /// Absolute path of the user's campaign boxes (`--design-file`), in the
+    /// shape of data/designs.toml; its `[bulk]` and `[interlaminar]` replace the built-in ones.
+    #[serde(default)]
+    pub design_file: Option<PathBuf>,
 }
 
 /// Sizes of the campaigns, regressions, specimens and studies.
@@ -212,6 +220,15 @@ pub enum Step {
         comment: String,
         path: PathBuf,
     },
+    /// A campaign box derived from a finished run of the base model and the
+    /// lab's targets ([`derived_design`]).
+    DesignFromRun {
+        result: PathBuf,
+        design: &'static str,
+        targets: Vec<(String, f64)>,
+        rmin_range_mm: (f64, f64),
+        path: PathBuf,
+    },
     Report,
 }
 
@@ -258,6 +275,8 @@ pub struct UserTargets {
     pub bulk: Option<Vec<(String, f64)>>,
     /// Fracture energies (N/mm) from the experiments' traction–separation curves.
     pub fracture: Vec<(String, f64)>,
+    /// The designs (`bulk`, `interlaminar`) the user's `--design-file` holds.
+    pub designs_in_file: Vec<String>,
 }
 
 fn path(parts: &[&str]) -> String {
@@ -301,18 +320,64 @@ fn regress(data: &str, target: &str, budget: &Budget, out: &str) -> Invocation {
 }
 
 fn bulk_design(budget: &Budget) -> String {
-    let (lo, hi) = budget.bulk_rmin_range_mm;
+    design_text("bulk", budget.bulk_rmin_range_mm, (1.0, 1.0), "The paper's Table 2 ranges")
+}
+
+/// A design of the built-in shape with E_m's range scaled by `scales.0` and
+/// f_r's by `scales.1`.
+fn design_text(design: &str, (lo, hi): (f64, f64), (em, fr): (f64, f64), what: &str) -> String {
+    let range = |key: &str, min: f64, max: f64| format!("{{ key = \"{key}\", min = {min:?}, max = {max:?} }},\n");
+    if design == "interlaminar" {
+        return format!(
+            "# {what}.\n[interlaminar]\ndescription = \"{what}\"\ntest = \"interlaminar\"\nparameters = [\n{}{}{}]\n",
+            range("sb_kratio", 1.0, 10.0),
+            range("beta", 0.2, 3.0),
+            range("sb_ref_str_mpa", 0.5 * fr, 3.0 * fr)
+        );
+    }
     format!(
-        "# The paper's Table 2 ranges, with r_min over {lo}–{hi} mm.\n[bulk]\n\
-         description = \"Paper Table 2, r_min {lo}–{hi} mm\"\ntest = \"ut\"\nparameters = [\n\
-         {{ key = \"sb_emod_mpa\", min = 1.0, max = 6.0 }},\n\
-         {{ key = \"sb_kratio\", min = 1.0, max = 10.0 }},\n\
-         {{ key = \"sb_rmul\", min = 0.2, max = 2.0 }},\n\
-         {{ key = \"sb_ref_str_mpa\", min = 1.0, max = 10.0 }},\n\
-         {{ key = \"rmin_mm\", min = {lo}, max = {hi} }},\n\
-         {{ key = \"alpha_a\", min = 1.0, max = 1.5 }},\n\
-         {{ key = \"beta\", min = 0.1, max = 1.0 }},\n]\n"
+        "# {what}, with r_min over {lo}–{hi} mm.\n[bulk]\ndescription = \"{what}, r_min {lo}–{hi} mm\"\ntest = \"ut\"\n\
+         parameters = [\n{}{}{}{}{}{}{}]\n",
+        range("sb_emod_mpa", em, 6.0 * em),
+        range("sb_kratio", 1.0, 10.0),
+        range("sb_rmul", 0.2, 2.0),
+        range("sb_ref_str_mpa", fr, 10.0 * fr),
+        range("rmin_mm", lo, hi),
+        range("alpha_a", 1.0, 1.5),
+        range("beta", 0.1, 1.0),
     )
+}
+
+/// A campaign box around another adhesive's lab properties. The soft-bond law
+/// and the contacts are linear in stress: scaling E_m and f_r by s scales
+/// every stress of a run by s and leaves its strains alone. The Sobol indices
+/// name the parameter that carries each property (E_s: E_m; f_t: f_r), so the
+/// paper's box is moved by E_m × E_s,lab/E_s,base and f_r × f_t,lab/f_t,base,
+/// where the base is the base model's own UT. ε_p, which follows f_r/E_m,
+/// moves with the ratio of the two. `base` and `targets` hold bulk property
+/// values by name.
+pub fn derived_design(
+    design: &str,
+    rmin_range_mm: (f64, f64),
+    base: &dyn Fn(&str) -> Option<f64>,
+    targets: &[(String, f64)],
+) -> Result<String, String> {
+    let target = |k: &str| targets.iter().find(|(n, _)| n == k).map(|(_, v)| *v);
+    let ratio = |k: &str| -> Result<(f64, f64, f64), String> {
+        let (t, b) =
+            (target(k).ok_or(format!("no lab target `{k}`"))?, base(k).ok_or(format!("the base run has no `{k}`"))?);
+        if !(t > 0.0 && b > 0.0) {
+            return Err(format!("`{k}`: lab {t}, base model {b}: both must be positive to scale the box"));
+        }
+        Ok((t / b, t, b))
+    };
+    let (em, es_lab, es_base) = ratio(BULK_PROPERTIES[2])?;
+    let (fr, ft_lab, ft_base) = ratio(BULK_PROPERTIES[0])?;
+    let what = format!(
+        "Derived from the lab: the paper's box with E_m scaled by {em:.4} (E_s {es_lab:.4} MPa in the lab, \
+         {es_base:.4} MPa for the base model) and f_r by {fr:.4} (f_t {ft_lab:.4} against {ft_base:.4} MPa)"
+    );
+    Ok(design_text(design, rmin_range_mm, (em, fr), &what))
 }
 
 fn list(values: &[f64]) -> String {
@@ -333,19 +398,51 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
         Invocation::new(args).resuming(&path(&[folder, "campaign", "campaign.json"]), "--resume")
     };
 
+    // Every run that does not start from a calibrated file starts from the base model.
+    let base: Vec<String> = match &settings.params {
+        Some(p) => vec!["--params".into(), p.to_string_lossy().into_owned()],
+        None => Vec::new(),
+    };
+    let user_design =
+        |name: &str| settings.design_file.as_ref().filter(|_| targets.designs_in_file.iter().any(|d| d == name));
+    // With lab targets and no box of the user's, the boxes are derived from
+    // the base model's own UT (a run in the bulk campaign's folder).
+    let base_ut = path(&[BULK_CAMPAIGN, "base_ut"]);
+    let derive_from = targets.bulk.as_ref().filter(|_| settings.experiments.is_some());
     let design_file = path(&[BULK_CAMPAIGN, "designs.toml"]);
+    let mut bulk_steps = Vec::new();
+    let bulk_design_file = match (user_design("bulk"), derive_from) {
+        (Some(file), _) => file.to_string_lossy().into_owned(),
+        (None, Some(lab)) => {
+            let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &base_ut]);
+            args.extend(base.iter().cloned());
+            bulk_steps.push(Step::Run(Invocation::new(with_overrides(args, &budget.model))));
+            bulk_steps.push(Step::DesignFromRun {
+                result: path(&[&base_ut, "result.json"]).into(),
+                design: "bulk",
+                targets: lab.clone(),
+                rmin_range_mm: budget.bulk_rmin_range_mm,
+                path: design_file.clone().into(),
+            });
+            design_file.clone()
+        }
+        (None, None) => {
+            bulk_steps.push(Step::Write { path: design_file.clone().into(), text: bulk_design(&budget) });
+            design_file.clone()
+        }
+    };
+    let mut campaign_args = strings(&["--design-file", &bulk_design_file]);
+    campaign_args.extend(base.iter().cloned());
+    bulk_steps.push(Step::Run(campaign(
+        "bulk",
+        budget.bulk_samples,
+        BULK_CAMPAIGN,
+        with_overrides(campaign_args, &budget.model),
+    )));
     let bulk_campaign = Stage {
         folder: BULK_CAMPAIGN,
-        title: "bulk campaign (UT, Latin hypercube over Table 2)",
-        steps: vec![
-            Step::Write { path: design_file.clone().into(), text: bulk_design(&budget) },
-            Step::Run(campaign(
-                "bulk",
-                budget.bulk_samples,
-                BULK_CAMPAIGN,
-                with_overrides(strings(&["--design-file", &design_file]), &budget.model),
-            )),
-        ],
+        title: "bulk campaign (UT, Latin hypercube over the bulk box)",
+        steps: bulk_steps,
         outputs: vec![path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]).into()],
         nominal_s: if settings.quick { 8.0 } else { 520.0 },
     };
@@ -385,6 +482,7 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
         }),
         None => {
             let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &table4_run]);
+            args.extend(base.iter().cloned());
             args = with_overrides(args, &budget.model);
             bulk_steps.push(Step::Run(Invocation::new(args)));
             bulk_steps.push(Step::TargetsFromRun {
@@ -397,11 +495,12 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
             });
         }
     }
-    let calibrate = |targets_file: &str, models: &str, out: &str, base: Option<&str>| {
+    let calibrate = |targets_file: &str, models: &str, out: &str, start: Option<&str>| {
         let mut args = strings(&["calibrate", "--targets", targets_file, "--models", models, "--verify"]);
         args.extend(strings(&["--engine", engine, "--out", out]));
-        if let Some(b) = base {
-            args.extend(strings(&["--params", b]));
+        match start {
+            Some(b) => args.extend(strings(&["--params", b])),
+            None => args.extend(base.iter().cloned()),
         }
         Invocation::new(with_overrides(args, &budget.model))
     };
@@ -421,15 +520,33 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
         nominal_s: if settings.quick { 6.0 } else { 45.0 },
     };
 
+    let mut inter_campaign_args = strings(&["--params", &bulk_params]);
+    let mut inter_campaign_steps = Vec::new();
+    match (user_design("interlaminar"), derive_from) {
+        (Some(file), _) => inter_campaign_args.extend(strings(&["--design-file", &file.to_string_lossy()])),
+        (None, Some(lab)) => {
+            let derived = path(&[INTERLAMINAR_CAMPAIGN, "designs.toml"]);
+            inter_campaign_steps.push(Step::DesignFromRun {
+                result: path(&[&base_ut, "result.json"]).into(),
+                design: "interlaminar",
+                targets: lab.clone(),
+                rmin_range_mm: budget.bulk_rmin_range_mm,
+                path: derived.clone().into(),
+            });
+            inter_campaign_args.extend(strings(&["--design-file", &derived]));
+        }
+        (None, None) => {}
+    }
+    inter_campaign_steps.push(Step::Run(campaign(
+        "interlaminar",
+        budget.interlaminar_samples,
+        INTERLAMINAR_CAMPAIGN,
+        with_overrides(inter_campaign_args, &budget.model),
+    )));
     let interlaminar_campaign = Stage {
         folder: INTERLAMINAR_CAMPAIGN,
         title: "interlaminar campaign (K, f_r, β; E_m and m from the bulk calibration)",
-        steps: vec![Step::Run(campaign(
-            "interlaminar",
-            budget.interlaminar_samples,
-            INTERLAMINAR_CAMPAIGN,
-            with_overrides(strings(&["--params", &bulk_params]), &budget.model),
-        ))],
+        steps: inter_campaign_steps,
         outputs: vec![path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]).into()],
         nominal_s: if settings.quick { 8.0 } else { 60.0 },
     };
@@ -590,4 +707,85 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
 /// The stage folder a relative output path belongs to.
 pub fn stage_of(output: &Path) -> Option<String> {
     output.components().next().map(|c| c.as_os_str().to_string_lossy().into_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args_of(stages: &[Stage], folder: &str) -> Vec<Vec<String>> {
+        let stage = stages.iter().find(|s| s.folder == folder).unwrap();
+        let mut all = Vec::new();
+        for step in &stage.steps {
+            match step {
+                Step::Run(i) => all.push(i.args.clone()),
+                Step::Parallel(v) => all.extend(v.iter().map(|i| i.args.clone())),
+                Step::FirstOf { alternatives, .. } => all.extend(alternatives.iter().map(|(i, _)| i.args.clone())),
+                _ => {}
+            }
+        }
+        all
+    }
+
+    #[test]
+    fn the_derived_box_scales_e_m_and_f_r_by_the_lab_over_the_base() {
+        let base = |k: &str| match k {
+            "tensile_strength_mpa" => Some(2.0),
+            "secant_modulus_mpa" => Some(1.5),
+            _ => None,
+        };
+        let lab = vec![
+            ("tensile_strength_mpa".to_string(), 0.2),
+            ("peak_strain".to_string(), 2.0),
+            ("secant_modulus_mpa".to_string(), 0.3),
+        ];
+        let text = derived_design("bulk", (0.1, 0.2), &base, &lab).unwrap();
+        let d = crate::campaign::design("bulk", Some(("derived", &text))).unwrap();
+        let range = |k: &str| d.parameters.iter().find(|r| r.key == k).map(|r| (r.min, r.max)).unwrap();
+        let close = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12;
+        assert!(close(range("sb_emod_mpa"), (0.2, 1.2)), "{:?}", range("sb_emod_mpa"));
+        assert!(close(range("sb_ref_str_mpa"), (0.1, 1.0)), "{:?}", range("sb_ref_str_mpa"));
+        assert!(close(range("sb_kratio"), (1.0, 10.0)) && close(range("rmin_mm"), (0.1, 0.2)));
+        assert!(d.description.contains("0.2000") && d.description.contains("0.1000"), "{}", d.description);
+        let inter = derived_design("interlaminar", (0.1, 0.2), &base, &lab).unwrap();
+        let d = crate::campaign::design("interlaminar", Some(("derived", &inter))).unwrap();
+        assert!(d.parameters.iter().any(|r| r.key == "sb_ref_str_mpa" && (r.max - 0.3).abs() < 1e-12));
+        // A lab property that is not positive cannot scale anything.
+        let zero = vec![("tensile_strength_mpa".to_string(), 0.0), ("secant_modulus_mpa".to_string(), 0.3)];
+        assert!(derived_design("bulk", (0.1, 0.2), &base, &zero).unwrap_err().contains("tensile_strength_mpa"));
+    }
+
+    #[test]
+    fn the_base_model_and_the_users_boxes_reach_every_run_that_starts_from_defaults() {
+        let settings = Settings {
+            quick: true,
+            engine: "native".into(),
+            experiments: Some("/lab".into()),
+            params: Some("/lab/base.toml".into()),
+            design_file: Some("/lab/boxes.toml".into()),
+        };
+        let targets = UserTargets {
+            bulk: Some(vec![("tensile_strength_mpa".into(), 1.0)]),
+            fracture: Vec::new(),
+            designs_in_file: vec!["interlaminar".into()],
+        };
+        let planned = stages(&settings, &targets);
+        let has = |args: &[String], flag: &str, value: &str| args.windows(2).any(|w| w[0] == flag && w[1] == value);
+        // The bulk box is derived (the file has no [bulk]), from a base-model UT.
+        let bulk = args_of(&planned, BULK_CAMPAIGN);
+        assert!(bulk.iter().all(|a| has(a, "--params", "/lab/base.toml")), "{bulk:?}");
+        assert!(bulk.iter().any(|a| a[0] == "simulate"));
+        let campaign = bulk.iter().find(|a| a[0] == "campaign").unwrap();
+        assert!(has(campaign, "--design-file", &path(&[BULK_CAMPAIGN, "designs.toml"])));
+        let calibration = args_of(&planned, BULK_CALIBRATION);
+        assert!(calibration.iter().all(|a| has(a, "--params", "/lab/base.toml")), "{calibration:?}");
+        // The interlaminar box is the user's; that campaign starts from the bulk calibration.
+        let inter = args_of(&planned, INTERLAMINAR_CAMPAIGN);
+        assert!(has(&inter[0], "--design-file", "/lab/boxes.toml") && has(&inter[0], "--design", "interlaminar"));
+        assert!(has(&inter[0], "--params", &path(&[BULK_CALIBRATION, "calibration", "params.toml"])));
+        // Without any of it, the paper's defaults as before.
+        let plain =
+            stages(&Settings { quick: true, engine: "native".into(), ..Default::default() }, &UserTargets::default());
+        assert!(args_of(&plain, BULK_CAMPAIGN).iter().all(|a| !a.iter().any(|x| x == "--params")));
+    }
 }

@@ -142,7 +142,7 @@ pub fn draw_clouds(out: &Path) -> anyhow::Result<()> {
 }
 
 fn stage_times(out: &Path) -> Vec<Vec<String>> {
-    let settings = Settings { quick: true, engine: String::new(), experiments: None };
+    let settings = Settings { quick: true, ..Default::default() };
     plan::stages(&settings, &Default::default())
         .iter()
         .enumerate()
@@ -184,6 +184,101 @@ fn calibration_table(c: &Value) -> Vec<Vec<String>> {
 }
 
 /// The report's sections, built from the run's files.
+/// The summary's account of where this run departs from the paper, every
+/// number in it read from this run's files.
+fn why_ours_differ(
+    settings: &Settings,
+    bulk_cal: &Value,
+    inter_cal: &Value,
+    param: &dyn Fn(&str) -> Option<f64>,
+    slj_al_al_n: Option<f64>,
+) -> String {
+    let mut parts = vec![
+        "Why ours differ. (1) The ranges of Fig. 6 come from PFC's 3D-like packings; ours are 2D discs on gepdem's \
+         solver, and a quick run's coarse r_min narrows them further."
+            .to_string(),
+    ];
+    // (2) The calibrated set against Table 4: the parameter furthest from it.
+    let furthest = paper::TABLE4
+        .iter()
+        .filter_map(|(label, key, value)| {
+            let ours = param(key).or_else(|| bulk_cal["parameters"][key].as_f64())?;
+            Some((label, *value, ours, (ours / value - 1.0).abs()))
+        })
+        .max_by(|a, b| a.3.total_cmp(&b.3));
+    if let Some((label, table4, ours, off)) = furthest {
+        let whose = if settings.experiments.is_some() {
+            "The targets are the user's experiments, not Table 4's,"
+        } else {
+            "The bulk targets are Table 4's own properties in this model, yet"
+        };
+        parts.push(format!(
+            "(2) {whose} the calibrated set departs from Table 4 by up to {:.0} % ({label}: {ours:.3} against {table4}): \
+             where the UT properties barely depend on a parameter (see the Sobol indices), several sets give the same \
+             curve and the calibration returns one of them.",
+            100.0 * off
+        ));
+    }
+    // (3) Which fracture energies the interlaminar calibration kept, and what the other came to.
+    let targets = inter_cal["targets"].as_object();
+    let achieved = |k: &str| inter_cal["achieved"][k].as_f64();
+    let (g1, g2) = (plan::FRACTURE_PROPERTIES[0], plan::FRACTURE_PROPERTIES[1]);
+    let kept_both = targets.is_some_and(|t| t.contains_key(g1) && t.contains_key(g2));
+    let mode_ii = achieved(g2);
+    let table5_ii = paper::TABLE5_AL_MODE_II_N_PER_MM;
+    match (targets.is_some(), kept_both, mode_ii) {
+        (false, ..) => parts.push("(3) The interlaminar calibration left no record.".into()),
+        (true, true, _) => parts.push(format!(
+            "(3) The interlaminar calibration fitted G_IC and G_IIC together: {} and {} N/mm.",
+            num(achieved(g1), 3),
+            num(mode_ii, 3)
+        )),
+        (true, false, g) => parts.push(format!(
+            "(3) One set of (K, f_r, β) did not give both fracture energies at once (docs/interlaminar.md), so the \
+             calibration kept G_IC ({} N/mm); G_IIC came to {} N/mm, {} against Table 5's {table5_ii}.",
+            num(achieved(g1), 3),
+            num(g, 3),
+            diff(g, table5_ii)
+        )),
+    }
+    let (lo, hi) = paper::PAPER_SLJ_PEAK_LOAD_N;
+    if let Some(p) = slj_al_al_n {
+        let against = if p < lo {
+            format!("{} below the low end", diff(Some(p), lo))
+        } else if p > hi {
+            format!("{} above the high end", diff(Some(p), hi))
+        } else {
+            "inside it".to_string()
+        };
+        parts.push(format!(
+            "(4) The AL–AL SLJ at 0.56 mm peaks at {p:.0} N against the paper's {lo}–{hi} N ({against}); the SLJ is \
+             predicted, nothing is fitted to it."
+        ));
+    }
+    parts.join(" ")
+}
+
+/// Which campaign box a stage used, as its design's description says: the
+/// user's design file, the box derived from the lab, or the built-in one.
+fn design_description(out: &Path, settings: &Settings, design: &str, folder: &str) -> String {
+    let written = out.join(folder).join("designs.toml");
+    let (file, text) = match std::fs::read_to_string(&written) {
+        Ok(t) => (written, t),
+        Err(_) => {
+            match settings.design_file.as_ref().and_then(|f| std::fs::read_to_string(f).ok().map(|t| (f.clone(), t))) {
+                Some(found) => found,
+                None => return format!("the built-in `{design}` design (data/designs.toml)"),
+            }
+        }
+    };
+    let shown = file.display().to_string();
+    match crate::campaign::design(design, Some((&shown, &text))) {
+        Ok(d) if file.starts_with(out) => d.description,
+        Ok(d) => format!("{} (from {shown})", d.description),
+        Err(_) => format!("the built-in `{design}` design (data/designs.toml)"),
+    }
+}
+
 pub fn build(out: &Path, settings: &Settings) -> Document {
     let budget = Budget::of(settings);
     let mut sections = Vec::new();
@@ -256,9 +351,17 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             r2.map_or("–".into(), |r| format!("{:+.3}", r - paper::FIG7_MIN_R2)),
         ]);
     }
+    // The final set is the interlaminar stage's; the bulk stage's value stands beside it where they differ.
     for (label, key, value) in paper::TABLE4 {
-        let ours = bulk_cal["parameters"][key].as_f64().or_else(|| param(key));
-        rows.push(vec![format!("Table 4: {label}"), format!("{value}"), num(ours, 3), diff(ours, value)]);
+        let bulk_stage = bulk_cal["parameters"][key].as_f64();
+        let ours = param(key).or(bulk_stage);
+        let beside = match bulk_stage {
+            Some(b) if ours.is_some_and(|o| (o - b).abs() > 1e-9 * b.abs().max(1.0)) => {
+                format!(" (bulk stage {})", num(Some(b), 3))
+            }
+            _ => String::new(),
+        };
+        rows.push(vec![format!("Table 4: {label}"), format!("{value}"), num(ours, 3), diff(ours, value) + &beside]);
     }
     for (label, key, value) in [
         ("Table 5: G_IC, AL–AL (N/mm)", plan::FRACTURE_PROPERTIES[0], paper::TABLE5_AL_MODE_I_N_PER_MM),
@@ -330,16 +433,7 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         &["quantity", "paper", "gepdem", "difference"],
         rows,
     );
-    summary.paragraph(
-        "Why ours differ. (1) The ranges of Fig. 6 come from PFC's 3D-like packings; ours are 2D discs on \
-         gepdem's solver, and a quick run's coarse r_min narrows them further. (2) Table 4: the bulk targets are \
-         Table 4's own properties in this model, yet the calibrated K (and, quick, r_min) can land far from \
-         Table 4, because the three UT properties barely depend on K (see the Sobol indices): several parameter \
-         sets give the same curve, and the calibration returns one of them. (3) G_IC and G_IIC: in this model one \
-         set of (K, f_r, β) does not give both Table 5 values at once (docs/interlaminar.md), so the calibration \
-         keeps G_IC, the DCB's, and G_IIC comes out lower. (4) The SLJ peak loads follow from the calibrated \
-         set's lower interface strength (docs/joints.md: Table 4 itself gives 656 N at 0.56 mm).",
-    );
+    summary.paragraph(why_ours_differ(settings, &bulk_cal, &inter_cal, &param, al_al));
     if let Some(v) = diagnosis["verdict"].as_str() {
         summary.callout(format!("Gap diagnosis verdict: {v}. {}", diagnosis["summary"].as_str().unwrap_or("")));
     }
@@ -353,10 +447,9 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
     // ------------------------------------------------------------ bulk campaign
     let mut s = Section::new("bulk-campaign", "1. Bulk campaign (Fig. 6)");
     s.paragraph(format!(
-        "{} Latin-hypercube samples of the Table 2 parameters, r_min over {}–{} mm, UT at the paper's geometry.",
+        "{} Latin-hypercube samples, UT at the base model's geometry. The box: {}.",
         bulk.as_ref().map_or(0, |c| c.rows.len()),
-        budget.bulk_rmin_range_mm.0,
-        budget.bulk_rmin_range_mm.1
+        design_description(out, settings, "bulk", plan::BULK_CAMPAIGN)
     ));
     s.figure(
         svg(out, &[plan::REPORT, "stress_strain_cloud.svg"]),
@@ -426,16 +519,22 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
     let rows = paper::TABLE4
         .iter()
         .map(|(label, key, value)| {
-            let ours = bulk_cal["parameters"][key].as_f64();
+            let bulk_stage = bulk_cal["parameters"][key].as_f64();
+            let last = param(key);
             vec![
                 label.to_string(),
                 format!("{value}"),
-                ours.map_or("fixed".into(), |v| format!("{v:.3}")),
-                diff(ours, *value),
+                bulk_stage.map_or("fixed".into(), |v| format!("{v:.3}")),
+                num(last, 3),
+                diff(last.or(bulk_stage), *value),
             ]
         })
         .collect();
-    s.table("Calibrated parameters against Table 4", &["parameter", "Table 4", "gepdem", "difference"], rows);
+    s.table(
+        "Calibrated parameters against Table 4: the bulk stage, then the interlaminar stage (the final set)",
+        &["parameter", "Table 4", "bulk stage", "after the interlaminar stage", "final against Table 4"],
+        rows,
+    );
     s.figure(svg(out, &[plan::VALIDATION, "ut", "stress_strain.svg"]), "Fig. 9: UT at the calibrated parameters");
     sections.push(s);
 
@@ -683,8 +782,14 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         command.push_str(" --quick");
     }
     command.push_str(&format!(" --engine {}", settings.engine));
-    if let Some(d) = &settings.experiments {
-        command.push_str(&format!(" --experiments {}", d.display()));
+    for (flag, value) in [
+        ("--experiments", &settings.experiments),
+        ("--params", &settings.params),
+        ("--design-file", &settings.design_file),
+    ] {
+        if let Some(v) = value {
+            command.push_str(&format!(" {flag} {}", v.display()));
+        }
     }
     command.push_str(&format!(" --out {}", out.display()));
     s.code(command);

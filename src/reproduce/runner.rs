@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::plan::{Invocation, Settings, Stage, Step};
+use super::plan::{self, Invocation, Settings, Stage, Step};
 use crate::output;
 
 /// Problems found before any work starts.
@@ -46,8 +46,11 @@ pub struct StageRecord {
 
 fn describe(s: &Settings) -> String {
     let mut d = format!("{} --engine {}", if s.quick { "--quick" } else { "the full budget" }, s.engine);
-    if let Some(e) = &s.experiments {
-        d.push_str(&format!(" --experiments {}", e.display()));
+    for (flag, value) in [("--experiments", &s.experiments), ("--params", &s.params), ("--design-file", &s.design_file)]
+    {
+        if let Some(v) = value {
+            d.push_str(&format!(" {flag} {}", v.display()));
+        }
     }
     d
 }
@@ -324,6 +327,17 @@ impl Runner<'_> {
                         .with_context(|| format!("{} has no property `{p}`", file.display()))?;
                     toml.push_str(&format!("{p} = {v}\n"));
                 }
+                output::write_atomic(&self.out.join(path), toml.as_bytes())?;
+                Ok(None)
+            }
+            Step::DesignFromRun { result, design, targets, rmin_range_mm, path } => {
+                let file = self.out.join(result);
+                let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
+                let value: serde_json::Value =
+                    serde_json::from_str(&text).with_context(|| format!("{} is not JSON", file.display()))?;
+                let base = |k: &str| value["properties"][k].as_f64();
+                let toml = plan::derived_design(design, *rmin_range_mm, &base, targets)
+                    .map_err(|e| anyhow::anyhow!("cannot derive the {design} box from {}: {e}", file.display()))?;
                 output::write_atomic(&self.out.join(path), toml.as_bytes())?;
                 Ok(None)
             }
