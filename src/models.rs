@@ -20,11 +20,22 @@ pub struct SavedModel {
     pub latex: String,
     pub complexity: usize,
     pub r2_train: f64,
+    /// On the validation rows: neither trained on nor used to choose the model.
     pub r2_validation: f64,
     pub rmse_train: f64,
     pub rmse_validation: f64,
+    /// On the selection rows, which chose the model off the Pareto front.
+    #[serde(default)]
+    pub r2_selection: f64,
+    #[serde(default)]
+    pub rmse_selection: f64,
     pub rows_train: usize,
+    #[serde(default)]
+    pub rows_selection: usize,
     pub rows_validation: usize,
+    /// How the rows were divided, for a reader.
+    #[serde(default)]
+    pub split: String,
     pub tree: Expr,
     /// Input ranges seen in the data: where the model may be trusted.
     pub input_ranges: BTreeMap<String, (f64, f64)>,
@@ -44,15 +55,15 @@ pub struct SearchSummary {
 
 /// One row of pareto.csv.
 pub fn front_csv(front: &[Candidate], inputs: &[String]) -> String {
-    let mut s = String::from("complexity,rmse_train,r2_train,rmse_validation,r2_validation,expression\n");
+    let mut s = String::from("complexity,rmse_train,r2_train,rmse_selection,r2_selection,expression\n");
     for c in front {
         s.push_str(&format!(
             "{},{:.9e},{:.6},{:.9e},{:.6},\"{}\"\n",
             c.complexity,
             c.rmse_train,
             c.r2_train,
-            c.rmse_validation,
-            c.r2_validation,
+            c.rmse_selection,
+            c.r2_selection,
             c.expression.render(Format::Text, inputs)
         ));
     }
@@ -60,15 +71,24 @@ pub fn front_csv(front: &[Candidate], inputs: &[String]) -> String {
 }
 
 impl SavedModel {
+    /// The chosen model, scored on `validation`: rows that neither trained
+    /// it nor chose it. `rows` counts the training and selection rows.
+    #[allow(clippy::too_many_arguments)]
     pub fn from_report(
         target: &str,
         inputs: &[String],
         report: &FitReport,
         settings: &Settings,
         rows: (usize, usize),
+        validation: &crate::gep::Data,
+        split: String,
         input_ranges: BTreeMap<String, (f64, f64)>,
     ) -> SavedModel {
         let c = &report.chosen;
+        let predicted = validation.predict(&c.expression);
+        let rmse_validation =
+            crate::gep::fitness::rmse(&predicted, &validation.y, crate::gep::fitness::Scaling::IDENTITY)
+                .unwrap_or(f64::NAN);
         SavedModel {
             target: target.into(),
             inputs: inputs.to_vec(),
@@ -76,11 +96,15 @@ impl SavedModel {
             latex: c.expression.render(Format::Latex, inputs),
             complexity: c.complexity,
             r2_train: c.r2_train,
-            r2_validation: c.r2_validation,
+            r2_validation: crate::gep::fitness::r_squared(&predicted, &validation.y),
             rmse_train: c.rmse_train,
-            rmse_validation: c.rmse_validation,
+            rmse_validation,
+            r2_selection: c.r2_selection,
+            rmse_selection: c.rmse_selection,
             rows_train: rows.0,
-            rows_validation: rows.1,
+            rows_selection: rows.1,
+            rows_validation: validation.rows(),
+            split,
             tree: c.expression.clone(),
             input_ranges,
             settings: settings.clone(),

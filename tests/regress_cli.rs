@@ -41,7 +41,11 @@ fn bulk_models_reach_the_papers_validation_r2_and_write_every_output() {
         eprintln!("{target}: validation R² {r2:.4}, {}", m["expression"]);
         assert!(m["rmse_validation"].as_f64().unwrap() > 0.0);
         assert!(m["complexity"].as_u64().unwrap() >= 3);
-        assert_eq!(m["rows_train"].as_u64().unwrap() + m["rows_validation"].as_u64().unwrap(), 300);
+        // Three ways: the validation rows neither trained nor chose the model.
+        let rows = |k: &str| m[k].as_u64().unwrap();
+        assert_eq!(rows("rows_train") + rows("rows_selection") + rows("rows_validation"), 300);
+        assert_eq!(rows("rows_train"), 200);
+        assert!(m["split"].as_str().unwrap().contains("three-way"), "{}", m["split"]);
         if target != "peak_strain" {
             assert!(r2 >= 0.92, "{target}: validation R² {r2}");
         }
@@ -56,7 +60,7 @@ fn bulk_models_reach_the_papers_validation_r2_and_write_every_output() {
         ] {
             assert!(out.join(file).is_file(), "{file} missing");
         }
-        // The Pareto front is non-dominated: complexity rises while validation RMSE falls.
+        // The Pareto front is non-dominated: complexity rises while selection RMSE falls.
         let front = std::fs::read_to_string(out.join("pareto.csv")).unwrap();
         let rows: Vec<(u64, f64)> = front
             .lines()

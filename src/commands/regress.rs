@@ -25,16 +25,18 @@ pub struct RegressArgs {
     /// Comma-separated input columns (default: a campaign's sampled parameters, else every other column).
     #[arg(long, value_delimiter = ',')]
     pub inputs: Option<Vec<String>>,
-    /// Settings preset: paper (Table 3) or thorough.
-    #[arg(long, default_value = "paper")]
+    /// Settings preset: thorough (the default: it fits best) or paper (Table 3's configuration).
+    #[arg(long, default_value = "thorough")]
     pub preset: String,
     /// Wall-time budget in seconds (without it, runs stop on generations and are deterministic).
     #[arg(long)]
     pub seconds: Option<f64>,
-    /// Separate validation CSV; without it the rows are split at random.
+    /// Separate validation CSV; without it a seeded random share of the rows is kept back for validation.
     #[arg(long)]
     pub validation: Option<PathBuf>,
-    /// Share of the rows for training when splitting.
+    /// Share of the rows for training. Of the rest, half choose the model off
+    /// the Pareto front (selection) and half score it (validation); with
+    /// --validation FILE all of the rest choose it.
     #[arg(long, default_value_t = 2.0 / 3.0)]
     pub train_fraction: f64,
     #[arg(long, default_value_t = 1)]
@@ -92,12 +94,43 @@ pub fn run(args: RegressArgs) -> Result<(), Failure> {
     let settings = settings(&args)?;
     let table =
         dataset::load(&args.data, &args.target, args.inputs.as_deref()).map_err(|e| Failure::Input(e.into()))?;
-    let (train, validation) = match &args.validation {
+    // Three ways, so that the validation R² comes from rows that neither
+    // trained the model nor chose it off the Pareto front.
+    let (train, rest) = table.data.split(args.train_fraction, args.seed);
+    let (selection, validation, split) = match &args.validation {
         Some(path) => {
             let v = dataset::load(path, &args.target, Some(&table.inputs)).map_err(|e| Failure::Input(e.into()))?;
-            (table.data.clone(), v.data)
+            let split = format!(
+                "{} training and {} selection rows of {} (seed {}); {} validation rows from {}",
+                train.rows(),
+                rest.rows(),
+                args.data.display(),
+                args.seed,
+                v.data.rows(),
+                path.display()
+            );
+            (rest, v.data, split)
         }
-        None => table.data.split(args.train_fraction, args.seed),
+        None => {
+            if rest.rows() < 2 {
+                return Err(Failure::Input(anyhow::anyhow!(
+                    "{}: {} rows leave too few to both choose and validate a model; give more rows or --validation FILE",
+                    args.data.display(),
+                    table.data.rows()
+                )));
+            }
+            let (selection, validation) = rest.split(0.5, args.seed.wrapping_add(1));
+            let split = format!(
+                "three-way random split of {} rows (seed {}): {} training, {} selection (choose the model off the \
+                 Pareto front), {} validation (score it)",
+                table.data.rows(),
+                args.seed,
+                train.rows(),
+                selection.rows(),
+                validation.rows()
+            );
+            (selection, validation, split)
+        }
     };
     if table.skipped_failed > 0 {
         eprintln!("{}: left out {} failed samples", args.data.display(), table.skipped_failed);
@@ -116,7 +149,7 @@ pub fn run(args: RegressArgs) -> Result<(), Failure> {
             .expect("valid template"),
     );
     let report = std::thread::scope(|scope| {
-        let worker = scope.spawn(|| gep::fit(&settings, &train, &validation, &progress));
+        let worker = scope.spawn(|| gep::fit(&settings, &train, &selection, &progress));
         while !worker.is_finished() {
             bar.set_position(progress.runs_done.load(std::sync::atomic::Ordering::Relaxed) as u64);
             let nodes = progress.node_evaluations.load(std::sync::atomic::Ordering::Relaxed);
@@ -136,20 +169,24 @@ pub fn run(args: RegressArgs) -> Result<(), Failure> {
         &table.inputs,
         &report,
         &settings,
-        (train.rows(), validation.rows()),
+        (train.rows(), selection.rows()),
+        &validation,
+        split,
         input_ranges,
     );
     write(&args, &model, &report, &train, &validation).map_err(Failure::Run)?;
     println!("{} = {}", model.target, model.expression);
     println!(
-        "R² train {:.4}, validation {:.4}; RMSE validation {:.4e}; complexity {}; {:.1} s, {:.3e} node evaluations/s",
+        "R² train {:.4}, selection {:.4}, validation {:.4}; RMSE validation {:.4e}; complexity {}; {:.1} s, {:.3e} node evaluations/s",
         model.r2_train,
+        model.r2_selection,
         model.r2_validation,
         model.rmse_validation,
         model.complexity,
         report.seconds,
         report.node_evaluations_per_second()
     );
+    println!("preset {}; {}", args.preset, model.split);
     println!("wrote {}", args.out.join("model.json").display());
     Ok(())
 }

@@ -63,7 +63,7 @@ pub const PRESETS: &[&str] = &["paper", "thorough"];
 const FINISHING_SHARE: f64 = 0.1;
 /// The Pareto front keeps candidates up to this many nodes.
 const MAX_FRONT_COMPLEXITY: usize = 120;
-/// The chosen model is the simplest on the front whose validation RMSE is
+/// The chosen model is the simplest on the front whose selection RMSE is
 /// within this fraction of the best: a little accuracy traded for a formula
 /// that generalises and can be read.
 const PARSIMONY_TOLERANCE: f64 = 0.02;
@@ -161,15 +161,17 @@ pub struct Candidate {
     pub complexity: usize,
     pub rmse_train: f64,
     pub r2_train: f64,
-    pub rmse_validation: f64,
-    pub r2_validation: f64,
+    /// On the selection rows, which choose the model off the front (and so
+    /// cannot also judge it: `models::SavedModel` scores the choice on rows of its own).
+    pub rmse_selection: f64,
+    pub r2_selection: f64,
 }
 
 #[derive(Clone, Debug, Serialize)]
 pub struct FitReport {
-    /// The simplest front member within [`PARSIMONY_TOLERANCE`] of the lowest validation RMSE.
+    /// The simplest front member within [`PARSIMONY_TOLERANCE`] of the lowest selection RMSE.
     pub chosen: Candidate,
-    /// Non-dominated in (complexity, validation RMSE), by rising complexity.
+    /// Non-dominated in (complexity, selection RMSE), by rising complexity.
     pub front: Vec<Candidate>,
     pub generations: Vec<usize>,
     pub node_evaluations: u64,
@@ -182,18 +184,18 @@ impl FitReport {
     }
 }
 
-fn score(e: Expr, train: &Data, validation: &Data) -> Option<Candidate> {
+fn score(e: Expr, train: &Data, selection: &Data) -> Option<Candidate> {
     let simplified = snap_constants(e.simplify(), train);
-    let (pt, pv) = (train.predict(&simplified), validation.predict(&simplified));
+    let (pt, ps) = (train.predict(&simplified), selection.predict(&simplified));
     let rmse_train = fitness::rmse(&pt, &train.y, fitness::Scaling::IDENTITY)?;
-    let rmse_validation = fitness::rmse(&pv, &validation.y, fitness::Scaling::IDENTITY)?;
+    let rmse_selection = fitness::rmse(&ps, &selection.y, fitness::Scaling::IDENTITY)?;
     Some(Candidate {
         complexity: simplified.size(),
         r2_train: fitness::r_squared(&pt, &train.y),
-        r2_validation: fitness::r_squared(&pv, &validation.y),
+        r2_selection: fitness::r_squared(&ps, &selection.y),
         expression: simplified,
         rmse_train,
-        rmse_validation,
+        rmse_selection,
     })
 }
 
@@ -225,10 +227,10 @@ fn snap_constants(e: Expr, train: &Data) -> Expr {
 }
 
 fn pareto_front(mut candidates: Vec<Candidate>) -> Vec<Candidate> {
-    candidates.sort_by(|a, b| a.complexity.cmp(&b.complexity).then(a.rmse_validation.total_cmp(&b.rmse_validation)));
+    candidates.sort_by(|a, b| a.complexity.cmp(&b.complexity).then(a.rmse_selection.total_cmp(&b.rmse_selection)));
     let mut front: Vec<Candidate> = Vec::new();
     for c in candidates {
-        if c.complexity <= MAX_FRONT_COMPLEXITY && front.last().is_none_or(|l| c.rmse_validation < l.rmse_validation) {
+        if c.complexity <= MAX_FRONT_COMPLEXITY && front.last().is_none_or(|l| c.rmse_selection < l.rmse_selection) {
             front.push(c);
         }
     }
@@ -243,9 +245,10 @@ pub struct FitProgress {
 }
 
 /// Runs `settings.runs` independent GEP runs on `train` (in parallel), refines
-/// and simplifies their candidates, and ranks them on `validation`.
+/// and simplifies their candidates, and ranks them on `selection` (rows kept
+/// out of training that choose the model off the Pareto front).
 /// `None` if no run found an expression that is finite on every row.
-pub fn fit(settings: &Settings, train: &Data, validation: &Data, progress: &FitProgress) -> Option<FitReport> {
+pub fn fit(settings: &Settings, train: &Data, selection: &Data, progress: &FitProgress) -> Option<FitReport> {
     let start = Instant::now();
     let run_settings = settings.run_settings(train.columns.len());
     let problem = Problem { columns: &train.columns, y: &train.y };
@@ -277,10 +280,10 @@ pub fn fit(settings: &Settings, train: &Data, validation: &Data, progress: &FitP
         candidates.push(to_expr(&o.best));
         candidates.extend(o.by_size.iter().map(to_expr));
     }
-    let scored: Vec<Candidate> = candidates.into_par_iter().filter_map(|e| score(e, train, validation)).collect();
+    let scored: Vec<Candidate> = candidates.into_par_iter().filter_map(|e| score(e, train, selection)).collect();
     let front = pareto_front(scored);
-    let lowest = front.iter().map(|c| c.rmse_validation).fold(f64::INFINITY, f64::min);
-    let chosen = front.iter().find(|c| c.rmse_validation <= lowest * (1.0 + PARSIMONY_TOLERANCE))?.clone();
+    let lowest = front.iter().map(|c| c.rmse_selection).fold(f64::INFINITY, f64::min);
+    let chosen = front.iter().find(|c| c.rmse_selection <= lowest * (1.0 + PARSIMONY_TOLERANCE))?.clone();
     Some(FitReport {
         chosen,
         front,

@@ -42,3 +42,44 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
         energy_to_failure_mj_m3: energy,
     })
 }
+
+/// A curve that ends at its highest stress while its tangent is still at
+/// least this share of its secant there ended rising: the specimen had not
+/// failed (a test stopped short, or a loading–unloading cycle's loading
+/// branch). A specimen that tore, even outside the gauge, ends flat or falling.
+pub const STILL_RISING_TANGENT_SHARE: f64 = 0.25;
+
+/// Whether the curve ends while still rising (see [`STILL_RISING_TANGENT_SHARE`]):
+/// its highest stress lies in the last tenth of its strain range, and the
+/// tangent over that tenth is at least that share of the secant σ/ε at the end.
+pub fn ends_rising(strain: &[f64], stress_mpa: &[f64]) -> bool {
+    let Some(&end_strain) = strain.last() else { return false };
+    let start = strain.first().copied().unwrap_or(0.0);
+    let Some((peak_k, &peak)) = stress_mpa.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)) else { return false };
+    let from = end_strain - 0.1 * (end_strain - start);
+    if !(end_strain > start && end_strain > 0.0 && peak > 0.0 && strain[peak_k] >= from) {
+        return false;
+    }
+    let tail: Vec<(f64, f64)> =
+        strain.iter().zip(stress_mpa).filter(|(&e, _)| e >= from).map(|(&e, &s)| (e, s)).collect();
+    least_squares_slope(&tail).is_some_and(|tangent| tangent >= STILL_RISING_TANGENT_SHARE * peak / end_strain)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_curve_that_ends_rising_has_not_failed_and_one_that_ends_flat_has() {
+        let strain: Vec<f64> = (0..=100).map(|k| k as f64 * 0.02).collect();
+        // Hyperelastic-like loading to ε = 2: still rising at the end.
+        let rising: Vec<f64> = strain.iter().map(|e| 0.1 * e + 0.02 * e * e).collect();
+        assert!(ends_rising(&strain, &rising));
+        // Softening to a plateau at the end (a tear outside the gauge stops the strain there).
+        let flat: Vec<f64> = strain.iter().map(|e| 1.0 - (-3.0 * e).exp()).collect();
+        assert!(!ends_rising(&strain, &flat));
+        // Past a peak.
+        let fallen: Vec<f64> = strain.iter().map(|e| e * (2.5 - e)).collect();
+        assert!(!ends_rising(&strain, &fallen));
+    }
+}

@@ -116,16 +116,26 @@ fn reduce_ut(c: &Curve, dims: &BTreeMap<String, f64>, file: &str) -> Result<Spec
     }
     let stress_mpa: Vec<f64> = c.y.iter().map(|s| s * 1e-6).collect();
     let p = bulk::bulk(&c.x, &stress_mpa).ok_or_else(|| format!("{file}: the curve has no peak"))?;
+    let failed = !bulk::ends_rising(&c.x, &stress_mpa);
     let mut r = reading(
         file,
         vec![
-            ("tensile_strength_mpa", Some(p.tensile_strength_mpa)),
-            ("peak_strain", Some(p.peak_strain)),
+            ("tensile_strength_mpa", Some(p.tensile_strength_mpa).filter(|_| failed)),
+            ("peak_strain", Some(p.peak_strain).filter(|_| failed)),
             ("secant_modulus_mpa", p.secant_modulus_mpa),
             ("initial_modulus_mpa", p.initial_modulus_mpa),
-            ("energy_to_failure_mj_m3", Some(p.energy_to_failure_mj_m3)),
+            ("energy_to_failure_mj_m3", Some(p.energy_to_failure_mj_m3).filter(|_| failed)),
+            ("max_stress_mpa", Some(p.tensile_strength_mpa)),
+            ("strain_at_max_stress", Some(p.peak_strain)),
         ],
     );
+    if !failed {
+        r.notes.push(format!(
+            "the curve ends while still rising (at a strain of {:.3}, {:.4} MPa): the specimen had not failed, so \
+             f_t, ε_p and the energy to failure are not measured; the largest stress reached is max_stress_mpa",
+            p.peak_strain, p.tensile_strength_mpa
+        ));
+    }
     if p.secant_modulus_mpa.is_none() {
         r.notes.push(format!(
             "the curve does not reach a strain of {} before its peak: no secant modulus",

@@ -47,28 +47,23 @@ pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
             |what: &str| format!("{}: test `{}` (`{}`): {what}", experiments.dir.display(), t.name, t.entry.test);
         match t.entry.test.as_str() {
             "ut" if targets.bulk.is_none() => {
-                let mut columns: [Vec<f64>; 3] = Default::default();
-                for c in &t.curves {
-                    if c.x_quantity != Quantity::Strain || c.y_quantity != Quantity::Stress {
-                        return Err(context(&format!(
-                            "{} plots {} against {}; bulk targets need stress against strain",
-                            c.file.display(),
-                            c.y_column,
-                            c.x_column
-                        )));
+                // The lab reduction: a specimen that had not failed measures E_s but not f_t or ε_p.
+                let reduced = crate::reduction::lab::reduce(t).map_err(|e| context(&e.message))?;
+                let mut bulk = Vec::new();
+                for key in plan::BULK_PROPERTIES {
+                    let values: Vec<f64> =
+                        reduced.specimens.iter().filter_map(|s| s.properties.get(key).copied().flatten()).collect();
+                    if !values.is_empty() {
+                        bulk.push((key.to_string(), mean(&values)));
                     }
-                    let stress_mpa: Vec<f64> = c.y.iter().map(|s| s * 1e-6).collect();
-                    let p = crate::reduction::bulk::bulk(&c.x, &stress_mpa)
-                        .ok_or_else(|| context(&format!("{} has no peak", c.file.display())))?;
-                    let secant = p.secant_modulus_mpa.ok_or_else(|| {
-                        context(&format!("{} does not reach a strain of 0.1 before its peak", c.file.display()))
-                    })?;
-                    columns[0].push(p.tensile_strength_mpa);
-                    columns[1].push(p.peak_strain);
-                    columns[2].push(secant);
                 }
-                targets.bulk =
-                    Some(plan::BULK_PROPERTIES.iter().zip(&columns).map(|(k, v)| (k.to_string(), mean(v))).collect());
+                if bulk.is_empty() {
+                    return Err(context(
+                        "no specimen gives f_t, ε_p or E_s (none failed, and none reaches a strain of 0.1 before its \
+                         highest stress)",
+                    ));
+                }
+                targets.bulk = Some(bulk);
             }
             "normal" | "shear" => {
                 let key =

@@ -220,6 +220,11 @@ pub enum Step {
         comment: String,
         path: PathBuf,
     },
+    /// A file copied as it is (a stage with nothing to fit passes its input on).
+    Copy {
+        from: PathBuf,
+        to: PathBuf,
+    },
     /// A campaign box derived from a finished run of the base model and the
     /// lab's targets ([`derived_design`]).
     DesignFromRun {
@@ -372,10 +377,17 @@ pub fn derived_design(
         Ok((t / b, t, b))
     };
     let (em, es_lab, es_base) = ratio(BULK_PROPERTIES[2])?;
-    let (fr, ft_lab, ft_base) = ratio(BULK_PROPERTIES[0])?;
+    // Without a measured f_t (no specimen failed), f_r follows E_m: the same stress scale.
+    let (fr, strength) = match target(BULK_PROPERTIES[0]) {
+        Some(_) => {
+            let (fr, ft_lab, ft_base) = ratio(BULK_PROPERTIES[0])?;
+            (fr, format!("f_t {ft_lab:.4} against {ft_base:.4} MPa"))
+        }
+        None => (em, "no f_t was measured, so by the same factor as E_m".to_string()),
+    };
     let what = format!(
         "Derived from the lab: the paper's box with E_m scaled by {em:.4} (E_s {es_lab:.4} MPa in the lab, \
-         {es_base:.4} MPa for the base model) and f_r by {fr:.4} (f_t {ft_lab:.4} against {ft_base:.4} MPa)"
+         {es_base:.4} MPa for the base model) and f_r by {fr:.4} ({strength})"
     );
     Ok(design_text(design, rmin_range_mm, (em, fr), &what))
 }
@@ -595,11 +607,18 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
             .push((calibrate(&mode_i, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)), "G_IC alone".into()));
     }
     inter_steps.push(Step::FirstOf { alternatives, output: calibrated.clone().into() });
+    let mut inter_outputs = vec![calibrated.clone().into(), path(&[&inter_out, "calibration.json"]).into()];
+    // Lab curves with no fracture test to calibrate on: the bulk calibration is the model.
+    // Table 5 belongs to Teroson MS 9399, not to the user's adhesive.
+    if settings.experiments.is_some() && targets.fracture.is_empty() {
+        inter_steps = vec![Step::Copy { from: bulk_params.clone().into(), to: calibrated.clone().into() }];
+        inter_outputs.truncate(1);
+    }
     let interlaminar_calibration = Stage {
         folder: INTERLAMINAR_CALIBRATION,
         title: "interlaminar calibration (verified by the DE model)",
         steps: inter_steps,
-        outputs: vec![calibrated.clone().into(), path(&[&inter_out, "calibration.json"]).into()],
+        outputs: inter_outputs,
         nominal_s: if settings.quick { 6.0 } else { 20.0 },
     };
 

@@ -227,6 +227,11 @@ fn why_ours_differ(
     let mode_ii = achieved(g2);
     let table5_ii = paper::TABLE5_AL_MODE_II_N_PER_MM;
     match (targets.is_some(), kept_both, mode_ii) {
+        (false, ..) if settings.experiments.is_some() => parts.push(
+            "(3) The experiments have no normal or shear test to calibrate on, so the interlaminar stage kept the \
+             bulk calibration (Table 5 is Teroson MS 9399's, not a target for another adhesive)."
+                .into(),
+        ),
         (false, ..) => parts.push("(3) The interlaminar calibration left no record.".into()),
         (true, true, _) => parts.push(format!(
             "(3) The interlaminar calibration fitted G_IC and G_IIC together: {} and {} N/mm.",
@@ -277,6 +282,88 @@ fn design_description(out: &Path, settings: &Settings, design: &str, folder: &st
         Ok(d) => format!("{} (from {shown})", d.description),
         Err(_) => format!("the built-in `{design}` design (data/designs.toml)"),
     }
+}
+
+/// The user's tests one by one: the lab curves beside the calibrated model's,
+/// the lab's reduced properties beside the model's, and each phase's lab
+/// and model values as the diagnosis read them.
+fn lab_tests(out: &Path, dir: &Path, model_ut: &Value, diagnosis: &Value) -> Section {
+    let mut s = Section::new("lab-tests", "7b. The lab's tests against the calibrated model");
+    let experiments = match crate::experiments::load(dir) {
+        Ok(e) => e,
+        Err(e) => {
+            s.callout(format!("The experiments in {} no longer load: {e}", dir.display()));
+            return s;
+        }
+    };
+    s.paragraph(format!(
+        "{} tests from {}{}. Calibration tests set the targets; held-out tests entered no fit.",
+        experiments.tests.len(),
+        dir.display(),
+        if experiments.description.is_empty() { String::new() } else { format!(" ({})", experiments.description) }
+    ));
+    for t in &experiments.tests {
+        s.figure(
+            svg(out, &[plan::DIAGNOSIS, "diagnosis", &format!("curves_{}.svg", t.name)]),
+            &format!("{} ({}, {}): lab specimens and the calibrated model", t.name, t.entry.test, t.entry.role),
+        );
+        match crate::reduction::lab::reduce(t) {
+            Ok(r) => {
+                let model = |k: &str| if t.entry.test == "ut" { model_ut["properties"][k].as_f64() } else { None };
+                let rows = r
+                    .summary
+                    .iter()
+                    .map(|(k, v)| {
+                        vec![
+                            k.clone(),
+                            format!("{:.4} ± {:.4} ({}/{})", v.mean, v.std_dev, v.specimens, v.of),
+                            num(model(k), 4),
+                            diff(model(k), v.mean),
+                        ]
+                    })
+                    .collect();
+                s.table(
+                    &format!(
+                        "{}: reduced lab properties and the calibrated model's (UT at the model's own specimen)",
+                        t.name
+                    ),
+                    &["property", "lab, mean ± sd", "model", "model against lab"],
+                    rows,
+                );
+                let notes: Vec<&String> = r.specimens.iter().flat_map(|sp| &sp.notes).collect();
+                if let Some(first) = notes.first() {
+                    s.callout(format!("{}: {first}", t.name));
+                }
+            }
+            Err(e) => {
+                s.callout(format!("{}: not reduced: {}", t.name, e.message));
+            }
+        }
+        let rows: Vec<Vec<String>> = diagnosis["gaps"]
+            .as_array()
+            .map(|g| g.as_slice())
+            .unwrap_or_default()
+            .iter()
+            .filter(|g| g["test"].as_str() == Some(t.name.as_str()))
+            .map(|g| {
+                vec![
+                    g["phase"].as_str().unwrap_or("?").to_string(),
+                    g["unit"].as_str().unwrap_or("").to_string(),
+                    num(g["experiment"]["mean"].as_f64(), 4),
+                    num(g["model"]["mean"].as_f64(), 4),
+                    num(g["z"].as_f64(), 2),
+                ]
+            })
+            .collect();
+        if !rows.is_empty() {
+            s.table(
+                &format!("{}: phases of the curve, lab against the calibrated model (SI units)", t.name),
+                &["phase", "unit", "lab mean", "model mean", "z (gap in scatters)"],
+                rows,
+            );
+        }
+    }
+    s
 }
 
 pub fn build(out: &Path, settings: &Settings) -> Document {
@@ -459,6 +546,13 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
 
     // ------------------------------------------------------------ bulk models
     let mut s = Section::new("bulk-models", "2. GEP models of f_t, ε_p and E_s (Fig. 7)");
+    let first = json(out, &[plan::BULK_MODELS, plan::BULK_PROPERTIES[0], "model.json"]);
+    s.paragraph(format!(
+        "GEP preset `{}` ({} generations per run). Rows: {}.",
+        budget.gep_preset,
+        budget.gep_generations,
+        first.as_ref().and_then(|m| m["split"].as_str().map(str::to_string)).unwrap_or_else(|| "–".into())
+    ));
     let mut rows = Vec::new();
     for target in plan::BULK_PROPERTIES {
         let (train, validation_r2, formula) = model_r2(out, plan::BULK_MODELS, target);
@@ -658,6 +752,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         );
     }
     sections.push(s);
+
+    // ------------------------------------------------------------ lab tests
+    if let Some(dir) = &settings.experiments {
+        sections.push(lab_tests(out, dir, &validation("ut"), &diagnosis));
+    }
 
     // ------------------------------------------------------------ diagnosis
     let mut s = Section::new("diagnosis", "8. Gap diagnosis");

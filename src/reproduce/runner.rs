@@ -330,6 +330,15 @@ impl Runner<'_> {
                 output::write_atomic(&self.out.join(path), toml.as_bytes())?;
                 Ok(None)
             }
+            Step::Copy { from, to } => {
+                let (from, to) = (self.out.join(from), self.out.join(to));
+                if let Some(dir) = to.parent() {
+                    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                }
+                let bytes = std::fs::read(&from).with_context(|| format!("cannot read {}", from.display()))?;
+                output::write_atomic(&to, &bytes)?;
+                Ok(None)
+            }
             Step::DesignFromRun { result, design, targets, rmin_range_mm, path } => {
                 let file = self.out.join(result);
                 let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
