@@ -178,3 +178,95 @@ fn targets_from_experiments_are_the_calibration_specimens_mean_properties() {
         assert!((value / own - 1.0).abs() < 0.15, "{name}: {value} from the specimens, {own} from the model");
     }
 }
+
+/// A soft adhesive's UT as a testing machine writes it (load in N against
+/// crosshead displacement in mm, 10 mm × 2 mm over a 50 mm gauge), loaded to
+/// ε = 1 without failing: σ = E·ε·(1 − 0.3ε) with E = `modulus_mpa`.
+fn soft_ut_csv(modulus_mpa: f64) -> String {
+    let mut s = String::from("time_s,displacement_mm,load_n\n");
+    for k in 0..=100 {
+        let strain = k as f64 * 0.01;
+        let stress = modulus_mpa * strain * (1.0 - 0.3 * strain);
+        s.push_str(&format!("{},{},{}\n", k as f64, strain * 50.0, stress * 20.0));
+    }
+    s
+}
+
+#[test]
+fn another_adhesive_calibrates_from_raw_lab_curves_with_its_own_base_model_and_a_derived_box() {
+    let tmp = tempfile::tempdir().unwrap();
+    let lab = tmp.path().join("lab");
+    std::fs::create_dir_all(&lab).unwrap();
+    // Three specimens of a tape about 13 times softer than Teroson MS 9399; a
+    // faster test held out, so it must not move the target.
+    for (k, e) in [0.145, 0.15, 0.155].iter().enumerate() {
+        std::fs::write(lab.join(format!("ut_{k}.csv")), soft_ut_csv(*e)).unwrap();
+    }
+    std::fs::write(lab.join("ut_fast.csv"), soft_ut_csv(0.3)).unwrap();
+    std::fs::write(
+        lab.join("manifest.toml"),
+        r#"
+description = "a soft tape, synthetic"
+[tests.ut]
+test = "ut"
+role = "calibration"
+loading_rate_m_s = 5e-4
+specimens = ["ut_0.csv", "ut_1.csv", "ut_2.csv"]
+specimen = { width_mm = 10.0, thickness_mm = 2.0, gauge_length_mm = 50.0 }
+
+[tests.ut_fast]
+test = "ut"
+role = "held_out"
+loading_rate_m_s = 5e-3
+specimens = ["ut_fast.csv"]
+specimen = { width_mm = 10.0, thickness_mm = 2.0, gauge_length_mm = 50.0 }
+"#,
+    )
+    .unwrap();
+    let base = tmp.path().join("base.toml");
+    std::fs::write(&base, "[material]\ndensity_kg_m3 = 1000.0\n[joint]\nadhesive_thickness_mm = 1.0\n").unwrap();
+    let out = tmp.path().join("run");
+    let run = gepdem(&[
+        "reproduce",
+        "--quick",
+        "--experiments",
+        lab.to_str().unwrap(),
+        "--params",
+        base.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "reproduce failed:\n{}", stderr(&run));
+    // E_s = σ(0.1)/0.1 = 0.97·E: the calibration target is the calibration specimens' mean, alone.
+    let targets = std::fs::read_to_string(out.join("04_bulk_calibration/targets.toml")).unwrap();
+    let target: toml::Value = toml::from_str(&targets).unwrap();
+    let es = target["targets"]["secant_modulus_mpa"].as_float().unwrap();
+    assert!((es - 0.97 * 0.15).abs() < 1e-6, "{targets}");
+    assert!(target["targets"].get("tensile_strength_mpa").is_none(), "no specimen failed: {targets}");
+    // The box was derived from the base model's own UT, and said so.
+    let design = std::fs::read_to_string(out.join("01_bulk_campaign/designs.toml")).unwrap();
+    assert!(design.contains("Derived from the lab"), "{design}");
+    let base_run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("01_bulk_campaign/base_ut/result.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        base_run["parameters"]["material"]["density_kg_m3"].as_f64(),
+        Some(1000.0),
+        "the base model was not used"
+    );
+    // The calibrated model meets the lab's E_s, and keeps the base model's density.
+    let calibration: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("04_bulk_calibration/calibration/calibration.json")).unwrap(),
+    )
+    .unwrap();
+    let achieved = calibration["achieved"]["secant_modulus_mpa"].as_f64().unwrap();
+    assert!((achieved / es - 1.0).abs() < 0.05, "E_s {achieved} against the lab's {es}");
+    let calibrated = std::fs::read_to_string(out.join("07_interlaminar_calibration/calibration/params.toml")).unwrap();
+    assert!(calibrated.contains("density_kg_m3 = 1000.0"), "{calibrated}");
+    // The report sets both lab tests beside the model, and its prose comes from this run.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("id=\"lab-tests\""), "no lab-test section");
+    assert!(html.contains("ut_fast: reduced lab properties"), "the held-out test is not shown");
+    assert!(html.contains("no normal or shear test to calibrate on"), "the interlaminar stage's choice is not said");
+    assert!(html.contains("Derived from the lab"), "the box used is not said");
+}

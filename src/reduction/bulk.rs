@@ -46,8 +46,10 @@ pub fn bulk(strain: &[f64], stress_mpa: &[f64]) -> Option<BulkProperties> {
 /// A curve that ends at its highest stress while its tangent is still at
 /// least this share of its secant there ended rising: the specimen had not
 /// failed (a test stopped short, or a loading–unloading cycle's loading
-/// branch). A specimen that tore, even outside the gauge, ends flat or falling.
-pub const STILL_RISING_TANGENT_SHARE: f64 = 0.25;
+/// branch). A specimen that tore, even outside the gauge, ends flat or
+/// falling. Small, because an elastomer's curve is very concave before it
+/// stiffens: VHB 4910 at stretch 1.5 has a tangent of 15 % of its secant.
+pub const STILL_RISING_TANGENT_SHARE: f64 = 0.05;
 
 /// Whether the curve ends while still rising (see [`STILL_RISING_TANGENT_SHARE`]):
 /// its highest stress lies in the last tenth of its strain range, and the
@@ -78,6 +80,9 @@ mod tests {
         // Softening to a plateau at the end (a tear outside the gauge stops the strain there).
         let flat: Vec<f64> = strain.iter().map(|e| 1.0 - (-3.0 * e).exp()).collect();
         assert!(!ends_rising(&strain, &flat));
+        // An elastomer before it stiffens: concave, its tangent 15 % of its secant, still rising.
+        let concave: Vec<f64> = strain.iter().map(|e| e.powf(0.15)).collect();
+        assert!(ends_rising(&strain, &concave));
         // Past a peak.
         let fallen: Vec<f64> = strain.iter().map(|e| e * (2.5 - e)).collect();
         assert!(!ends_rising(&strain, &fallen));

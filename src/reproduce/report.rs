@@ -198,26 +198,34 @@ fn why_ours_differ(
          solver, and a quick run's coarse r_min narrows them further."
             .to_string(),
     ];
-    // (2) The calibrated set against Table 4: the parameter furthest from it.
+    // (2) The calibrated set against Table 4: the parameter furthest from it,
+    // among those the budget leaves free (a quick run fixes r_min).
+    let fixed =
+        |key: &str| Budget::of(settings).model.iter().any(|o| o.split('=').next().is_some_and(|k| k.ends_with(key)));
     let furthest = paper::TABLE4
         .iter()
+        .filter(|(_, key, _)| !fixed(key))
         .filter_map(|(label, key, value)| {
             let ours = param(key).or_else(|| bulk_cal["parameters"][key].as_f64())?;
             Some((label, *value, ours, (ours / value - 1.0).abs()))
         })
         .max_by(|a, b| a.3.total_cmp(&b.3));
     if let Some((label, table4, ours, off)) = furthest {
-        let whose = if settings.experiments.is_some() {
-            "The targets are the user's experiments, not Table 4's,"
+        parts.push(if settings.experiments.is_some() {
+            format!(
+                "(2) The targets are the user's experiments, so the calibrated set is their adhesive's, not Table 4's: \
+                 it departs from Table 4 by up to {:.0} % ({label}: {ours:.3} against {table4}).",
+                100.0 * off
+            )
         } else {
-            "The bulk targets are Table 4's own properties in this model, yet"
-        };
-        parts.push(format!(
-            "(2) {whose} the calibrated set departs from Table 4 by up to {:.0} % ({label}: {ours:.3} against {table4}): \
-             where the UT properties barely depend on a parameter (see the Sobol indices), several sets give the same \
-             curve and the calibration returns one of them.",
-            100.0 * off
-        ));
+            format!(
+                "(2) The bulk targets are Table 4's own properties in this model, yet the calibrated set departs from \
+                 Table 4 by up to {:.0} % ({label}: {ours:.3} against {table4}): where the UT properties barely depend \
+                 on a parameter (see the Sobol indices), several sets give the same curve and the calibration returns \
+                 one of them.",
+                100.0 * off
+            )
+        });
     }
     // (3) Which fracture energies the interlaminar calibration kept, and what the other came to.
     let targets = inter_cal["targets"].as_object();
@@ -249,9 +257,9 @@ fn why_ours_differ(
     let (lo, hi) = paper::PAPER_SLJ_PEAK_LOAD_N;
     if let Some(p) = slj_al_al_n {
         let against = if p < lo {
-            format!("{} below the low end", diff(Some(p), lo))
+            format!("{:.1} % below the low end", 100.0 * (1.0 - p / lo))
         } else if p > hi {
-            format!("{} above the high end", diff(Some(p), hi))
+            format!("{:.1} % above the high end", 100.0 * (p / hi - 1.0))
         } else {
             "inside it".to_string()
         };
