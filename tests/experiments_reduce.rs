@@ -226,6 +226,11 @@ fn bad_lab_data_is_refused_with_file_line_and_key() {
         },
         &["dcb_1.csv:31", "displacement_mm", "goes back"],
     );
+    // A row that is not comma-separated.
+    refused(
+        |d| write(d, "dcb_2.csv", "displacement_mm,load_n\n0.0,0.0\n0.1 10.0\n"),
+        &["dcb_2.csv:3", "1 fields", "header has 2"],
+    );
     // An empty file.
     refused(|d| write(d, "dcb_2.csv", ""), &["dcb_2.csv", "empty"]);
     refused(|d| write(d, "dcb_2.csv", "\n  \n# only a comment\n"), &["dcb_2.csv", "empty"]);

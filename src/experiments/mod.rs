@@ -412,7 +412,13 @@ pub fn load_curve(path: &Path) -> Result<Curve, ExperimentError> {
     let (yq, yf) = classified[yk].expect("classified");
     let (mut x, mut y, mut t, mut e, mut lines) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for record in reader.records() {
-        let record = record.map_err(|e| unreadable(&e))?;
+        let record = record.map_err(|e| match e.kind() {
+            csv::ErrorKind::UnequalLengths { pos, expected_len, len } => ExperimentError::Curve {
+                path: format!("{shown}:{}", pos.as_ref().map_or(0, |p| p.line())),
+                message: format!("{len} fields where the header has {expected_len} ({})", headers.join(",")),
+            },
+            _ => unreadable(&e),
+        })?;
         let line = record.position().map_or(0, |p| p.line() as usize);
         let cell = |k: usize| -> Result<f64, ExperimentError> {
             let raw = record.get(k).unwrap_or("");
