@@ -7,8 +7,8 @@ use serde::Serialize;
 use super::least_squares_slope;
 
 /// Share of the peak load between which, before the peak, the curve is taken
-/// as linear for the stiffness.
-pub const STIFFNESS_WINDOW: (f64, f64) = (0.1, 0.5);
+/// as linear for the stiffness: above seating, below the adhesive's yield.
+pub const STIFFNESS_WINDOW: (f64, f64) = (0.05, 0.4);
 
 /// After the peak, the joint has failed once its load falls below this share of the peak.
 pub const FAILURE_LOAD_FRACTION: f64 = 0.1;

@@ -250,7 +250,8 @@ impl VirtualTest for SingleLapJoint {
         let load = curve.column("load_n_per_mm").unwrap_or_default();
         let (peak_k, peak) =
             load.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((0, f64::NAN));
-        let stiffness = initial_stiffness(&displacement, &load, peak_k, peak);
+        // The same reading as a lab's lap-shear curve gets.
+        let stiffness = crate::reduction::lap_joint::lap_joint(&displacement, &load).and_then(|j| j.stiffness_per_mm);
         let energy: f64 =
             (1..load.len()).map(|k| 0.5 * (load[k] + load[k - 1]) * (displacement[k] - displacement[k - 1])).sum();
         let geometry = layout(&parameters).geometry;
@@ -308,17 +309,6 @@ impl VirtualTest for SingleLapJoint {
 
 /// Slope (N/mm per mm of displacement) of a least-squares line through the
 /// origin over the part of the rising curve between 5 % and 40 % of the peak.
-fn initial_stiffness(displacement: &[f64], load: &[f64], peak_k: usize, peak: f64) -> Option<f64> {
-    let (mut sxy, mut sxx) = (0.0, 0.0);
-    for k in 0..=peak_k.min(load.len().saturating_sub(1)) {
-        if load[k] > 0.05 * peak && load[k] < 0.4 * peak {
-            sxy += load[k] * displacement[k];
-            sxx += displacement[k] * displacement[k];
-        }
-    }
-    (sxx > 0.0).then(|| sxy / sxx)
-}
-
 /// The quasi-static velocity field of a joint whose adhesive is far softer
 /// than its adherends: each adherend moves with its grip, the adhesive
 /// shears linearly between them.
