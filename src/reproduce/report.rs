@@ -907,7 +907,12 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
     sections.push(s);
 
     Document {
-        title: "gepdem: DE–GEP calibration of Teroson MS 9399 (Wang et al.)".into(),
+        title: match &settings.experiments {
+            Some(dir) => {
+                format!("gepdem: DE–GEP calibration to the lab curves in {} (the method of Wang et al.)", dir.display())
+            }
+            None => "gepdem: DE–GEP calibration of Teroson MS 9399 (Wang et al.)".into(),
+        },
         subtitle: format!("engine {} · {} · gepdem {}", settings.engine, budget.label, env!("CARGO_PKG_VERSION")),
         sections,
     }
