@@ -193,11 +193,11 @@ fn why_ours_differ(
     param: &dyn Fn(&str) -> Option<f64>,
     slj_al_al_n: Option<f64>,
 ) -> String {
-    let mut parts = vec![
+    let mut parts = vec![format!(
         "Why ours differ. (1) The ranges of Fig. 6 come from PFC's 3D-like packings; ours are 2D discs on gepdem's \
-         solver, and a quick run's coarse r_min narrows them further."
-            .to_string(),
-    ];
+         solver{}.",
+        if settings.quick { ", and this quick run's coarse r_min narrows them further" } else { "" }
+    )];
     // (2) The calibrated set against Table 4: the parameter furthest from it,
     // among those the budget leaves free (a quick run fixes r_min).
     let fixed =
