@@ -69,6 +69,10 @@ fn dcb_cbbm_matches_the_reference_implementation_within_one_percent() {
     assert!((ours / theirs - 1.0).abs() < 0.01, "plateau G {ours} N/mm against the reference's {theirs}");
 }
 
+fn shear_only(g_pa: f64) -> cbbm::ArmModuli {
+    cbbm::ArmModuli { shear_pa: Some(g_pa), ..Default::default() }
+}
+
 #[test]
 fn enf_cbbm_matches_the_reference_implementation_within_one_percent() {
     let rows = reference("xavier_enf.csv");
@@ -78,7 +82,8 @@ fn enf_cbbm_matches_the_reference_implementation_within_one_percent() {
     let c0_mm_per_n = reference_compliance(&rows, 25);
     let load: Vec<f64> = rows.iter().map(|r| r[1] / b).collect();
     let deflection: Vec<f64> = rows.iter().map(|r| r[0] * 1e-3).collect();
-    let reduced = cbbm::cbbm_enf(&load, &deflection, c0_mm_per_n * 1e-3 * b, a0, half_span, h, 1.12e9).unwrap();
+    let reduced =
+        cbbm::cbbm_enf(&load, &deflection, c0_mm_per_n * 1e-3 * b, a0, half_span, h, shear_only(1.12e9)).unwrap();
     let (worst, ours, theirs) = compare(&rows, &reduced, 20.0);
     eprintln!("ENF: worst point {:.2e}, plateau {ours:.5} against {theirs:.5} N/mm", worst);
     assert!(worst < 0.01, "a point's G or a_e is {:.3} % off the reference", 100.0 * worst);

@@ -61,8 +61,16 @@ fn cbbm_recovers_the_fracture_energy_of_a_beam_theory_curve_with_a_growing_crack
         deflection.push(compliance(a, l, h, e, g) * critical(a));
     }
     let c0 = deflection[0] / load[0];
-    let cbbm =
-        gepdem::reduction::cbbm::cbbm_enf(&load, &deflection, c0, a0, l, h, g).expect("a positive bending compliance");
+    let cbbm = gepdem::reduction::cbbm::cbbm_enf(
+        &load,
+        &deflection,
+        c0,
+        a0,
+        l,
+        h,
+        gepdem::reduction::cbbm::ArmModuli { shear_pa: Some(g), ..Default::default() },
+    )
+    .expect("a positive bending compliance");
     assert!((cbbm.flexural_modulus_pa / e - 1.0).abs() < 1e-9, "E_f = {} Pa", cbbm.flexural_modulus_pa);
     for (k, &a) in growing.iter().enumerate() {
         let (ae, g_ii) = (cbbm.equivalent_crack_m[50 + k], cbbm.energy_release_rate_j_m2[50 + k]);

@@ -140,13 +140,11 @@ pub fn enf_shear_compliance(half_span_m: f64, h_m: f64, g_pa: f64) -> f64 {
 /// (C_c = δ/P − 3L/(10Gh)) and G_II = 9P²a_e²/(16E_f h³). E_f absorbs what
 /// the perfectly bonded beam theory misses (root rotation, a compliant bond
 /// line), and a_e the process zone.
-pub fn cbbm_enf(
+fn cbbm_enf_at_shear_modulus(
     load_n_per_m: &[f64],
     deflection_m: &[f64],
     c0_m_per_n: f64,
-    a0_m: f64,
-    half_span_m: f64,
-    h_m: f64,
+    (a0_m, half_span_m, h_m): (f64, f64, f64),
     g_pa: f64,
 ) -> Option<Cbbm> {
     let shear = enf_shear_compliance(half_span_m, h_m, g_pa);
@@ -178,10 +176,10 @@ pub fn cbbm_enf(
     })
 }
 
-/// [`cbbm_enf`] with the arm's shear modulus resolved as the user knows it:
-/// given, from a given Young's modulus, or, with neither, from the fitted
-/// E_f itself (a fixed point: E_f depends on G through the shear compliance).
-pub fn cbbm_enf_with(
+/// CBBM for ENF with the arm's shear modulus as the user knows it: given,
+/// from a given Young's modulus, or, with neither, from the fitted E_f itself
+/// (a fixed point: E_f depends on G through the shear compliance).
+pub fn cbbm_enf(
     load_n_per_m: &[f64],
     deflection_m: &[f64],
     c0_m_per_n: f64,
@@ -190,21 +188,22 @@ pub fn cbbm_enf_with(
     h_m: f64,
     moduli: ArmModuli,
 ) -> Option<Cbbm> {
+    let geometry = (a0_m, half_span_m, h_m);
+    let at = |g: f64| cbbm_enf_at_shear_modulus(load_n_per_m, deflection_m, c0_m_per_n, geometry, g);
     if moduli.shear_pa.is_some() || moduli.longitudinal_pa.is_some() {
-        let (_, _, g) = moduli.resolved(f64::NAN);
-        return cbbm_enf(load_n_per_m, deflection_m, c0_m_per_n, a0_m, half_span_m, h_m, g);
+        return at(moduli.resolved(f64::NAN).2);
     }
     let mut ef = (3.0 * a0_m.powi(3) + 2.0 * half_span_m.powi(3)) / (8.0 * h_m.powi(3) * c0_m_per_n);
     for _ in 0..FLEXURAL_FIT_ITERATIONS {
         let g = moduli.resolved(ef).2;
-        let next = cbbm_enf(&[], &[], c0_m_per_n, a0_m, half_span_m, h_m, g)?.flexural_modulus_pa;
+        let next = cbbm_enf_at_shear_modulus(&[], &[], c0_m_per_n, geometry, g)?.flexural_modulus_pa;
         let change = ((next - ef) / ef).abs();
         ef = next;
         if change < FLEXURAL_FIT_TOLERANCE {
             break;
         }
     }
-    cbbm_enf(load_n_per_m, deflection_m, c0_m_per_n, a0_m, half_span_m, h_m, moduli.resolved(ef).2)
+    at(moduli.resolved(ef).2)
 }
 
 /// The mean of an R-curve over propagation: the points from the peak on

@@ -174,7 +174,7 @@ fn reduce_fracture(
     })?;
     let reduced = match half_span {
         None => cbbm::cbbm_dcb(load, displacement, c0, a0, h, moduli),
-        Some(l) => cbbm::cbbm_enf_with(load, displacement, c0, a0, l, h, moduli),
+        Some(l) => cbbm::cbbm_enf(load, displacement, c0, a0, l, h, moduli),
     }
     .ok_or_else(|| {
         format!(

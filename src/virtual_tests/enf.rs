@@ -442,7 +442,15 @@ impl VirtualTest for EndNotchedFlexure {
         let cbbm = c0.and_then(|c0| {
             let p_si: Vec<f64> = load.iter().map(|l| l * 1e3).collect();
             let d_si: Vec<f64> = deflection.iter().map(|d| d * 1e-3).collect();
-            crate::reduction::cbbm::cbbm_enf(&p_si, &d_si, c0 * 1e-6, a0, half_span, h, g_shear)
+            crate::reduction::cbbm::cbbm_enf(
+                &p_si,
+                &d_si,
+                c0 * 1e-6,
+                a0,
+                half_span,
+                h,
+                crate::reduction::cbbm::ArmModuli::isotropic(e, g_shear),
+            )
         });
         // G_IIc: the mean of the R-curve over propagation (after the peak, load above half of it).
         let g_iic = cbbm.as_ref().and_then(|c| {
