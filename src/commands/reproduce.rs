@@ -58,10 +58,10 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
         let text = std::fs::read_to_string(file)
             .map_err(|e| input(anyhow::anyhow!("--design-file {}: cannot read: {e}", file.display())))?;
         for name in ["bulk", "interlaminar"] {
-            if text.lines().any(|l| l.trim() == format!("[{name}]")) {
-                gepdem::campaign::design(name, Some((&file.display().to_string(), &text)))
-                    .map_err(|e| input(anyhow::anyhow!("--design-file: {e}")))?;
-                targets.designs_in_file.push(name.to_string());
+            match gepdem::campaign::design(name, Some((&file.display().to_string(), &text))) {
+                Ok(_) => targets.designs_in_file.push(name.to_string()),
+                Err(gepdem::campaign::DesignError::Unknown(..)) => {}
+                Err(e) => return Err(input(anyhow::anyhow!("--design-file: {e}"))),
             }
         }
         if targets.designs_in_file.is_empty() {

@@ -219,10 +219,11 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
         if entry.specimens.is_empty() {
             return Err(fail("specimens is empty: list at least one CSV file".into()));
         }
-        let specimen_line = table_line(&text, &format!("{name}.specimen"));
+        // Written inline, the specimen table is on the test's own lines.
+        let specimen_line = Some(table_line(&text, &format!("{name}.specimen"))).filter(|&l| l > 1).unwrap_or(line);
         let specimen_fail = |message: String| ExperimentError::Entry {
             path: shown.clone(),
-            line: if specimen_line > 1 { specimen_line } else { line },
+            line: specimen_line,
             test: name.clone(),
             message,
         };
@@ -260,13 +261,7 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
                 other.x_quantity
             )));
         }
-        tests.push(ExperimentTest {
-            name: name.clone(),
-            line,
-            specimen_line: if specimen_line > 1 { specimen_line } else { line },
-            entry: entry.clone(),
-            curves,
-        });
+        tests.push(ExperimentTest { name: name.clone(), line, specimen_line, entry: entry.clone(), curves });
     }
     if let Some(held) = tests.iter().find(|t| t.entry.role == Role::HeldOut) {
         if !tests.iter().any(|t| t.entry.role == Role::Calibration) {

@@ -7,7 +7,7 @@
 
 use serde::Serialize;
 
-use super::least_squares_slope;
+use super::{least_squares_slope, peak};
 
 /// Poisson's ratio assumed for an adherend whose shear modulus is not given:
 /// G = E/(2(1 + ν)), isotropic.
@@ -245,10 +245,6 @@ pub fn initial_compliance(load: &[f64], displacement: &[f64], window: (f64, f64)
         .map(|k| (load[k], displacement[k]))
         .collect();
     least_squares_slope(&points).filter(|c| *c > 0.0)
-}
-
-fn peak(load: &[f64]) -> Option<(usize, f64)> {
-    load.iter().copied().enumerate().filter(|(_, v)| v.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// The plateau G of an R-curve and how it was read, for a report.

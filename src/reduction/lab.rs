@@ -7,11 +7,9 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::{bulk, cbbm, lap_joint, traction_separation};
+use super::traction_separation::{self, FRACTURE_THRESHOLD};
+use super::{bulk, cbbm, lap_joint};
 use crate::experiments::{specimen, Curve, ExperimentTest, Quantity, Role};
-
-/// The share of the peak at which a traction–separation curve counts as failed (paper §4.2).
-pub const FRACTURE_THRESHOLD: f64 = 0.1;
 
 /// One property of one specimen; `None` where the curve does not show it
 /// (no peak reached, no propagation).
@@ -184,7 +182,7 @@ fn reduce_fracture(
         )
     })?;
     let plateau = cbbm::plateau(load, &reduced);
-    let (peak_k, peak) = load.iter().copied().enumerate().max_by(|a, b| a.1.total_cmp(&b.1)).unwrap_or((0, f64::NAN));
+    let (peak_k, peak) = super::peak(load).unwrap_or((0, f64::NAN));
     let width_m = dims.get("width_mm").map(|w| w * 1e-3);
     // The names of the virtual DCB's and ENF's properties, so that model and lab line up.
     let key = "fracture_energy_n_per_mm";

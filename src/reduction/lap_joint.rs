@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::least_squares_slope;
+use super::{least_squares_slope, peak};
 
 /// Share of the peak load between which, before the peak, the curve is taken
 /// as linear for the stiffness: above seating, below the adhesive's yield.
@@ -28,7 +28,7 @@ pub struct LapJoint {
 }
 
 pub fn lap_joint(displacement_mm: &[f64], load: &[f64]) -> Option<LapJoint> {
-    let (peak_k, &peak) = load.iter().enumerate().filter(|(_, v)| v.is_finite()).max_by(|a, b| a.1.total_cmp(b.1))?;
+    let (peak_k, peak) = peak(load)?;
     if !(peak > 0.0) {
         return None;
     }

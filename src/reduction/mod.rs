@@ -15,6 +15,11 @@ pub mod lab;
 pub mod lap_joint;
 pub mod traction_separation;
 
+/// The index and value of the largest finite value; `None` for none.
+pub fn peak(values: &[f64]) -> Option<(usize, f64)> {
+    values.iter().copied().enumerate().filter(|(_, v)| v.is_finite()).max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
 /// y at the first point where x reaches `x0`, linearly interpolated.
 pub fn interpolate_first_crossing(x: &[f64], y: &[f64], x0: f64) -> Option<f64> {
     if x.first().is_some_and(|&x_first| x_first >= x0 && x_first > 0.0) {

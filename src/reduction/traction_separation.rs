@@ -18,6 +18,9 @@ pub struct TractionSeparation {
     pub plateau_fraction: f64,
 }
 
+/// The share of the peak at which a lab's traction–separation curve counts as failed (paper §4.2).
+pub const FRACTURE_THRESHOLD: f64 = 0.1;
+
 /// Plateau fraction above which a law reads as trapezoidal rather than triangular.
 pub const TRAPEZOIDAL_PLATEAU: f64 = 0.2;
 

@@ -7,10 +7,8 @@ pub mod report;
 pub mod runner;
 
 use crate::experiments::{Experiments, Quantity};
+use crate::reduction::traction_separation::FRACTURE_THRESHOLD;
 use plan::UserTargets;
-
-/// The share of the peak at which a traction–separation curve counts as failed (paper §4.2).
-const FRACTURE_THRESHOLD: f64 = 0.1;
 
 /// A curve that stops below this share of its peak was recorded to failure.
 const END_OF_FAILURE: f64 = 0.25;
