@@ -45,6 +45,14 @@ pub struct Material {
     pub alpha_a: f64,
     pub density_kg_m3: f64,
     pub contact_friction: f64,
+    /// The nominal strain rate the model was calibrated at (1/s): what rate
+    /// effects scale from. "auto": the parameter set's own UT.
+    #[serde(default = "auto")]
+    pub calibrated_strain_rate_per_s: AutoOr,
+}
+
+fn auto() -> AutoOr {
+    AutoOr::Auto(AutoWord::Auto)
 }
 
 impl Material {
@@ -437,6 +445,14 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.rule("material.alpha_a", m.alpha_a, m.alpha_a >= 1.0, "must be ≥ 1 (it is rmax/rmin)")?;
     c.positive("material.density_kg_m3", m.density_kg_m3)?;
     c.rule("material.contact_friction", m.contact_friction, m.contact_friction >= 0.0, "must be ≥ 0")?;
+    if let Some(rate) = m.calibrated_strain_rate_per_s.value() {
+        c.rule(
+            "material.calibrated_strain_rate_per_s",
+            rate,
+            rate > 0.0 && rate.is_finite(),
+            "must be > 0 (or \"auto\")",
+        )?;
+    }
     let s = &loaded.parameters.solver;
     c.rule("solver.local_damping", s.local_damping, (0.0..1.0).contains(&s.local_damping), "must be in [0, 1)")?;
     c.rule("solver.bond_damping_ratio", s.bond_damping_ratio, s.bond_damping_ratio >= 0.0, "must be ≥ 0")?;

@@ -152,7 +152,7 @@ fn the_diagnosis_checks_are_refused_with_file_and_line() {
     // A held-out test with no calibration test at all.
     refused(
         |d| write(d, "manifest.toml", &MANIFEST.replace("role = \"calibration\"", "role = \"held_out\"")),
-        &["manifest.toml:11", "held out", "calibration"],
+        &["manifest.toml:11", "role = \"held_out\"", "no test has role = \"calibration\""],
     );
 }
 

@@ -147,21 +147,6 @@ impl Runner for CachedRunner {
     }
 }
 
-/// The `--set` overrides a manifest entry makes to the model: rate, adherends, geometry.
-fn entry_overrides(entry: &experiments::TestEntry) -> Vec<String> {
-    let mut o = vec![if entry.test == "ut" {
-        format!("ut.grip_speed_m_s={}", entry.loading_rate_m_s)
-    } else {
-        format!("joint.load_speed_m_s={}", entry.loading_rate_m_s)
-    }];
-    if let Some(bottom) = entry.adherends.first() {
-        o.push(format!("joint.adherend=\"{bottom}\""));
-        o.push(format!("joint.adherend_top=\"{}\"", entry.adherends.get(1).cloned().unwrap_or_default()));
-    }
-    o.extend(entry.geometry.iter().map(|(k, v)| format!("{k}={v}")));
-    o
-}
-
 /// Every manifest test as a case: the model with the test's overrides, and
 /// the phases of each specimen.
 fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> {
@@ -169,7 +154,7 @@ fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> 
         .tests
         .iter()
         .map(|t| {
-            let loaded = config::load(Some(model), &entry_overrides(&t.entry)).map_err(|e| {
+            let loaded = config::load(Some(model), &t.entry.model_overrides()).map_err(|e| {
                 Failure::Input(anyhow::anyhow!(
                     "{} [tests.{}] applied to {}: {e}",
                     experiments::MANIFEST,

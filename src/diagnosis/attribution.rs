@@ -53,6 +53,9 @@ pub struct Screening {
     pub explained_fraction: f64,
     /// Cells whose sign the effect gets right, among the significant ones.
     pub sign_agreement: f64,
+    /// Σ (change / scatter)² at the screening value over the cells the
+    /// diagnosis may look at: how strongly those tests respond to the effect.
+    pub response: f64,
     /// Per test and phase: the change the effect made at its screening value.
     pub sensitivity: Vec<Sensitivity>,
 }
@@ -68,10 +71,15 @@ pub struct Sensitivity {
 }
 
 /// `delta[k]`: the change of cell k (model units) when the effect is on at its
-/// screening value, same seed as the base's first; `None` where it is not reached.
+/// screening value, same seed as the base's first; `None` where it is not
+/// reached. Held-out cells take no part.
 pub fn screen(effect: &str, cells: &[Cell], delta: &[Option<f64>]) -> Screening {
-    let pairs: Vec<(f64, f64, bool)> =
-        cells.iter().zip(delta).filter_map(|(c, d)| d.map(|d| (c.z(), d / c.scatter, c.significant))).collect();
+    let pairs: Vec<(f64, f64, bool)> = cells
+        .iter()
+        .zip(delta)
+        .filter(|(c, _)| !c.held_out)
+        .filter_map(|(c, d)| d.map(|d| (c.z(), d / c.scatter, c.significant)))
+        .collect();
     let zs: f64 = pairs.iter().map(|p| p.0 * p.1).sum();
     let ss: f64 = pairs.iter().map(|p| p.1 * p.1).sum();
     let zz: f64 = pairs.iter().map(|p| p.0 * p.0).sum();
@@ -84,6 +92,7 @@ pub fn screen(effect: &str, cells: &[Cell], delta: &[Option<f64>]) -> Screening 
         scale,
         explained_fraction: if zz > 0.0 { 1.0 - residual / zz } else { 0.0 },
         sign_agreement: if significant.is_empty() { 0.0 } else { agree as f64 / significant.len() as f64 },
+        response: ss,
         sensitivity: cells
             .iter()
             .zip(delta)
@@ -371,7 +380,7 @@ pub fn gap_closed(
     experiment_mean: &[f64],
     base_mean: &[f64],
     after_mean: &[Option<f64>],
-    select: impl Fn(&Cell) -> bool,
+    select: &impl Fn(&Cell) -> bool,
 ) -> Option<f64> {
     let (mut before, mut after) = (0.0, 0.0);
     let mut any = false;
@@ -387,7 +396,8 @@ pub fn gap_closed(
     (any && before > 0.0).then(|| 1.0 - (after / before).sqrt())
 }
 
-/// A confirmed candidate's figures, with bootstrap standard deviations.
+/// A candidate's figures on the cells one bootstrap scores, with bootstrap
+/// standard deviations.
 #[derive(Clone, Debug, Serialize)]
 pub struct Confirmation {
     /// One per fitted parameter.
@@ -395,65 +405,54 @@ pub struct Confirmation {
     pub value_uncertainties: Vec<f64>,
     pub gap_closed_fraction: Option<f64>,
     pub uncertainty: Option<f64>,
-    pub held_out_gap_closed_fraction: Option<f64>,
-    pub held_out_uncertainty: Option<f64>,
 }
 
-/// Resamples specimens and packing seeds (paired between the base and the
-/// model with the effect) `replicates` times and recomputes the fitted
-/// values (`refit` from the experiment and base means per cell) and the gap
-/// closed on every replicate.
+/// Resamples the specimens and packing seeds of the tests whose cells
+/// `select` takes (paired between the base and the model with the effect)
+/// `replicates` times, and recomputes on every replicate the fitted values
+/// (`refit` from the experiment and base means per cell; cells `select`
+/// leaves out keep their means) and the gap closed on the selected cells.
+/// Only the selected tests are drawn from, so nothing about the others
+/// (their number of specimens included) moves the result.
 pub fn bootstrap(
     cells: &[Cell],
     after: &[Vec<f64>],
     refit: &dyn Fn(&[f64], &[f64]) -> Vec<f64>,
+    select: impl Fn(&Cell) -> bool,
     replicates: usize,
     seed: u64,
 ) -> Confirmation {
-    let means = |cells: &[Cell], pick_e: &dyn Fn(&Cell) -> Vec<f64>, pick_b: &dyn Fn(&Cell) -> Vec<f64>| {
-        (
-            cells.iter().map(|c| mean(&pick_e(c))).collect::<Vec<_>>(),
-            cells.iter().map(|c| mean(&pick_b(c))).collect::<Vec<_>>(),
-        )
-    };
     let after_mean = |a: &[Vec<f64>]| a.iter().map(|v| (!v.is_empty()).then(|| mean(v))).collect::<Vec<_>>();
     let (e, b) = cell_means(cells);
     let fitted = refit(&e, &b);
-    let closed = gap_closed(cells, &e, &b, &after_mean(after), |_| true);
-    let held_out = gap_closed(cells, &e, &b, &after_mean(after), |c| c.held_out);
+    let closed = gap_closed(cells, &e, &b, &after_mean(after), &select);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let cases = cells.iter().map(|c| c.case).max().map_or(0, |m| m + 1);
-    let (mut values, mut closes, mut helds) = (vec![], vec![], vec![]);
+    let mut drawn: Vec<usize> = cells.iter().filter(|c| select(c)).map(|c| c.case).collect();
+    drawn.sort_unstable();
+    drawn.dedup();
+    let (mut values, mut closes) = (vec![], vec![]);
     for _ in 0..replicates {
         // One draw per test, shared by its phases: a specimen is resampled whole.
-        let specimen_draw: Vec<Vec<usize>> = (0..cases)
-            .map(|case| {
-                let n = cells.iter().find(|c| c.case == case).map_or(0, |c| c.experiment.len());
-                (0..n).map(|_| rng.random_range(0..n)).collect()
-            })
-            .collect();
-        let seed_draw: Vec<Vec<usize>> = (0..cases)
-            .map(|case| {
-                let n = cells.iter().find(|c| c.case == case).map_or(0, |c| c.base.len());
-                (0..n).map(|_| rng.random_range(0..n)).collect()
-            })
-            .collect();
-        let pick = |v: &[f64], draw: &[usize]| -> Vec<f64> {
-            if v.len() == draw.len() {
-                draw.iter().map(|&i| v[i]).collect()
-            } else {
-                v.to_vec()
+        let mut specimen_draw = std::collections::BTreeMap::new();
+        let mut seed_draw = std::collections::BTreeMap::new();
+        for &case in &drawn {
+            let first = cells.iter().find(|c| c.case == case).expect("a drawn test has a cell");
+            let (ne, nb) = (first.experiment.len(), first.base.len());
+            specimen_draw.insert(case, (0..ne).map(|_| rng.random_range(0..ne)).collect::<Vec<usize>>());
+            seed_draw.insert(case, (0..nb).map(|_| rng.random_range(0..nb)).collect::<Vec<usize>>());
+        }
+        let pick = |v: &[f64], draw: Option<&Vec<usize>>| -> Vec<f64> {
+            match draw {
+                Some(draw) if v.len() == draw.len() => draw.iter().map(|&i| v[i]).collect(),
+                _ => v.to_vec(),
             }
         };
-        let (e, b) =
-            means(cells, &|c| pick(&c.experiment, &specimen_draw[c.case]), &|c| pick(&c.base, &seed_draw[c.case]));
-        let a: Vec<Vec<f64>> = cells.iter().zip(after).map(|(c, a)| pick(a, &seed_draw[c.case])).collect();
+        let e: Vec<f64> = cells.iter().map(|c| mean(&pick(&c.experiment, specimen_draw.get(&c.case)))).collect();
+        let b: Vec<f64> = cells.iter().map(|c| mean(&pick(&c.base, seed_draw.get(&c.case)))).collect();
+        let a: Vec<Vec<f64>> = cells.iter().zip(after).map(|(c, a)| pick(a, seed_draw.get(&c.case))).collect();
         values.push(refit(&e, &b));
-        if let Some(x) = gap_closed(cells, &e, &b, &after_mean(&a), |_| true) {
+        if let Some(x) = gap_closed(cells, &e, &b, &after_mean(&a), &select) {
             closes.push(x);
-        }
-        if let Some(x) = gap_closed(cells, &e, &b, &after_mean(&a), |c| c.held_out) {
-            helds.push(x);
         }
     }
     let sd = |v: &[f64]| super::gaps::Stats::of(v.iter().map(|&x| Some(x))).filter(|s| s.count > 1).map(|s| s.std_dev);
@@ -465,8 +464,6 @@ pub fn bootstrap(
         value_uncertainties,
         gap_closed_fraction: closed,
         uncertainty: closed.and(sd(&closes)),
-        held_out_gap_closed_fraction: held_out,
-        held_out_uncertainty: held_out.and(sd(&helds)),
     }
 }
 
@@ -488,7 +485,7 @@ mod tests {
 
     #[test]
     fn screening_prefers_the_effect_whose_pattern_matches_and_refuses_the_wrong_sign() {
-        let cells = vec![cell(0, 2.0, 1.0, false), cell(1, 1.0, 1.0, false), cell(2, 3.0, 1.0, true)];
+        let cells = vec![cell(0, 2.0, 1.0, false), cell(1, 1.0, 1.0, false), cell(2, 3.0, 1.0, false)];
         let matching = screen("a", &cells, &[Some(0.5), Some(0.0), Some(1.0)]);
         let elsewhere = screen("b", &cells, &[Some(0.0), Some(1.0), Some(0.0)]);
         let opposite = screen("c", &cells, &[Some(-0.5), Some(0.0), Some(-1.0)]);
@@ -496,6 +493,10 @@ mod tests {
         assert!(elsewhere.explained_fraction <= 0.0 + 1e-12);
         assert_eq!(opposite.scale, 0.0);
         assert_eq!(opposite.sign_agreement, 0.0);
+        // A held-out cell is not looked at: an effect seen only there has no response.
+        let held = vec![cell(0, 2.0, 1.0, false), cell(1, 3.0, 1.0, true)];
+        let only_there = screen("d", &held, &[Some(0.0), Some(1.0)]);
+        assert_eq!((only_there.response, only_there.explained_fraction), (0.0, 0.0));
     }
 
     #[test]
@@ -563,11 +564,17 @@ mod tests {
         assert!((v - 3.0).abs() < 0.02, "{v}");
         let after: Vec<Vec<f64>> = slopes.iter().map(|s| vec![1.0 + v * s; 2]).collect();
         let refit = |e: &[f64], b: &[f64]| vec![fit(&surrogate, &cells, e, b, (0.0, 10.0), |c: &Cell| !c.held_out)];
-        let c = bootstrap(&cells, &after, &refit, 50, 1);
+        let c = bootstrap(&cells, &after, &refit, |c| !c.held_out, 50, 1);
         assert!((c.values[0] - 3.0).abs() < 0.02 && c.value_uncertainties[0] < 0.1, "{c:?}");
-        assert!(c.held_out_gap_closed_fraction.unwrap() > 0.95, "{c:?}");
         assert!(c.gap_closed_fraction.unwrap() > 0.95, "{c:?}");
         assert!(c.uncertainty.unwrap() < 0.1, "{c:?}");
+        let held_out = bootstrap(&cells, &after, &|_: &[f64], _: &[f64]| vec![], |c| c.held_out, 50, 1);
+        assert!(held_out.gap_closed_fraction.unwrap() > 0.95, "{held_out:?}");
+        // The held-out cell's data move neither the fit nor the closure scored without it.
+        let mut moved = cells.clone();
+        moved[2].experiment.iter_mut().for_each(|v| *v *= 1.5);
+        let again = bootstrap(&moved, &after, &refit, |c| !c.held_out, 50, 1);
+        assert_eq!(format!("{again:?}"), format!("{c:?}"));
     }
 
     #[test]

@@ -6,16 +6,23 @@
 //! any engine: the command behind `gepdem diagnose` supplies one that runs
 //! the virtual tests (and caches every run so that a diagnosis resumes).
 //!
+//! The manifest's roles decide what each step may look at: calibration and
+//! validation tests find the gaps and choose and fit the effect; held-out
+//! tests enter nothing until the verdict is fixed.
+//!
 //! 1. base model on every test, several packing seeds → [`gaps::phase_gaps`];
-//! 2. screening: every effect at its screening value, first seed → [`attribution::screen`];
-//! 3. confirmation of the leading candidates: their parameter fitted on the
-//!    calibration tests through a [`attribution::Surrogate`] refined by runs;
-//! 4. verification at the fitted value on every test and seed, with a
+//! 2. screening: every effect at its screening value, first seed, on the
+//!    calibration and validation tests → [`attribution::screen`];
+//! 3. confirmation of the leading candidates: their parameter fitted on those
+//!    tests through a [`attribution::Surrogate`] refined by runs;
+//! 4. verification at the fitted value on those tests and every seed, with a
 //!    bootstrap over specimens and seeds → the ranking and the verdict;
 //! 5. when the two leading candidates are both confirmed and the first leaves
 //!    room, the pair fitted together ([`attribution::PairSurrogate`]) and
 //!    verified the same way; it ranks first only if it closes clearly more;
-//! 6. [`location::locate`] on the base model at the largest gap.
+//! 6. the verdict fixed, every ranked candidate on the held-out tests: the
+//!    independent check, [`RankedEffect::held_out_gap_closed_fraction`];
+//! 7. [`location::locate`] on the base model at the largest gap.
 
 pub mod attribution;
 pub mod gaps;
@@ -133,7 +140,7 @@ pub struct Settings {
     pub significance: f64,
     /// Effects carried from screening to confirmation.
     pub candidates: usize,
-    /// Surrogate refinements (runs on the calibration tests) per candidate.
+    /// Surrogate refinements (runs on the calibration and validation tests) per candidate.
     pub refinements: usize,
     pub bootstrap: usize,
     /// Seed of the bootstrap's resampling.
@@ -167,14 +174,15 @@ pub struct RankedEffect {
     /// with the other member held at its fitted value); an end at the
     /// parameter's range limit means the tests bound it on the other side only.
     pub parameter_interval: BTreeMap<String, [f64; 2]>,
-    /// Of the significant gaps on every test (in scatters).
+    /// Of the significant gaps (in scatters) on the calibration and
+    /// validation tests: what the verdict is decided on.
     pub gap_closed_fraction: Option<f64>,
     pub uncertainty: Option<f64>,
-    /// Of the significant gaps on the held-out tests only.
+    /// Of the significant gaps on the held-out tests, computed once the
+    /// verdict is fixed: the independent check.
     pub held_out_gap_closed_fraction: Option<f64>,
     pub held_out_uncertainty: Option<f64>,
-    /// The tests that fixed the parameter: "calibration", or "all" when the
-    /// calibration tests do not respond to the effect.
+    /// The roles of the tests that fixed the parameter, e.g. "calibration, validation".
     pub fitted_on: String,
     /// Parameter name → the values run while fitting, in order.
     pub values_run: BTreeMap<String, Vec<f64>>,
@@ -207,6 +215,9 @@ pub struct Diagnosis {
     /// enough more than the first alone to name both (see [`pair_preferred`]).
     pub rejected_pair: Option<RankedEffect>,
     pub location: Option<location::Location>,
+    /// Effects the calibration and validation tests barely respond to: they
+    /// cannot be told apart there, whatever the held-out tests show.
+    pub not_identifiable: Vec<String>,
     pub seeds: Vec<u64>,
     pub significance: f64,
     #[serde(skip)]
@@ -223,9 +234,9 @@ const CANDIDATE_SHARE: f64 = 0.25;
 const MIN_DEPARTURE: f64 = 0.02;
 /// A candidate must close at least this much of the gap to be the verdict.
 const MIN_GAP_CLOSED: f64 = 0.2;
-/// Below this summed squared response (in scatters) on the calibration tests,
-/// an effect cannot be fitted there.
-const MIN_CALIBRATION_RESPONSE: f64 = 1.0;
+/// Below this summed squared response (in scatters) on the calibration and
+/// validation tests, an effect is not identifiable from them.
+const MIN_RESPONSE: f64 = 1.0;
 
 /// A pair names both effects only if it closes at least this much more of
 /// the gaps than the better of the two alone, beyond twice the combined
@@ -298,6 +309,36 @@ fn value(curve: &ModelCurve, phase: Phase) -> Option<f64> {
     curve.phases().and_then(|p| p.get(phase))
 }
 
+/// The cases the diagnosis may look at before its verdict: calibration and validation tests.
+fn seen_cases(cases: &[Case]) -> Vec<usize> {
+    (0..cases.len()).filter(|&k| cases[k].role.seen_before_verdict()).collect()
+}
+
+/// Runs `set` on `which` cases with the first seed; one curve per case
+/// (empty for the others).
+fn runs_on(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    which: &[usize],
+    set: &EffectSet,
+) -> anyhow::Result<Vec<ModelCurve>> {
+    let jobs: Vec<_> = which.iter().map(|&k| (k, set.clone(), s.seeds[0])).collect();
+    let mut by_case = vec![ModelCurve::default(); cases.len()];
+    for (&k, r) in which.iter().zip(run_all(cases, runner, &jobs)?) {
+        by_case[k] = r;
+    }
+    Ok(by_case)
+}
+
+/// The largest significant gap, tests seen before the verdict first.
+fn largest_gap(gaps: &[PhaseGap]) -> Option<&PhaseGap> {
+    gaps.iter().filter(|g| g.significant && g.z.is_some()).max_by(|a, b| {
+        let key = |g: &PhaseGap| (g.role.seen_before_verdict(), g.z.unwrap().abs());
+        key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal)
+    })
+}
+
 pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Result<Diagnosis> {
     anyhow::ensure!(!s.seeds.is_empty(), "the diagnosis needs at least one packing seed");
     let seeds = &s.seeds;
@@ -324,6 +365,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         })
         .collect();
     let cells = cells_of(cases, &base, &gaps);
+    let seen = seen_cases(cases);
     let mut d = Diagnosis {
         gaps,
         screening: vec![],
@@ -332,13 +374,24 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         summary: String::new(),
         rejected_pair: None,
         location: None,
+        not_identifiable: vec![],
         seeds: seeds.clone(),
         significance: s.significance,
         base_curves: base.iter().map(|r| r[0].clone()).collect(),
         location_frame: None,
     };
-    if !d.gaps.iter().any(|g| g.significant) {
-        d.summary = format!("no gap exceeds {} times the scatter on any test: verdict none", s.significance);
+    if !d.gaps.iter().any(|g| g.significant && g.role.seen_before_verdict()) {
+        let held_out = d.gaps.iter().filter(|g| g.significant).count();
+        d.summary = if held_out == 0 {
+            format!("no gap exceeds {} times the scatter on any test: verdict none", s.significance)
+        } else {
+            format!(
+                "no gap exceeds {} times the scatter on the calibration and validation tests; {held_out} on the \
+                 held-out tests, which the diagnosis may not look at before its verdict (give a validation test \
+                 that shows them): verdict none",
+                s.significance
+            )
+        };
         return Ok(d);
     }
 
@@ -347,25 +400,37 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         .iter()
         .flat_map(|e| {
             let set = EffectSet::single(*e, e.parameter().screening);
-            (0..cases.len()).map(move |k| (k, set.clone(), seeds[0]))
+            seen.iter().map(move |&k| (k, set.clone(), seeds[0]))
         })
         .collect();
     let screening_runs = run_all(cases, runner, &jobs)?;
     let mut screened: Vec<(Screening, &'static dyn Effect, Vec<Option<f64>>)> = effects::REGISTRY
         .iter()
-        .zip(screening_runs.chunks(cases.len()))
+        .zip(screening_runs.chunks(seen.len()))
         .map(|(e, runs)| {
-            let delta = deltas(&cells, &base, runs);
+            let mut by_case = vec![ModelCurve::default(); cases.len()];
+            for (&k, r) in seen.iter().zip(runs) {
+                by_case[k] = r.clone();
+            }
+            let delta: Vec<Option<f64>> = cells
+                .iter()
+                .zip(deltas(&cells, &base, &by_case))
+                .map(|(c, d)| if c.held_out { None } else { d })
+                .collect();
             (attribution::screen(e.name(), &cells, &delta), *e, delta)
         })
         .collect();
     screened.sort_by(|a, b| b.0.explained_fraction.total_cmp(&a.0.explained_fraction));
     d.screening = screened.iter().map(|s| s.0.clone()).collect();
+    d.not_identifiable =
+        screened.iter().filter(|s| s.0.response < MIN_RESPONSE).map(|s| s.1.name().to_string()).collect();
 
     let best = screened.first().map_or(0.0, |s| s.0.explained_fraction);
-    let leading = screened
-        .iter()
-        .filter(|c| c.0.scale > 0.0 && c.0.explained_fraction >= MIN_EXPLAINED.max(CANDIDATE_SHARE * best));
+    let leading = screened.iter().filter(|c| {
+        c.0.scale > 0.0
+            && c.0.response >= MIN_RESPONSE
+            && c.0.explained_fraction >= MIN_EXPLAINED.max(CANDIDATE_SHARE * best)
+    });
     let mut fitted: Vec<Fitted> = vec![];
     for (screening, effect, delta) in leading.take(s.candidates) {
         runner.progress(&format!(
@@ -402,19 +467,15 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         Some(top) if confirmed(top) => top.effect.clone(),
         _ => "none".into(),
     };
+
+    // The verdict is fixed: only now are the held-out tests run with each candidate.
+    for r in d.ranking.iter_mut().chain(d.rejected_pair.as_mut()) {
+        held_out_check(cases, runner, s, &cells, r)?;
+    }
     d.summary = summary(&d);
 
-    // Where: the largest significant gap, held-out tests first.
-    let worst = d
-        .gaps
-        .iter()
-        .filter(|g| g.significant && g.z.is_some())
-        .max_by(|a, b| {
-            let key = |g: &PhaseGap| (g.role == Role::HeldOut, g.z.unwrap().abs());
-            key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal)
-        })
-        .cloned();
-    if let Some(g) = worst {
+    // Where: the largest significant gap.
+    if let Some(g) = largest_gap(&d.gaps).cloned() {
         let k = cases.iter().position(|c| c.name == g.test).expect("gap of a case");
         runner.progress(&format!("locating the {} gap of {}", g.phase.words(), g.test));
         let (curve, frames, groups) = runner.frames(&cases[k], seeds[0])?;
@@ -461,7 +522,7 @@ fn cells_of(cases: &[Case], base: &[&[ModelCurve]], gaps: &[PhaseGap]) -> Vec<Ce
             cells.push(Cell {
                 case: k,
                 phase,
-                held_out: case.role == Role::HeldOut,
+                held_out: !case.role.seen_before_verdict(),
                 experiment,
                 base: model.into_iter().flatten().collect(),
                 scatter,
@@ -484,43 +545,74 @@ fn deltas(cells: &[Cell], base: &[&[ModelCurve]], runs: &[ModelCurve]) -> Vec<Op
 struct Fitted {
     effect: &'static dyn Effect,
     surrogate: Surrogate,
-    /// Whether the calibration tests alone fixed its value.
-    on_calibration: bool,
     ranked: RankedEffect,
 }
 
-/// The tests a candidate is fitted on: the calibration tests, or every test
-/// when the calibration tests do not respond to it.
-fn fitting_cases(cases: &[Case], on_calibration: bool) -> Vec<usize> {
-    (0..cases.len()).filter(|&k| !on_calibration || cases[k].role == Role::Calibration).collect()
+/// Only the cells of tests seen before the verdict fit an effect.
+fn fitting_cell(c: &Cell) -> bool {
+    !c.held_out
 }
 
-/// Runs `set` on the fitting cases (first seed) and returns each cell's change
-/// from the base; `None` on cells of the other cases.
+/// Runs `set` on the calibration and validation tests (first seed) and
+/// returns each cell's change from the base; `None` on held-out cells.
 fn fitting_deltas(
     cases: &[Case],
     runner: &dyn Runner,
     s: &Settings,
     cells: &[Cell],
     base: &[&[ModelCurve]],
-    fitting: &[usize],
     set: &EffectSet,
 ) -> anyhow::Result<Vec<Option<f64>>> {
-    let jobs: Vec<_> = fitting.iter().map(|&k| (k, set.clone(), s.seeds[0])).collect();
-    let runs = run_all(cases, runner, &jobs)?;
-    let mut by_case = vec![ModelCurve::default(); cases.len()];
-    for (&k, r) in fitting.iter().zip(runs) {
-        by_case[k] = r;
-    }
-    Ok(cells
-        .iter()
-        .zip(deltas(cells, base, &by_case))
-        .map(|(c, d)| if fitting.contains(&c.case) { d } else { None })
-        .collect())
+    let by_case = runs_on(cases, runner, s, &seen_cases(cases), set)?;
+    Ok(cells.iter().zip(deltas(cells, base, &by_case)).map(|(c, d)| if fitting_cell(c) { d } else { None }).collect())
 }
 
-/// A fitted candidate on every test and seed: its gaps, curves, and the
-/// bootstrap of its fitted values and of the gap it closes.
+/// Per case, the curves of `set` on every seed (empty for cases not in `which`).
+fn runs_on_every_seed(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    which: &[usize],
+    set: &EffectSet,
+) -> anyhow::Result<Vec<Vec<ModelCurve>>> {
+    let jobs: Vec<_> = which
+        .iter()
+        .flat_map(|&k| s.seeds.iter().map(move |&seed| (k, seed)))
+        .map(|(k, seed)| (k, set.clone(), seed))
+        .collect();
+    let runs = run_all(cases, runner, &jobs)?;
+    let mut by_case = vec![vec![]; cases.len()];
+    for (&k, chunk) in which.iter().zip(runs.chunks(s.seeds.len())) {
+        by_case[k] = chunk.to_vec();
+    }
+    Ok(by_case)
+}
+
+/// Per cell, its phase value on every seed of `after` (empty unless every seed reached it).
+fn after_cells(cells: &[Cell], after: &[Vec<ModelCurve>], seeds: usize) -> Vec<Vec<f64>> {
+    cells
+        .iter()
+        .map(|c| after[c.case].iter().filter_map(|r| value(r, c.phase)).collect::<Vec<f64>>())
+        .map(|v| if v.len() == seeds { v } else { vec![] })
+        .collect()
+}
+
+/// The gaps of the cases in `which` with the model `after`.
+fn gaps_after(cases: &[Case], s: &Settings, after: &[Vec<ModelCurve>], which: &[usize]) -> Vec<PhaseGap> {
+    which
+        .iter()
+        .flat_map(|&k| {
+            let c = &cases[k];
+            let m: Vec<PhaseValues> = after[k].iter().filter_map(ModelCurve::phases).collect();
+            let units = (si_unit(c.x_quantity), si_unit(c.y_quantity));
+            gaps::phase_gaps(&c.name, c.role, units, &c.experiment, &m, s.significance)
+        })
+        .collect()
+}
+
+/// A fitted candidate on the calibration and validation tests and every
+/// seed: its gaps, curves, and the bootstrap of its fitted values and of the
+/// gap it closes.
 struct Verified {
     confirmation: Confirmation,
     gaps_after: Vec<PhaseGap>,
@@ -535,36 +627,71 @@ fn verify(
     set: &EffectSet,
     refit: &dyn Fn(&[f64], &[f64]) -> Vec<f64>,
 ) -> anyhow::Result<Verified> {
-    runner.progress(&format!("verifying {} on every test", set.describe()));
-    let jobs: Vec<_> = (0..cases.len())
-        .flat_map(|k| s.seeds.iter().map(move |&seed| (k, seed)))
-        .map(|(k, seed)| (k, set.clone(), seed))
-        .collect();
-    let runs = run_all(cases, runner, &jobs)?;
-    let after: Vec<&[ModelCurve]> = runs.chunks(s.seeds.len()).collect();
-    let after_cells: Vec<Vec<f64>> =
-        cells.iter().map(|c| after[c.case].iter().filter_map(|r| value(r, c.phase)).collect()).collect();
-    let after_cells: Vec<Vec<f64>> =
-        after_cells.into_iter().map(|v| if v.len() == s.seeds.len() { v } else { vec![] }).collect();
-    let confirmation = attribution::bootstrap(cells, &after_cells, refit, s.bootstrap, s.bootstrap_seed);
-    let gaps_after = cases
-        .iter()
-        .zip(&after)
-        .flat_map(|(c, runs)| {
-            let m: Vec<PhaseValues> = runs.iter().filter_map(ModelCurve::phases).collect();
-            let units = (si_unit(c.x_quantity), si_unit(c.y_quantity));
-            gaps::phase_gaps(&c.name, c.role, units, &c.experiment, &m, s.significance)
-        })
-        .collect();
-    Ok(Verified { confirmation, gaps_after, curves_after: after.iter().map(|r| r[0].clone()).collect() })
+    runner.progress(&format!("verifying {} on the calibration and validation tests", set.describe()));
+    let seen = seen_cases(cases);
+    let after = runs_on_every_seed(cases, runner, s, &seen, set)?;
+    let values = after_cells(cells, &after, s.seeds.len());
+    let confirmation = attribution::bootstrap(cells, &values, refit, fitting_cell, s.bootstrap, s.bootstrap_seed);
+    Ok(Verified {
+        confirmation,
+        gaps_after: gaps_after(cases, s, &after, &seen),
+        curves_after: after.iter().map(|r| r.first().cloned().unwrap_or_default()).collect(),
+    })
+}
+
+/// The effects a ranking entry switches on, at its fitted values.
+fn effect_set(r: &RankedEffect) -> anyhow::Result<EffectSet> {
+    let mut set = EffectSet::none();
+    for e in r.members() {
+        let e = e?;
+        set.push(e, r.parameters[e.parameter().name])?;
+    }
+    Ok(set)
+}
+
+/// The independent check, once the verdict is fixed: the candidate at its
+/// fitted value on the held-out tests, every seed, and the share of their
+/// gaps it closes (bootstrapped over their specimens and seeds).
+fn held_out_check(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    cells: &[Cell],
+    r: &mut RankedEffect,
+) -> anyhow::Result<()> {
+    let held: Vec<usize> = (0..cases.len()).filter(|&k| !cases[k].role.seen_before_verdict()).collect();
+    if held.is_empty() {
+        return Ok(());
+    }
+    let set = effect_set(r)?;
+    runner.progress(&format!("checking {} on the held-out tests", set.describe()));
+    let after = runs_on_every_seed(cases, runner, s, &held, &set)?;
+    let values = after_cells(cells, &after, s.seeds.len());
+    let check = attribution::bootstrap(cells, &values, &|_, _| vec![], |c| c.held_out, s.bootstrap, s.bootstrap_seed);
+    r.held_out_gap_closed_fraction = check.gap_closed_fraction;
+    r.held_out_uncertainty = check.uncertainty;
+    r.gaps_after.extend(gaps_after(cases, s, &after, &held));
+    let order = |g: &PhaseGap| cases.iter().position(|c| c.name == g.test);
+    r.gaps_after.sort_by_key(order);
+    for &k in &held {
+        r.curves_after[k] = after[k].first().cloned().unwrap_or_default();
+    }
+    Ok(())
+}
+
+/// The roles of the tests an effect is fitted on, e.g. "calibration, validation".
+fn fitting_roles(cases: &[Case]) -> String {
+    let mut roles: Vec<String> = vec![];
+    for c in cases.iter().filter(|c| c.role.seen_before_verdict()) {
+        if !roles.contains(&c.role.to_string()) {
+            roles.push(c.role.to_string());
+        }
+    }
+    roles.join(", ")
 }
 
 /// The ranking entry of `members` (effect, fitted value, interval, values run) once verified.
-fn ranked(
-    members: &[(&'static dyn Effect, f64, [f64; 2], Vec<f64>)],
-    on_calibration: bool,
-    v: Verified,
-) -> RankedEffect {
+fn ranked(members: &[(&'static dyn Effect, f64, [f64; 2], Vec<f64>)], fitted_on: String, v: Verified) -> RankedEffect {
     let name = |i: usize| members[i].0.parameter().name.to_string();
     let per_member = |f: &dyn Fn(usize) -> f64| (0..members.len()).map(|i| (name(i), f(i))).collect();
     let c = v.confirmation;
@@ -575,9 +702,9 @@ fn ranked(
         parameter_interval: (0..members.len()).map(|i| (name(i), members[i].2)).collect(),
         gap_closed_fraction: c.gap_closed_fraction,
         uncertainty: c.uncertainty,
-        held_out_gap_closed_fraction: c.held_out_gap_closed_fraction,
-        held_out_uncertainty: c.held_out_uncertainty,
-        fitted_on: if on_calibration { "calibration".into() } else { "all".into() },
+        held_out_gap_closed_fraction: None,
+        held_out_uncertainty: None,
+        fitted_on,
         values_run: (0..members.len()).map(|i| (name(i), members[i].3.clone())).collect(),
         gaps_after: v.gaps_after,
         curves_after: v.curves_after,
@@ -598,15 +725,6 @@ fn confirm(
     let mut surrogate = Surrogate::new(p.neutral, cells.len());
     surrogate.add(p.screening, screening_delta.to_vec());
     let (e, b) = attribution::cell_means(cells);
-    let response: f64 = cells
-        .iter()
-        .zip(screening_delta)
-        .filter(|(c, _)| !c.held_out)
-        .filter_map(|(c, d)| d.map(|d| (d / c.scatter).powi(2)))
-        .sum();
-    let on_calibration = response >= MIN_CALIBRATION_RESPONSE;
-    let use_cell = |c: &Cell| !on_calibration || !c.held_out;
-    let fitting = fitting_cases(cases, on_calibration);
     let mut values_run = vec![p.screening];
     // The first refinement runs halfway from neutral to the screening value:
     // responses that saturate (or set in late) are curved there, and a
@@ -620,7 +738,7 @@ fn confirm(
             // A proposal past every run is bracketed first. Converged when the
             // surrogate's best value was run already (to 1 % of the range); only
             // a proposal that still moves is checked for creeping.
-            let proposed = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
+            let proposed = attribution::fit(&surrogate, cells, &e, &b, range, fitting_cell);
             if let Some(probe) = attribution::bracketing_probe(&surrogate, proposed, p.neutral, range) {
                 probe
             } else if surrogate.points.iter().any(|(u, _)| (u - proposed).abs() <= 0.01 * (range.1 - range.0)) {
@@ -629,20 +747,20 @@ fn confirm(
                 attribution::unstuck(&surrogate, proposed, *values_run.last().unwrap())
             }
         };
-        let delta = fitting_deltas(cases, runner, s, cells, base, &fitting, &single(effect, v)?)?;
+        let delta = fitting_deltas(cases, runner, s, cells, base, &single(effect, v)?)?;
         surrogate.add(v, delta);
         values_run.push(v);
     }
-    let fitted = attribution::fit(&surrogate, cells, &e, &b, range, use_cell);
-    let (lo, hi) = attribution::indistinguishable_interval(&surrogate, cells, &e, &b, range, use_cell);
+    let fitted = attribution::fit(&surrogate, cells, &e, &b, range, fitting_cell);
+    let (lo, hi) = attribution::indistinguishable_interval(&surrogate, cells, &e, &b, range, fitting_cell);
     values_run.push(fitted);
-    let refit = |e: &[f64], b: &[f64]| vec![attribution::fit(&surrogate, cells, e, b, range, use_cell)];
+    let refit = |e: &[f64], b: &[f64]| vec![attribution::fit(&surrogate, cells, e, b, range, fitting_cell)];
     let verified = verify(cases, runner, s, cells, &single(effect, fitted)?, &refit)?;
-    let ranked = ranked(&[(effect, fitted, [lo, hi], values_run)], on_calibration, verified);
-    Ok(Fitted { effect, surrogate, on_calibration, ranked })
+    let ranked = ranked(&[(effect, fitted, [lo, hi], values_run)], fitting_roles(cases), verified);
+    Ok(Fitted { effect, surrogate, ranked })
 }
 
-/// Refinement runs (calibration tests, first seed) when two effects are fitted together.
+/// Refinement runs (calibration and validation tests, first seed) when two effects are fitted together.
 const PAIR_REFINEMENTS: usize = 3;
 
 /// The two leading confirmed effects fitted together through a
@@ -656,9 +774,6 @@ fn confirm_pair(
     base: &[&[ModelCurve]],
     members: [&Fitted; 2],
 ) -> anyhow::Result<RankedEffect> {
-    let on_calibration = members.iter().all(|m| m.on_calibration);
-    let use_cell = |c: &Cell| !on_calibration || !c.held_out;
-    let fitting = fitting_cases(cases, on_calibration);
     let ranges = members.map(|m| (m.effect.parameter().min, m.effect.parameter().max));
     let (e, b) = attribution::cell_means(cells);
     let mut pair = attribution::PairSurrogate::new(&members[0].surrogate, &members[1].surrogate, cells.len());
@@ -676,25 +791,25 @@ fn confirm_pair(
         [members[0].ranked.parameters[members[0].effect.parameter().name], members[1].effect.parameter().neutral];
     let mut runs: Vec<[f64; 2]> = vec![];
     for _ in 0..PAIR_REFINEMENTS {
-        let proposed = pair.fit(cells, &e, &b, ranges, start, use_cell);
+        let proposed = pair.fit(cells, &e, &b, ranges, start, fitting_cell);
         let close = |r: &[f64; 2]| (0..2).all(|m| (r[m] - proposed[m]).abs() <= 0.01 * (ranges[m].1 - ranges[m].0));
         if runs.iter().any(close) {
             break;
         }
-        let delta = fitting_deltas(cases, runner, s, cells, base, &fitting, &pair_set(proposed)?)?;
+        let delta = fitting_deltas(cases, runner, s, cells, base, &pair_set(proposed)?)?;
         pair.measured(proposed, &delta);
         runs.push(proposed);
     }
-    let fitted = pair.fit(cells, &e, &b, ranges, start, use_cell);
-    let intervals = pair.intervals(cells, &e, &b, ranges, fitted, use_cell);
-    let refit = |e: &[f64], b: &[f64]| pair.fit(cells, e, b, ranges, fitted, use_cell).to_vec();
+    let fitted = pair.fit(cells, &e, &b, ranges, start, fitting_cell);
+    let intervals = pair.intervals(cells, &e, &b, ranges, fitted, fitting_cell);
+    let refit = |e: &[f64], b: &[f64]| pair.fit(cells, e, b, ranges, fitted, fitting_cell).to_vec();
     let verified = verify(cases, runner, s, cells, &pair_set(fitted)?, &refit)?;
     let member = |m: usize| {
         let mut run: Vec<f64> = runs.iter().map(|r| r[m]).collect();
         run.push(fitted[m]);
         (members[m].effect, fitted[m], [intervals[m].0, intervals[m].1], run)
     };
-    Ok(ranked(&[member(0), member(1)], on_calibration, verified))
+    Ok(ranked(&[member(0), member(1)], fitting_roles(cases), verified))
 }
 
 /// "at least 7.8: the tests cannot tell larger values apart", when the
@@ -726,10 +841,7 @@ fn single(effect: &'static dyn Effect, value: f64) -> anyhow::Result<EffectSet> 
 /// "compression_stiffening closes 78 % ± 6 % of the enf post-peak softening gap; ..."
 fn summary(d: &Diagnosis) -> String {
     let flagged: Vec<&PhaseGap> = d.gaps.iter().filter(|g| g.significant).collect();
-    let worst = flagged.iter().filter(|g| g.z.is_some()).max_by(|a, b| {
-        let key = |g: &PhaseGap| (g.role == Role::HeldOut, g.z.unwrap().abs());
-        key(a).partial_cmp(&key(b)).unwrap_or(std::cmp::Ordering::Equal)
-    });
+    let worst = largest_gap(&d.gaps);
     let mut parts: Vec<String> = vec![];
     let pct = |f: Option<f64>, u: Option<f64>| match (f, u) {
         (Some(f), Some(u)) => format!("{:.0} % ± {:.0} %", 100.0 * f, 100.0 * u),
@@ -743,9 +855,11 @@ fn summary(d: &Diagnosis) -> String {
             let place = worst.map_or(String::new(), |g| format!(" (largest: {} {})", g.test, g.phase.words()));
             let bound = one_sided_bound(r).map_or(String::new(), |b| format!("; {b}"));
             parts.push(format!(
-                "{} ({values}{bound}) closes {} of the gaps beyond the scatter{place}, {} on the held-out tests",
+                "{} ({values}{bound}) closes {} of the gaps beyond the scatter on the {} tests{place}; once that \
+                 verdict was fixed, {} on the held-out tests",
                 r.effect,
                 pct(r.gap_closed_fraction, r.uncertainty),
+                r.fitted_on,
                 pct(r.held_out_gap_closed_fraction, r.held_out_uncertainty)
             ));
         } else {
@@ -762,8 +876,15 @@ fn summary(d: &Diagnosis) -> String {
     }
     let singles = d.ranking.iter().filter(|r| r.members().count() == 1).count();
     let others = d.screening.len().saturating_sub(singles);
-    if others > 0 {
-        parts.push(format!("the other {others} effects do not match the pattern in screening"));
+    let unmatched = others.saturating_sub(d.not_identifiable.len());
+    if unmatched > 0 {
+        parts.push(format!("{unmatched} effects do not match the pattern in screening"));
+    }
+    if !d.not_identifiable.is_empty() {
+        parts.push(format!(
+            "not identifiable from these tests (the calibration and validation tests barely respond to them): {}",
+            d.not_identifiable.join(", ")
+        ));
     }
     if d.verdict == "none" {
         parts.push("no effect is confirmed (closing ≥ 20 % of the gaps, beyond twice its uncertainty, away from neutral): the library leaves these gaps unexplained".into());

@@ -3,9 +3,12 @@
 //! tensile test's. A thin bond line at the same cross-head speed is strained
 //! far faster (v/t instead of v/L), so the joints see a stiffer, stronger
 //! adhesive. The effect scales the adhesive bonds' E_m and f_r by
-//! (ε̇/ε̇_ref)^n, ε̇ the test's nominal adhesive strain rate and ε̇_ref the
-//! bulk tensile test's (`ut.grip_speed_m_s / ut.length_mm`) under the same
-//! parameters: the calibration's own test is unchanged.
+//! (ε̇/ε̇_ref)^n, ε̇ the test's nominal strain rate and ε̇_ref the rate the
+//! model was calibrated at (`material.calibrated_strain_rate_per_s`, recorded
+//! by the calibration from its tests; "auto" is the parameter set's own UT,
+//! `ut.grip_speed_m_s / ut.length_mm`). A UT run faster than the calibration
+//! is therefore stiffer too, so a tension series at several rates can be
+//! diagnosed; at the calibration's own rate the factor is 1.
 
 use super::{adhesive_materials, Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
@@ -15,9 +18,14 @@ pub struct StrainRate;
 const PARAMETER: EffectParameter =
     EffectParameter { name: "rate_exponent", unit: "-", min: 0.0, max: 0.3, neutral: 0.0, screening: 0.1 };
 
-/// The bulk tensile test's nominal strain rate (1/s), the rate the model is calibrated at.
-pub fn reference_strain_rate(parameters: &crate::config::Parameters) -> f64 {
+/// The nominal strain rate (1/s) of the parameter set's UT.
+pub fn ut_strain_rate(parameters: &crate::config::Parameters) -> f64 {
     parameters.ut.grip_speed_m_s / (parameters.ut.length_mm * 1e-3)
+}
+
+/// The rate (1/s) the model was calibrated at: what the effect scales from.
+pub fn reference_strain_rate(parameters: &crate::config::Parameters) -> f64 {
+    parameters.material.calibrated_strain_rate_per_s.value().unwrap_or_else(|| ut_strain_rate(parameters))
 }
 
 /// The factor on stiffness and strength at `rate` (1/s).
@@ -35,7 +43,7 @@ impl Effect for StrainRate {
     }
 
     fn summary(&self) -> &'static str {
-        "adhesive stiffness and strength scale as (strain rate / bulk test's rate)^n"
+        "adhesive stiffness and strength scale as (strain rate / the rate the model was calibrated at)^n"
     }
 
     fn parameter(&self) -> &'static EffectParameter {
@@ -61,5 +69,19 @@ mod tests {
         assert_eq!(rate_factor(0.1, 5.0, 5.0), 1.0);
         assert!((rate_factor(0.1, 50.0, 5.0) - 10f64.powf(0.1)).abs() < 1e-12);
         assert_eq!(rate_factor(0.0, 500.0, 5.0), 1.0);
+    }
+
+    #[test]
+    fn the_reference_is_the_recorded_calibration_rate_not_the_test_being_run() {
+        let mut p = crate::config::defaults();
+        // Unrecorded: the parameter set's own UT, so its UT is unchanged.
+        assert_eq!(reference_strain_rate(&p), ut_strain_rate(&p));
+        p.material.calibrated_strain_rate_per_s = crate::config::AutoOr::Value(0.01);
+        // A UT run five times faster than the calibration sees 5^n, whatever its own speed.
+        p.ut.grip_speed_m_s = 0.05 * p.ut.length_mm * 1e-3;
+        let factor = rate_factor(0.2, ut_strain_rate(&p), reference_strain_rate(&p));
+        assert!((factor - 5f64.powf(0.2)).abs() < 1e-12, "{factor}");
+        p.ut.grip_speed_m_s *= 3.0;
+        assert_eq!(reference_strain_rate(&p), 0.01);
     }
 }

@@ -8,7 +8,7 @@
 //!
 //! [tests.ut]
 //! test = "ut"                      # the virtual test that reproduces it
-//! role = "calibration"             # or "held_out"
+//! role = "calibration"             # or "validation", "held_out"
 //! loading_rate_m_s = 0.1           # grip or cross-head speed
 //! adherends = []                   # joints: [bottom, top] from data/adherends.toml
 //! geometry = { length_mm = 20.0, width_mm = 5.0 }   # keys of the test's config section
@@ -33,16 +33,28 @@ pub const MANIFEST: &str = "manifest.toml";
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
-    /// Used to calibrate (and to fit unmodelled effects).
+    /// Fits the base model; its residual gaps count in the diagnosis.
     Calibration,
-    /// Kept out of every fit: where a model's gap is judged.
+    /// Never fits the base model: where the diagnosis looks for gaps and
+    /// chooses and fits the effect that explains them.
+    Validation,
+    /// Enters nothing before the diagnosis's verdict is fixed: the
+    /// independent check of that verdict.
     HeldOut,
+}
+
+impl Role {
+    /// Whether the diagnosis may look at the test before its verdict.
+    pub fn seen_before_verdict(self) -> bool {
+        self != Role::HeldOut
+    }
 }
 
 impl std::fmt::Display for Role {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
             Role::Calibration => "calibration",
+            Role::Validation => "validation",
             Role::HeldOut => "held_out",
         })
     }
@@ -65,6 +77,23 @@ pub struct TestEntry {
     #[serde(default)]
     pub loading: Loading,
     pub specimens: Vec<PathBuf>,
+}
+
+impl TestEntry {
+    /// The `--set` overrides this test makes to a model: rate, adherends, geometry.
+    pub fn model_overrides(&self) -> Vec<String> {
+        let mut o = vec![if self.test == "ut" {
+            format!("ut.grip_speed_m_s={}", self.loading_rate_m_s)
+        } else {
+            format!("joint.load_speed_m_s={}", self.loading_rate_m_s)
+        }];
+        if let Some(bottom) = self.adherends.first() {
+            o.push(format!("joint.adherend=\"{bottom}\""));
+            o.push(format!("joint.adherend_top=\"{}\"", self.adherends.get(1).cloned().unwrap_or_default()));
+        }
+        o.extend(self.geometry.iter().map(|(k, v)| format!("{k}={v}")));
+        o
+    }
 }
 
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -263,13 +292,17 @@ pub fn load(dir: &Path) -> Result<Experiments, ExperimentError> {
         }
         tests.push(ExperimentTest { name: name.clone(), line, specimen_line, entry: entry.clone(), curves });
     }
-    if let Some(held) = tests.iter().find(|t| t.entry.role == Role::HeldOut) {
+    if let Some(other) = tests.iter().find(|t| t.entry.role != Role::Calibration) {
         if !tests.iter().any(|t| t.entry.role == Role::Calibration) {
             return Err(ExperimentError::Entry {
                 path: shown.clone(),
-                line: table_line(&text, &held.name),
-                test: held.name.clone(),
-                message: "is held out, but no test has role = \"calibration\": a held-out test is judged against a model fitted on calibration tests, so give at least one".into(),
+                line: table_line(&text, &other.name),
+                test: other.name.clone(),
+                message: format!(
+                    "has role = \"{}\", but no test has role = \"calibration\": validation and held-out tests are \
+                     judged against a model fitted on calibration tests, so give at least one",
+                    other.entry.role
+                ),
             });
         }
     }

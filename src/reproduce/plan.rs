@@ -282,6 +282,9 @@ pub struct UserTargets {
     pub fracture: Vec<(String, f64)>,
     /// The designs (`bulk`, `interlaminar`) the user's `--design-file` holds.
     pub designs_in_file: Vec<String>,
+    /// The nominal strain rate (1/s) of the tests calibrated on, recorded in
+    /// every model the calibration writes.
+    pub calibration_strain_rate_per_s: Option<f64>,
 }
 
 fn path(parts: &[&str]) -> String {
@@ -398,7 +401,10 @@ fn list(values: &[f64]) -> String {
 
 /// The eleven stages for these settings.
 pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
-    let budget = Budget::of(settings);
+    let mut budget = Budget::of(settings);
+    if let Some(rate) = targets.calibration_strain_rate_per_s {
+        budget.model.push(format!("material.calibrated_strain_rate_per_s={rate}"));
+    }
     let engine = settings.engine.as_str();
     let bulk_params = path(&[BULK_CALIBRATION, "calibration", "params.toml"]);
     let calibrated = path(&[INTERLAMINAR_CALIBRATION, "calibration", "params.toml"]);
@@ -787,6 +793,7 @@ mod tests {
             bulk: Some(vec![("tensile_strength_mpa".into(), 1.0)]),
             fracture: Vec::new(),
             designs_in_file: vec!["interlaminar".into()],
+            calibration_strain_rate_per_s: Some(0.01),
         };
         let planned = stages(&settings, &targets);
         let has = |args: &[String], flag: &str, value: &str| args.windows(2).any(|w| w[0] == flag && w[1] == value);
@@ -798,6 +805,8 @@ mod tests {
         assert!(has(campaign, "--design-file", &path(&[BULK_CAMPAIGN, "designs.toml"])));
         let calibration = args_of(&planned, BULK_CALIBRATION);
         assert!(calibration.iter().all(|a| has(a, "--params", "/lab/base.toml")), "{calibration:?}");
+        // The calibrated model records the rate it was calibrated at.
+        assert!(calibration.iter().all(|a| has(a, "--set", "material.calibrated_strain_rate_per_s=0.01")));
         // The interlaminar box is the user's; that campaign starts from the bulk calibration.
         let inter = args_of(&planned, INTERLAMINAR_CAMPAIGN);
         assert!(has(&inter[0], "--design-file", "/lab/boxes.toml") && has(&inter[0], "--design", "interlaminar"));

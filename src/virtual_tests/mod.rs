@@ -142,6 +142,16 @@ pub fn joint_strain_rate(parameters: &Parameters) -> f64 {
     parameters.joint.load_speed_m_s / (parameters.joint.adhesive_thickness_mm * 1e-3)
 }
 
+/// The nominal strain rate (1/s) of `test` under `parameters`: the bulk
+/// specimen's for the UT, the adhesive layer's for every joint.
+pub fn nominal_strain_rate(test: &str, parameters: &Parameters) -> f64 {
+    if test == "ut" {
+        crate::effects::strain_rate::ut_strain_rate(parameters)
+    } else {
+        joint_strain_rate(parameters)
+    }
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum TestError {
     #[error(transparent)]

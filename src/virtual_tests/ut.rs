@@ -220,7 +220,7 @@ impl VirtualTest for UniaxialTension {
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
         let mut scene = build_scene(&parameters, ctx.seed)?;
-        ctx.apply_effects(&mut scene, "ut", crate::effects::strain_rate::reference_strain_rate(&parameters));
+        ctx.apply_effects(&mut scene, "ut", crate::effects::strain_rate::ut_strain_rate(&parameters));
         let stepping = timestep::choose(&scene, &parameters.solver, parameters.ut.grip_speed_m_s);
         let protocol = protocol(&parameters, &scene, &stepping, ctx.frames);
         let observer = Extensometer {
