@@ -48,7 +48,7 @@ pub struct Material {
     /// The nominal strain rate the model was calibrated at (1/s): what rate
     /// effects scale from. "auto": the parameter set's own UT.
     #[serde(default = "auto")]
-    pub calibrated_strain_rate_per_s: AutoOr,
+    pub calibration_rate_per_s: AutoOr,
 }
 
 fn auto() -> AutoOr {
@@ -134,6 +134,25 @@ pub struct UtConfig {
     pub stop_fraction_of_peak: f64,
     pub max_strain: f64,
     pub sample_strain: f64,
+}
+
+impl UtConfig {
+    /// The nominal strain rate (1/s): grip speed over specimen length.
+    pub fn nominal_strain_rate(&self) -> f64 {
+        self.grip_speed_m_s / (self.length_mm * 1e-3)
+    }
+}
+
+impl Parameters {
+    /// The rate the model was calibrated at made explicit: "auto" becomes
+    /// this set's own UT rate. Done before a test's own rate is set, so that
+    /// the reference stays the model's and does not follow the test.
+    pub fn with_calibration_rate_fixed(mut self) -> Parameters {
+        if self.material.calibration_rate_per_s.value().is_none() {
+            self.material.calibration_rate_per_s = AutoOr::Value(self.ut.nominal_strain_rate());
+        }
+        self
+    }
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -264,10 +283,26 @@ pub fn defaults() -> Parameters {
 
 /// Defaults, then `file`, then each `--set` override, in that order.
 pub fn load(file: Option<&Path>, overrides: &[String]) -> Result<Loaded, ConfigError> {
+    let text = match file {
+        Some(path) => {
+            Some(std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.into(), source })?)
+        }
+        None => None,
+    };
+    load_text(file.zip(text.as_deref()), overrides)
+}
+
+/// `parameters` with `overrides` on top, checked as [`load`] checks a file.
+pub fn apply(parameters: &Parameters, overrides: &[String]) -> Result<Parameters, ConfigError> {
+    let text = toml::to_string(parameters).expect("parameters serialise");
+    Ok(load_text(Some((Path::new("<parameters>"), &text)), overrides)?.parameters)
+}
+
+fn load_text(file: Option<(&Path, &str)>, overrides: &[String]) -> Result<Loaded, ConfigError> {
     let mut table: toml::Table = toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse");
     let mut origins = BTreeMap::new();
-    if let Some(path) = file {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.into(), source })?;
+    if let Some((path, text)) = file {
+        let text = text.to_string();
         let user: toml::Table = toml::from_str(&text)
             .map_err(|e| ConfigError::Syntax { path: path.into(), message: e.to_string().trim_end().to_string() })?;
         for (section, value) in user {
@@ -445,13 +480,8 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.rule("material.alpha_a", m.alpha_a, m.alpha_a >= 1.0, "must be ≥ 1 (it is rmax/rmin)")?;
     c.positive("material.density_kg_m3", m.density_kg_m3)?;
     c.rule("material.contact_friction", m.contact_friction, m.contact_friction >= 0.0, "must be ≥ 0")?;
-    if let Some(rate) = m.calibrated_strain_rate_per_s.value() {
-        c.rule(
-            "material.calibrated_strain_rate_per_s",
-            rate,
-            rate > 0.0 && rate.is_finite(),
-            "must be > 0 (or \"auto\")",
-        )?;
+    if let Some(rate) = m.calibration_rate_per_s.value() {
+        c.rule("material.calibration_rate_per_s", rate, rate > 0.0 && rate.is_finite(), "must be > 0 (or \"auto\")")?;
     }
     let s = &loaded.parameters.solver;
     c.rule("solver.local_damping", s.local_damping, (0.0..1.0).contains(&s.local_damping), "must be in [0, 1)")?;

@@ -9,7 +9,7 @@ use anyhow::Context;
 use serde::Deserialize;
 use serde_json::json;
 
-use gepdem::calibration::{self, Property, Solution, Space};
+use gepdem::calibration::{self, closed_loop, Property, Solution, Space};
 use gepdem::engine::EngineOptions;
 use gepdem::models::{self, SavedModel};
 use gepdem::{config, output, sensitivity, virtual_tests};
@@ -65,9 +65,10 @@ pub struct CalibrateArgs {
     /// DE-in-the-loop refinements after the first verification run.
     #[arg(long, default_value_t = 6)]
     pub max_refinements: usize,
-    /// Packing seed of the verification runs.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// Packing seeds of the verification runs, comma-separated: every run is
+    /// their mean, and a target counts as met within twice the scatter of that mean.
+    #[arg(long, default_value = "1,2,3")]
+    pub seeds: String,
     #[arg(long)]
     pub out: PathBuf,
 }
@@ -276,31 +277,98 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
     }
 
     let mut final_solution = best;
+    let mut met = true;
     if args.verify {
-        let (best_run, iterations) = verify(&args, &file, &chosen, &space, &props, final_solution)?;
-        let relative: BTreeMap<String, f64> = chosen
+        let seeds: Vec<u64> = args
+            .seeds
+            .split(',')
+            .map(|v| v.trim().parse::<u64>())
+            .collect::<Result<_, _>>()
+            .ok()
+            .filter(|v: &Vec<u64>| !v.is_empty())
+            .ok_or_else(|| input_error(format!("--seeds {}: expected seeds like 1,2,3", args.seeds)))?;
+        let refiner = calibration::Refiner::new(&space, &props, &final_solution.parameters);
+        let varied = refiner.varied().to_vec();
+        let targets: Vec<f64> = props.iter().map(|p| p.target).collect();
+        let settings = closed_loop::LoopSettings { tolerance: args.tolerance, max_refinements: args.max_refinements };
+        let outcome = closed_loop::run(
+            &space,
+            &targets,
+            &final_solution.parameters,
+            closed_loop::FirstJacobian::Surrogate(refiner),
+            &settings,
+            &mut |x, k| {
+                let measured = run_de(&args, &file.test, &space, x, k, &seeds, &props)?;
+                print_run(k, &props, &measured);
+                Ok(measured)
+            },
+        )
+        .map_err(Failure::Run)?;
+        let best_run = outcome.best_run();
+        // The SR models' profile about the best run, shifted to pass through what the DE model gave there.
+        let offset: Vec<f64> = props
             .iter()
-            .map(|m| {
-                let target = file.targets[&m.target];
-                (m.target.clone(), (best_run.achieved.get(&m.target).copied().unwrap_or(f64::NAN) - target) / target)
-            })
+            .zip(&best_run.misses)
+            .map(|(p, m)| m - ((p.predict)(&best_run.parameters) - p.target) / p.target)
             .collect();
-        record["parameters"] = json!(named(&space, &best_run.solution.parameters));
-        record["predicted"] = json!(by_property(&props, &best_run.solution.predicted));
-        record["achieved"] = json!(best_run.achieved);
-        record["relative_error"] = json!(relative);
-        record["worst_relative_error"] = json!(best_run.worst);
-        record["verified"] = json!(best_run.worst <= args.tolerance);
-        record["verification_runs"] = json!(iterations);
-        final_solution = best_run.solution;
+        let sr_misses = |x: &[f64]| -> Vec<f64> {
+            props.iter().zip(&offset).map(|(p, o)| ((p.predict)(x) - p.target) / p.target + o).collect()
+        };
+        let identifiability =
+            closed_loop::identifiability(&space, &best_run.parameters, &varied, &best_run.allowed, &sr_misses);
+        for id in identifiability.iter().filter(|i| !i.pinned) {
+            println!(
+                "not pinned: {} = {:.4} meets every target anywhere in [{:.4}, {:.4}] ({:.0} % of its range)",
+                id.parameter,
+                id.value,
+                id.interval[0],
+                id.interval[1],
+                100.0 * id.share_of_range
+            );
+        }
+        let by_target = |v: &[f64]| by_property(&props, v);
+        record["parameters"] = json!(named(&space, &best_run.parameters));
+        record["predicted"] =
+            json!(by_target(&props.iter().map(|p| (p.predict)(&best_run.parameters)).collect::<Vec<_>>()));
+        record["achieved"] = json!(by_target(&best_run.measured.mean));
+        record["achieved_scatter_of_mean"] = json!(by_target(&best_run.measured.scatter_of_mean));
+        record["relative_error"] = json!(by_target(&best_run.misses));
+        record["allowed_relative_error"] = json!(by_target(&best_run.allowed));
+        record["worst_relative_error"] = json!(best_run.worst());
+        record["verified"] = json!(best_run.met());
+        record["seeds"] = json!(seeds);
+        record["identifiability"] = json!(identifiability);
+        record["verification_runs"] = json!(outcome
+            .runs
+            .iter()
+            .map(|r| json!({
+                "kind": r.kind,
+                "accepted": r.accepted,
+                "trust_radius": r.radius,
+                "parameters": named(&space, &r.parameters),
+                "achieved": by_target(&r.measured.mean),
+                "scatter_of_mean": by_target(&r.measured.scatter_of_mean),
+                "relative_error": by_target(&r.misses),
+                "misfit": r.misfit,
+                "worst_relative_error": r.worst(),
+            }))
+            .collect::<Vec<_>>());
+        met = best_run.met();
+        final_solution = Solution {
+            method: format!("{} verified", final_solution.method),
+            objective: best_run.misfit,
+            predicted: props.iter().map(|p| (p.predict)(&best_run.parameters)).collect(),
+            parameters: best_run.parameters.clone(),
+        };
     }
     output::write_json(&args.out.join("calibration.json"), &record).map_err(Failure::Run)?;
     let params_file = params_toml(&args, &space, &final_solution.parameters)?;
     output::write_atomic(&args.out.join("params.toml"), params_file.as_bytes()).map_err(Failure::Run)?;
     println!("wrote {} and {}", args.out.join("calibration.json").display(), args.out.join("params.toml").display());
-    if args.verify && record["verified"] != json!(true) {
+    if !met {
         return Err(Failure::Run(anyhow::anyhow!(
-            "the DE model missed the targets by up to {:.1} % after {} refinements (tolerance {:.1} %); see {}",
+            "the DE model missed the targets by up to {:.1} % after {} refinements (tolerance {:.1} %, or twice \
+             the seed scatter of the mean); see {}",
             100.0 * record["worst_relative_error"].as_f64().unwrap_or(f64::NAN),
             args.max_refinements,
             100.0 * args.tolerance,
@@ -310,94 +378,55 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// One DE run: where, what it achieved, and its relative misses.
-struct Verified {
-    solution: Solution,
-    achieved: BTreeMap<String, f64>,
-    misses: Vec<f64>,
-    worst: f64,
-}
-
-/// Runs the DE model at `first`; while it misses by more than the tolerance,
-/// refines by Broyden's method from the best run so far, with the SR models'
-/// Jacobian as the start (see `calibration::Refiner`). Returns the best run
-/// and a record of every run.
-fn verify(
-    args: &CalibrateArgs,
-    file: &TargetsFile,
-    chosen: &[&SavedModel],
-    space: &Space,
-    props: &[Property],
-    first: Solution,
-) -> Result<(Verified, Vec<serde_json::Value>), Failure> {
-    let mut refiner = calibration::Refiner::new(space, props, &first.parameters);
-    let mut records = Vec::new();
-    let mut best: Option<Verified> = None;
-    for iteration in 0..=args.max_refinements {
-        let parameters = match &best {
-            None => first.parameters.clone(),
-            Some(b) => refiner.propose(space, &b.solution.parameters, &b.misses),
-        };
-        let predicted: Vec<f64> = props.iter().map(|p| (p.predict)(&parameters)).collect();
-        let solution = Solution { method: format!("verify {iteration}"), objective: f64::NAN, parameters, predicted };
-        let achieved = run_de(args, &file.test, space, &solution.parameters, iteration)?;
-        let mut misses = Vec::new();
-        let mut line = Vec::new();
-        for m in chosen {
-            let target = file.targets[&m.target];
-            let got = achieved.get(&m.target).copied().flatten().unwrap_or(f64::NAN);
-            misses.push((got - target) / target);
-            line.push(format!("{} {got:.4} ({:+.2} %)", m.target, 100.0 * (got - target) / target));
-        }
-        let worst = misses.iter().fold(0.0f64, |w, &r| if r.is_finite() { w.max(r.abs()) } else { f64::INFINITY });
-        println!("verify {iteration}: {}", line.join(", "));
-        refiner.observe(space, &solution.parameters, &misses);
-        let achieved: BTreeMap<String, f64> = achieved.into_iter().filter_map(|(k, v)| v.map(|v| (k, v))).collect();
-        records.push(json!({
-            "iteration": iteration,
-            "parameters": named(space, &solution.parameters),
-            "predicted": chosen.iter().map(|m| m.target.clone()).zip(solution.predicted.iter().copied()).collect::<BTreeMap<_, _>>(),
-            "achieved": achieved,
-            "worst_relative_error": worst,
-        }));
-        let run = Verified { solution, achieved, misses, worst };
-        if best.as_ref().is_none_or(|b| run.worst < b.worst) {
-            best = Some(run);
-        }
-        if best.as_ref().is_some_and(|b| b.worst <= args.tolerance) {
-            break;
-        }
-    }
-    Ok((best.expect("at least one verification run"), records))
-}
-
 fn print_solution(s: &Solution, props: &[Property]) {
     let parts: Vec<String> =
         props.iter().zip(&s.predicted).map(|(p, v)| format!("{} {v:.4} (target {:.4})", p.name, p.target)).collect();
     println!("{:10} SR prediction: {}", s.method, parts.join(", "));
 }
 
-/// One DE run at the parameters; its curve and properties go to OUT/verify/run_N/.
+fn print_run(run: usize, props: &[Property], m: &closed_loop::Measured) {
+    let line: Vec<String> = props
+        .iter()
+        .zip(m.mean.iter().zip(&m.scatter_of_mean))
+        .map(|(p, (got, sd))| format!("{} {got:.4} ± {sd:.4} ({:+.2} %)", p.name, 100.0 * (got - p.target) / p.target))
+        .collect();
+    println!("verify {run}: {}", line.join(", "));
+}
+
+/// One DE run at the parameters on every seed (in parallel); each seed's
+/// curve and properties go to OUT/verify/run_N/seed_S/.
 fn run_de(
     args: &CalibrateArgs,
     test: &str,
     space: &Space,
     x: &[f64],
     iteration: usize,
-) -> Result<BTreeMap<String, Option<f64>>, Failure> {
-    let parameters = calibrated_parameters(args, space, x)?;
-    let dir = args.out.join("verify").join(format!("run_{iteration}"));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display())).map_err(Failure::Run)?;
-    let options = EngineOptions { threads: None, workdir: Some(dir.join("engine")), mpi_ranks: None };
-    let outcome = virtual_tests::run_quietly(test, &args.engine, &options, &parameters, args.seed)
-        .map_err(|e| Failure::Run(e.context(format!("verification run {iteration} on {}", args.engine))))?;
-    output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes()).map_err(Failure::Run)?;
-    output::write_json(
-        &dir.join("properties.json"),
-        &json!({ "parameters": named(space, x), "properties": outcome.properties }),
-    )
-    .map_err(Failure::Run)?;
-    Ok(outcome.properties.into_iter().collect())
+    seeds: &[u64],
+    props: &[Property],
+) -> anyhow::Result<closed_loop::Measured> {
+    use rayon::prelude::*;
+    let parameters = match calibrated_parameters(args, space, x) {
+        Ok(p) => p,
+        Err(Failure::Input(e) | Failure::Run(e)) => return Err(e),
+    };
+    let per_seed: Vec<Vec<Option<f64>>> = seeds
+        .par_iter()
+        .map(|&seed| -> anyhow::Result<Vec<Option<f64>>> {
+            let dir = args.out.join("verify").join(format!("run_{iteration}")).join(format!("seed_{seed}"));
+            std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+            let threads = if seeds.len() > 1 { Some(1) } else { None };
+            let options = EngineOptions { threads, workdir: Some(dir.join("engine")), mpi_ranks: None };
+            let outcome = virtual_tests::run_quietly(test, &args.engine, &options, &parameters, seed)
+                .map_err(|e| e.context(format!("verification run {iteration}, seed {seed}, on {}", args.engine)))?;
+            output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes())?;
+            output::write_json(
+                &dir.join("properties.json"),
+                &json!({ "parameters": named(space, x), "seed": seed, "properties": outcome.properties }),
+            )?;
+            Ok(props.iter().map(|p| outcome.properties.get(&p.name).copied().flatten()).collect())
+        })
+        .collect::<anyhow::Result<_>>()?;
+    Ok(closed_loop::Measured::of_seeds(&per_seed, props.len()))
 }
 
 /// The base parameters (`--params`, `--set`) with the calibrated values of `x` on top.

@@ -154,7 +154,11 @@ fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> 
         .tests
         .iter()
         .map(|t| {
-            let loaded = config::load(Some(model), &t.entry.model_overrides()).map_err(|e| {
+            let calibrated = config::load(Some(model), &[])
+                .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", model.display())))?
+                .parameters
+                .with_calibration_rate_fixed();
+            let parameters = config::apply(&calibrated, &t.entry.model_overrides()).map_err(|e| {
                 Failure::Input(anyhow::anyhow!(
                     "{} [tests.{}] applied to {}: {e}",
                     experiments::MANIFEST,
@@ -178,7 +182,7 @@ fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> 
                 name: t.name.clone(),
                 test: t.entry.test.clone(),
                 role: t.entry.role,
-                parameters: loaded.parameters,
+                parameters,
                 x_quantity: t.curves[0].x_quantity,
                 y_quantity: t.curves[0].y_quantity,
                 experiment,

@@ -56,8 +56,9 @@ pub fn run(args: ReproduceArgs) -> Result<(), Failure> {
     let mut targets = targets;
     if let Some(dir) = &args.experiments {
         let loaded = gepdem::experiments::load(dir).map_err(|e| input(e.into()))?;
-        targets.calibration_strain_rate_per_s = reproduce::calibration_strain_rate(&loaded, args.params.as_deref())
-            .map_err(|e| input(anyhow::anyhow!(e)))?;
+        let base = gepdem::config::load(args.params.as_deref(), &[]).map_err(|e| input(e.into()))?.parameters;
+        targets.calibration_strain_rate_per_s =
+            reproduce::calibration_strain_rate(&loaded, &base).map_err(|e| input(anyhow::anyhow!(e)))?;
     }
     if let Some(file) = &args.design_file {
         let text = std::fs::read_to_string(file)

@@ -1,6 +1,8 @@
 //! `gepdem twin`: synthetic experiments with withheld effects. Writes the
-//! experiment folder (manifest.toml and one CSV per specimen), the base model
-//! it started from as model.toml, and the truth, kept apart in truth.json.
+//! experiment folder (manifest.toml and one CSV per specimen) and the truth,
+//! kept apart in truth.json. As `model.toml` it writes what a lab would have:
+//! the base model calibrated on the twin's own calibration tests, which
+//! carry the effect (`--exact-model` writes the generating model instead).
 
 use std::path::PathBuf;
 
@@ -8,6 +10,7 @@ use anyhow::Context;
 use rayon::prelude::*;
 use serde_json::json;
 
+use gepdem::calibration::{closed_loop, from_experiments};
 use gepdem::diagnosis::twin;
 use gepdem::effects::EffectSet;
 use gepdem::engine::EngineOptions;
@@ -22,12 +25,28 @@ pub struct TwinArgs {
     #[arg(long, default_value = "")]
     pub effects: String,
     /// Tests to make, comma-separated virtual tests; a joint may name its
-    /// adherends, e.g. slj@aluminium:ppa.
+    /// adherends, e.g. slj@aluminium:ppa, and any test its nominal strain
+    /// rate in 1/s, e.g. ut@0.05.
     #[arg(long, default_value = "ut,dcb,slj,enf")]
     pub tests: String,
-    /// Tests (of --tests) to mark held out; the others are calibration tests.
+    /// Every UT of --tests without a rate of its own is made at each of these
+    /// nominal strain rates (1/s), named e.g. ut_0p05_per_s.
+    #[arg(long, default_value = "")]
+    pub rates: String,
+    /// Tests (by name) to mark held out: they enter nothing before the diagnosis's verdict.
     #[arg(long, default_value = "")]
     pub held_out: String,
+    /// Tests (by name) to mark validation: where the diagnosis looks for
+    /// gaps; the model is not calibrated on them. The rest are calibration tests.
+    #[arg(long, default_value = "")]
+    pub validation: String,
+    /// Write the generating model (without its effects) as model.toml instead
+    /// of calibrating the base model on the calibration tests: for debugging.
+    #[arg(long)]
+    pub exact_model: bool,
+    /// Packing seeds of the calibration's runs (the diagnosis's default seeds).
+    #[arg(long, default_value = "1,2,3")]
+    pub calibration_seeds: String,
     /// Specimens per test, each on its own packing.
     #[arg(long, default_value_t = 4)]
     pub specimens: usize,
@@ -47,20 +66,47 @@ pub struct TwinArgs {
     pub out: PathBuf,
 }
 
-/// One test of the twin: manifest name, virtual test, adherends.
+/// One test of the twin: manifest name, virtual test, adherends, rate.
 struct TwinTest {
     name: String,
     test: String,
     adherends: Vec<String>,
+    /// Nominal strain rate (1/s); `None` keeps the model's speed.
+    rate_per_s: Option<f64>,
 }
 
-fn parse_tests(list: &str) -> Result<Vec<TwinTest>, Failure> {
+/// 0.05 → "0p05".
+fn rate_label(rate: f64) -> String {
+    format!("{rate}").replace('.', "p").replace('-', "m")
+}
+
+fn parse_rates(list: &str, flag: &str) -> Result<Vec<f64>, Failure> {
+    list.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|r| {
+            r.parse::<f64>().ok().filter(|v| *v > 0.0 && v.is_finite()).ok_or_else(|| {
+                Failure::Input(anyhow::anyhow!("{flag}: `{r}` is not a strain rate (a positive number in 1/s)"))
+            })
+        })
+        .collect()
+}
+
+fn parse_tests(list: &str, rates: &[f64]) -> Result<Vec<TwinTest>, Failure> {
     let known = virtual_tests::names();
     let mut tests: Vec<TwinTest> = vec![];
     for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
-        let (test, adherends) = match item.split_once('@') {
-            Some((t, a)) => (t, a.split(':').map(str::to_string).collect::<Vec<_>>()),
-            None => (item, vec![]),
+        let (test, qualifier) = match item.split_once('@') {
+            Some((t, a)) => (t, Some(a)),
+            None => (item, None),
+        };
+        let own_rate = qualifier.and_then(|q| q.parse::<f64>().ok());
+        if own_rate.is_some_and(|r| !(r > 0.0 && r.is_finite())) {
+            return Err(Failure::Input(anyhow::anyhow!("--tests {item}: the rate must be a positive number in 1/s")));
+        }
+        let adherends: Vec<String> = match (qualifier, own_rate) {
+            (Some(a), None) => a.split(':').map(str::to_string).collect(),
+            _ => vec![],
         };
         if !known.contains(&test) {
             return Err(Failure::Input(anyhow::anyhow!(
@@ -72,10 +118,18 @@ fn parse_tests(list: &str) -> Result<Vec<TwinTest>, Failure> {
             gepdem::adherend::material(a).map_err(|e| Failure::Input(anyhow::anyhow!("--tests {item}: {e}")))?;
         }
         let name = if adherends.is_empty() { test.to_string() } else { format!("{test}_{}", adherends.join("_")) };
-        if tests.iter().any(|t| t.name == name) {
-            return Err(Failure::Input(anyhow::anyhow!("--tests: `{item}` is given twice")));
+        let at: Vec<Option<f64>> = match own_rate {
+            Some(r) => vec![Some(r)],
+            None if test == "ut" && !rates.is_empty() => rates.iter().map(|&r| Some(r)).collect(),
+            None => vec![None],
+        };
+        for rate in at {
+            let name = rate.map_or(name.clone(), |r| format!("{name}_{}_per_s", rate_label(r)));
+            if tests.iter().any(|t| t.name == name) {
+                return Err(Failure::Input(anyhow::anyhow!("--tests: `{item}` makes `{name}` twice")));
+            }
+            tests.push(TwinTest { name, test: test.into(), adherends: adherends.clone(), rate_per_s: rate });
         }
-        tests.push(TwinTest { name, test: test.into(), adherends });
     }
     if tests.is_empty() {
         return Err(Failure::Input(anyhow::anyhow!("--tests is empty")));
@@ -86,20 +140,53 @@ fn parse_tests(list: &str) -> Result<Vec<TwinTest>, Failure> {
 pub fn run(args: TwinArgs) -> Result<(), Failure> {
     let input = |e: anyhow::Error| Failure::Input(e);
     let effects = EffectSet::parse(&args.effects).map_err(|e| input(anyhow::anyhow!("--effects: {e}")))?;
-    let tests = parse_tests(&args.tests)?;
-    let held_out: Vec<&str> = args.held_out.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
-    for h in &held_out {
-        if !tests.iter().any(|t| t.name == *h) {
-            return Err(input(anyhow::anyhow!("--held-out {h}: not among --tests ({})", args.tests)));
+    let rates = parse_rates(&args.rates, "--rates")?;
+    let tests = parse_tests(&args.tests, &rates)?;
+    let names = |list: &str, flag: &str| -> Result<Vec<String>, Failure> {
+        let named: Vec<String> = list.split(',').map(str::trim).filter(|s| !s.is_empty()).map(String::from).collect();
+        for h in &named {
+            if !tests.iter().any(|t| t.name == *h) {
+                let made: Vec<&str> = tests.iter().map(|t| t.name.as_str()).collect();
+                return Err(input(anyhow::anyhow!("{flag} {h}: not among the tests made ({})", made.join(", "))));
+            }
         }
+        Ok(named)
+    };
+    let (held_out, validation) = (names(&args.held_out, "--held-out")?, names(&args.validation, "--validation")?);
+    if let Some(both) = held_out.iter().find(|h| validation.contains(h)) {
+        return Err(input(anyhow::anyhow!("`{both}` is given both --held-out and --validation")));
     }
-    if tests.iter().all(|t| held_out.contains(&t.name.as_str())) {
-        return Err(input(anyhow::anyhow!("--held-out holds out every test: keep at least one calibration test")));
+    let role_of = |t: &TwinTest| {
+        if held_out.contains(&t.name) {
+            "held_out"
+        } else if validation.contains(&t.name) {
+            "validation"
+        } else {
+            "calibration"
+        }
+    };
+    if tests.iter().all(|t| role_of(t) != "calibration") {
+        return Err(input(anyhow::anyhow!(
+            "--held-out and --validation take every test: keep at least one calibration test"
+        )));
     }
+    let calibration_seeds: Vec<u64> = args
+        .calibration_seeds
+        .split(',')
+        .map(|v| v.trim().parse::<u64>())
+        .collect::<Result<_, _>>()
+        .ok()
+        .filter(|v: &Vec<u64>| !v.is_empty())
+        .ok_or_else(|| {
+            input(anyhow::anyhow!("--calibration-seeds {}: expected seeds like 1,2,3", args.calibration_seeds))
+        })?;
     if args.specimens == 0 || !(args.noise >= 0.0 && args.noise < 0.5) {
         return Err(input(anyhow::anyhow!("--specimens must be ≥ 1 and --noise in [0, 0.5)")));
     }
-    let base = config::load(args.parameters.params.as_deref(), &args.parameters.set).map_err(|e| input(e.into()))?;
+    let mut base =
+        config::load(args.parameters.params.as_deref(), &args.parameters.set).map_err(|e| input(e.into()))?;
+    // The generating model's rate effects scale from its own UT rate, not from each test's.
+    base.parameters = base.parameters.with_calibration_rate_fixed();
     gepdem::engine::create(&args.engine, &EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None })
         .map_err(input)?;
     std::fs::create_dir_all(&args.out)
@@ -157,7 +244,7 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
     for t in &tests {
         let parameters = parameters_for(&base.parameters, t).map_err(Failure::Run)?;
         let rate = if t.test == "ut" { parameters.ut.grip_speed_m_s } else { parameters.joint.load_speed_m_s };
-        let role = if held_out.contains(&t.name.as_str()) { "held_out" } else { "calibration" };
+        let role = role_of(t);
         let (bottom, top) = parameters.joint.adherend_names();
         let adherends = if t.test == "ut" { String::new() } else { format!("adherends = [\"{bottom}\", \"{top}\"]\n") };
         let specimens: Vec<String> = (0..args.specimens).map(|k| format!("\"{}_{}.csv\"", t.name, k + 1)).collect();
@@ -170,8 +257,51 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
     }
     let write = |name: &str, bytes: &[u8]| output::write_atomic(&args.out.join(name), bytes).map_err(Failure::Run);
     write(gepdem::experiments::MANIFEST, manifest.as_bytes())?;
-    let model = toml::to_string(&base.parameters).map_err(|e| Failure::Run(e.into()))?;
-    write("model.toml", format!("# The base model the twin started from (no effect).\n{model}").as_bytes())?;
+    let generating = toml::to_string(&base.parameters).map_err(|e| Failure::Run(e.into()))?;
+    let (model, calibration) = if args.exact_model {
+        (format!("# The generating model, without its effects (gepdem twin --exact-model).\n{generating}"), None)
+    } else {
+        let experiments = gepdem::experiments::load(&args.out).map_err(|e| Failure::Run(e.into()))?;
+        let run_test = |test: &str, p: &config::Parameters, seed: u64| {
+            let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
+            Ok(virtual_tests::run_quietly(test, &args.engine, &options, p, seed)?.properties.into_iter().collect())
+        };
+        let settings = closed_loop::LoopSettings { tolerance: CALIBRATION_TOLERANCE, max_refinements: 12 };
+        let progress = |m: &str| eprintln!("twin: {m}");
+        let calibrated = pool
+            .install(|| {
+                from_experiments::calibrate(
+                    &experiments,
+                    &base.parameters,
+                    &calibration_seeds,
+                    &settings,
+                    &run_test,
+                    &progress,
+                )
+            })
+            .map_err(Failure::Run)?;
+        let best = calibrated.outcome.best_run();
+        let text = toml::to_string(&calibrated.parameters).map_err(|e| Failure::Run(e.into()))?;
+        let on: std::collections::BTreeSet<&str> = calibrated.targets.iter().map(|t| t.test.as_str()).collect();
+        let values: Vec<String> =
+            calibrated.space.names.iter().zip(&best.parameters).map(|(n, v)| format!("{n} = {v:.4}")).collect();
+        let header = format!(
+            "# Calibrated by gepdem twin on the calibration tests ({}), as a lab would calibrate:\n\
+             # {}; worst miss {:.1} % after {} runs.\n",
+            on.into_iter().collect::<Vec<_>>().join(", "),
+            values.join(", "),
+            100.0 * best.worst(),
+            calibrated.outcome.runs.len()
+        );
+        if !best.met() {
+            eprintln!(
+                "twin: the calibration misses its targets by up to {:.1} %; model.toml is its best run",
+                100.0 * best.worst()
+            );
+        }
+        (format!("{header}\n{text}"), Some(calibrated))
+    };
+    write("model.toml", model.as_bytes())?;
     let truth = json!({
         "effects": effects.active.iter().map(|(e, v)| json!({ "effect": e.name(), "parameter": e.parameter().name, "unit": e.parameter().unit, "value": v })).collect::<Vec<_>>(),
         "verdict": effects.active.first().map_or("none", |(e, _)| e.name()),
@@ -181,6 +311,10 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
         "noise": args.noise,
         "seed": args.seed,
         "engine": args.engine,
+        "roles": tests.iter().map(|t| (t.name.clone(), role_of(t))).collect::<std::collections::BTreeMap<_, _>>(),
+        "generating_model": generating,
+        "model": if args.exact_model { "the generating model" } else { "calibrated on the calibration tests" },
+        "calibration": calibration,
     });
     // The truth sits beside, not inside, the experiments: diagnose never reads it.
     write("truth.json", serde_json::to_string_pretty(&truth).map_err(|e| Failure::Run(e.into()))?.as_bytes())?;
@@ -188,12 +322,23 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The base parameters with a twin test's adherends.
+/// The base parameters with a twin test's adherends and rate.
 fn parameters_for(base: &config::Parameters, t: &TwinTest) -> anyhow::Result<config::Parameters> {
     let mut p = base.clone();
     if let Some(bottom) = t.adherends.first() {
         p.joint.adherend = bottom.clone();
         p.joint.adherend_top = t.adherends.get(1).cloned().unwrap_or_default();
     }
+    if let Some(rate) = t.rate_per_s {
+        if t.test == "ut" {
+            p.ut.grip_speed_m_s = rate * p.ut.length_mm * 1e-3;
+        } else {
+            p.joint.load_speed_m_s = rate * p.joint.adhesive_thickness_mm * 1e-3;
+        }
+    }
     Ok(p)
 }
+
+/// The twin's calibration aims at every target within this relative error
+/// (or twice the seed scatter of the mean), as `calibrate --verify` does.
+const CALIBRATION_TOLERANCE: f64 = 0.03;

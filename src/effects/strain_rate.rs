@@ -4,7 +4,7 @@
 //! far faster (v/t instead of v/L), so the joints see a stiffer, stronger
 //! adhesive. The effect scales the adhesive bonds' E_m and f_r by
 //! (ε̇/ε̇_ref)^n, ε̇ the test's nominal strain rate and ε̇_ref the rate the
-//! model was calibrated at (`material.calibrated_strain_rate_per_s`, recorded
+//! model was calibrated at (`material.calibration_rate_per_s`, recorded
 //! by the calibration from its tests; "auto" is the parameter set's own UT,
 //! `ut.grip_speed_m_s / ut.length_mm`). A UT run faster than the calibration
 //! is therefore stiffer too, so a tension series at several rates can be
@@ -20,12 +20,12 @@ const PARAMETER: EffectParameter =
 
 /// The nominal strain rate (1/s) of the parameter set's UT.
 pub fn ut_strain_rate(parameters: &crate::config::Parameters) -> f64 {
-    parameters.ut.grip_speed_m_s / (parameters.ut.length_mm * 1e-3)
+    parameters.ut.nominal_strain_rate()
 }
 
 /// The rate (1/s) the model was calibrated at: what the effect scales from.
 pub fn reference_strain_rate(parameters: &crate::config::Parameters) -> f64 {
-    parameters.material.calibrated_strain_rate_per_s.value().unwrap_or_else(|| ut_strain_rate(parameters))
+    parameters.material.calibration_rate_per_s.value().unwrap_or_else(|| ut_strain_rate(parameters))
 }
 
 /// The factor on stiffness and strength at `rate` (1/s).
@@ -76,7 +76,7 @@ mod tests {
         let mut p = crate::config::defaults();
         // Unrecorded: the parameter set's own UT, so its UT is unchanged.
         assert_eq!(reference_strain_rate(&p), ut_strain_rate(&p));
-        p.material.calibrated_strain_rate_per_s = crate::config::AutoOr::Value(0.01);
+        p.material.calibration_rate_per_s = crate::config::AutoOr::Value(0.01);
         // A UT run five times faster than the calibration sees 5^n, whatever its own speed.
         p.ut.grip_speed_m_s = 0.05 * p.ut.length_mm * 1e-3;
         let factor = rate_factor(0.2, ut_strain_rate(&p), reference_strain_rate(&p));

@@ -103,19 +103,19 @@ pub fn targets_from(experiments: &Experiments) -> Result<UserTargets, String> {
 /// The nominal strain rate (1/s) the model is calibrated at: that of the
 /// calibration UT the bulk targets come from (else the first calibration
 /// test), in the base model with that test's rate and geometry. Recorded in
-/// the calibrated model (`material.calibrated_strain_rate_per_s`), it is what
+/// the calibrated model (`material.calibration_rate_per_s`), it is what
 /// rate effects scale from when the other tests are diagnosed.
 pub fn calibration_strain_rate(
     experiments: &Experiments,
-    base_file: Option<&std::path::Path>,
+    base: &crate::config::Parameters,
 ) -> Result<Option<f64>, String> {
     let calibration: Vec<_> = experiments.with_role(crate::experiments::Role::Calibration).collect();
     let Some(t) = calibration.iter().find(|t| t.entry.test == "ut").or(calibration.first()) else {
         return Ok(None);
     };
-    let loaded = crate::config::load(base_file, &t.entry.model_overrides())
+    let parameters = crate::config::apply(base, &t.entry.model_overrides())
         .map_err(|e| format!("{}: test `{}` applied to the base model: {e}", experiments.dir.display(), t.name))?;
-    Ok(Some(crate::virtual_tests::nominal_strain_rate(&t.entry.test, &loaded.parameters)))
+    Ok(Some(crate::virtual_tests::nominal_strain_rate(&t.entry.test, &parameters)))
 }
 
 #[cfg(test)]

@@ -403,7 +403,7 @@ fn list(values: &[f64]) -> String {
 pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
     let mut budget = Budget::of(settings);
     if let Some(rate) = targets.calibration_strain_rate_per_s {
-        budget.model.push(format!("material.calibrated_strain_rate_per_s={rate}"));
+        budget.model.push(format!("material.calibration_rate_per_s={rate}"));
     }
     let engine = settings.engine.as_str();
     let bulk_params = path(&[BULK_CALIBRATION, "calibration", "params.toml"]);
@@ -806,7 +806,7 @@ mod tests {
         let calibration = args_of(&planned, BULK_CALIBRATION);
         assert!(calibration.iter().all(|a| has(a, "--params", "/lab/base.toml")), "{calibration:?}");
         // The calibrated model records the rate it was calibrated at.
-        assert!(calibration.iter().all(|a| has(a, "--set", "material.calibrated_strain_rate_per_s=0.01")));
+        assert!(calibration.iter().all(|a| has(a, "--set", "material.calibration_rate_per_s=0.01")));
         // The interlaminar box is the user's; that campaign starts from the bulk calibration.
         let inter = args_of(&planned, INTERLAMINAR_CAMPAIGN);
         assert!(has(&inter[0], "--design-file", "/lab/boxes.toml") && has(&inter[0], "--design", "interlaminar"));

@@ -15,6 +15,9 @@ use serde::Serialize;
 
 use crate::sampling;
 
+pub mod closed_loop;
+pub mod from_experiments;
+
 pub type Predictor = Box<dyn Fn(&[f64]) -> f64 + Send + Sync>;
 
 /// The parameters: names, search ranges, base values; `free[i]` false holds
@@ -192,6 +195,7 @@ const MAX_REFINEMENT_STEP: f64 = 0.35;
 /// DE run, so the refinement learns where the DE model departs from its
 /// surrogate. Packing parameters and parameters without influence stay put
 /// (see [`Space::refinable`]).
+#[derive(Clone, Debug)]
 pub struct Refiner {
     varied: Vec<usize>,
     /// d(relative miss)/d(unit parameter), properties × varied.
@@ -220,6 +224,31 @@ impl Refiner {
         Refiner { varied, jacobian, last: None }
     }
 
+    /// A refiner whose Jacobian (properties × `varied`, per unit of each
+    /// parameter's range) was measured, not taken from SR models.
+    pub fn with_jacobian(varied: Vec<usize>, jacobian: DMatrix<f64>) -> Refiner {
+        Refiner { varied, jacobian, last: None }
+    }
+
+    /// The varied parameters (indices into the space).
+    pub fn varied(&self) -> &[usize] {
+        &self.varied
+    }
+
+    /// The relative misses the current Jacobian predicts at `x`, from a run at
+    /// `from` with misses `misses`.
+    pub fn predict_misses(&self, space: &Space, from: &[f64], misses: &[f64], x: &[f64]) -> Vec<f64> {
+        let du = self.unit(space, x) - self.unit(space, from);
+        (DVector::from_column_slice(misses) + &self.jacobian * du).iter().copied().collect()
+    }
+
+    /// Makes the run at `x` the one the next Broyden update is taken from,
+    /// without updating: after a step that was not taken, the next one
+    /// starts again from the best run.
+    pub fn anchor(&mut self, space: &Space, x: &[f64], misses: &[f64]) {
+        self.last = Some((self.unit(space, x), DVector::from_column_slice(misses)));
+    }
+
     fn unit(&self, space: &Space, x: &[f64]) -> DVector<f64> {
         DVector::from_iterator(self.varied.len(), self.varied.iter().map(|&i| unit_of(space, i, x[i])))
     }
@@ -242,6 +271,11 @@ impl Refiner {
     /// Jacobian says removes the misses `misses` at `from`, within the ranges
     /// and at most [`MAX_REFINEMENT_STEP`] long.
     pub fn propose(&self, space: &Space, from: &[f64], misses: &[f64]) -> Vec<f64> {
+        self.propose_within(space, from, misses, MAX_REFINEMENT_STEP)
+    }
+
+    /// As [`Refiner::propose`], with the step at most `radius` long (max-norm, unit coordinates).
+    pub fn propose_within(&self, space: &Space, from: &[f64], misses: &[f64], radius: f64) -> Vec<f64> {
         let r = DVector::from_column_slice(misses);
         let u = self.unit(space, from);
         let mut active: Vec<usize> = (0..self.varied.len()).collect();
@@ -270,8 +304,8 @@ impl Refiner {
             active.retain(|a| !pinned.contains(a));
         }
         let length = step.amax();
-        if length > MAX_REFINEMENT_STEP {
-            step *= MAX_REFINEMENT_STEP / length;
+        if length > radius {
+            step *= radius / length;
         }
         let mut x = from.to_vec();
         for (k, &i) in self.varied.iter().enumerate() {
