@@ -12,6 +12,7 @@
 pub mod adherend;
 pub mod calibration;
 pub mod campaign;
+pub mod code_revision;
 pub mod config;
 pub mod crosscheck;
 pub mod dataset;

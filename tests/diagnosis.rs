@@ -140,9 +140,9 @@ fn a_twin_keeps_its_truth_apart_and_the_blind_diagnosis_finds_it() {
     let truth: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(exp.join("truth.json")).unwrap()).unwrap();
     assert_eq!(truth["effects"][0]["value"], 0.5);
-    // model.toml is the base model, without the effect.
+    // With --exact-model, model.toml is the generating model, without the effect.
     let model = gepdem::config::load(Some(&exp.join("model.toml")), &[]).unwrap().parameters;
-    assert_eq!(model, common::parameters(&[COARSE]));
+    assert_eq!(model, common::parameters(&[COARSE]).with_calibration_rate_fixed());
 
     let (d, _) = diagnose(&exp, &out);
     assert_eq!(d["verdict"], "interface_degradation", "{}", d["summary"]);
@@ -156,7 +156,8 @@ fn a_twin_keeps_its_truth_apart_and_the_blind_diagnosis_finds_it() {
     for file in ["gap_map.svg", "curves_shear.svg", "gap_map_with_interface_degradation.svg"] {
         assert!(out.join(file).exists(), "{file}");
     }
-    assert!(d["location"]["summary"].as_str().unwrap().contains("shear"), "{}", d["location"]);
+    // Located at the largest gap the diagnosis may look at: the calibration tests here.
+    assert!(d["location"]["summary"].as_str().unwrap().contains("normal"), "{}", d["location"]);
     // A second run resumes from the run cache: no simulation is redone.
     let (again, stderr) = diagnose(&exp, &out);
     assert!(!stderr.contains("] run "), "reran simulations:\n{stderr}");
@@ -204,6 +205,99 @@ fn a_null_twin_gives_the_verdict_none() {
     assert!(summary.contains("no gap exceeds") || summary.contains("no effect is confirmed"), "{summary}");
 }
 
+/// A UT series at three nominal strain rates (1/s) of an adhesive whose
+/// stiffness and strength follow (rate)^0.2, the model calibrated by the twin
+/// on the slowest as a lab would, the middle rate for validation and the
+/// fastest held out.
+fn realistic_rate_twin(dir: &Path) {
+    let out = Command::new(common::gepdem_bin())
+        .args(["twin", "--effects", "strain_rate=0.2", "--tests", "ut", "--rates", "0.01,0.03,0.05"])
+        .args(["--validation", "ut_0p03_per_s", "--held-out", "ut_0p05_per_s", "--specimens", "3"])
+        .args(["--noise", "0.01", "--seed", "5", "--set", COARSE, "--out"])
+        .arg(dir)
+        .output()
+        .unwrap();
+    ok(&out);
+}
+
+#[test]
+fn a_calibrated_model_of_a_rate_series_is_diagnosed_and_held_out_data_never_move_the_verdict() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (exp, out) = (tmp.path().join("twin"), tmp.path().join("diagnosis"));
+    realistic_rate_twin(&exp);
+    // model.toml is calibrated on the slowest rate, not the generating model,
+    // and records the rate it was calibrated at.
+    let model = gepdem::config::load(Some(&exp.join("model.toml")), &[]).unwrap().parameters;
+    let truth: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(exp.join("truth.json")).unwrap()).unwrap();
+    let generating: gepdem::config::Parameters = toml::from_str(truth["generating_model"].as_str().unwrap()).unwrap();
+    assert_ne!(model.material.sb_emod_mpa, generating.material.sb_emod_mpa);
+    assert_eq!(model.material.calibration_rate_per_s.value(), Some(0.01));
+    let stage = &truth["calibration"]["stages"][0];
+    let best = &stage["outcome"]["runs"][stage["outcome"]["best"].as_u64().unwrap() as usize];
+    let first = &stage["outcome"]["runs"][0];
+    assert!(best["misfit"].as_f64().unwrap() <= first["misfit"].as_f64().unwrap(), "{stage}");
+
+    let (d, _) = diagnose(&exp, &out);
+    assert_eq!(d["verdict"], "strain_rate", "{}", d["summary"]);
+    let top = &d["ranking"][0];
+    let n = top["parameters"]["rate_exponent"].as_f64().unwrap();
+    assert!((n / 0.2 - 1.0).abs() < 0.3, "recovered n = {n}, withheld 0.2: {}", d["summary"]);
+    let [lo, hi] = [0, 1].map(|i| top["parameter_interval"]["rate_exponent"][i].as_f64().unwrap());
+    assert!(lo < n && n <= hi && lo > 0.0, "interval [{lo}, {hi}] about {n}");
+    let closed = top["held_out_gap_closed_fraction"].as_f64().unwrap();
+    assert!(closed >= 0.6, "closes {closed} of the held-out gap: {}", d["summary"]);
+    assert_eq!(top["fitted_on"], "calibration, validation");
+
+    // The held-out specimens carry 1.5 times the load: the verdict and the
+    // fitted exponent are bit-identical, only the held-out check moves.
+    let (leaky, leaky_out) = (tmp.path().join("leaky"), tmp.path().join("leaky_diagnosis"));
+    std::fs::create_dir_all(&leaky).unwrap();
+    for entry in std::fs::read_dir(&exp).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_str().unwrap().to_string();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let text = if name.starts_with("ut_0p05_per_s") && name.ends_with(".csv") {
+            let mut lines = text.lines();
+            let header = lines.next().unwrap().to_string();
+            let scaled: Vec<String> = lines
+                .map(|l| {
+                    let (x, y) = l.split_once(',').unwrap();
+                    format!("{x},{:.9e}", 1.5 * y.parse::<f64>().unwrap())
+                })
+                .collect();
+            format!("{header}\n{}\n", scaled.join("\n"))
+        } else {
+            text
+        };
+        std::fs::write(leaky.join(&name), text).unwrap();
+    }
+    // The model runs are the same: the first diagnosis's run cache serves.
+    std::fs::create_dir_all(&leaky_out).unwrap();
+    for entry in std::fs::read_dir(out.join("runs")).unwrap() {
+        let path = entry.unwrap().path();
+        std::fs::create_dir_all(leaky_out.join("runs")).unwrap();
+        std::fs::copy(&path, leaky_out.join("runs").join(path.file_name().unwrap())).unwrap();
+    }
+    let (l, _) = diagnose(&leaky, &leaky_out);
+    assert_eq!(l["verdict"], d["verdict"], "{}", l["summary"]);
+    for (a, b) in l["ranking"].as_array().unwrap().iter().zip(d["ranking"].as_array().unwrap()) {
+        for key in [
+            "effect",
+            "parameters",
+            "parameter_uncertainty",
+            "parameter_interval",
+            "gap_closed_fraction",
+            "uncertainty",
+        ] {
+            assert_eq!(a[key], b[key], "{key} moved with the held-out data");
+        }
+    }
+    assert_eq!(l["screening"], d["screening"]);
+    let moved = l["ranking"][0]["held_out_gap_closed_fraction"].as_f64().unwrap();
+    assert!((moved - closed).abs() > 0.05, "the held-out check ignored the held-out data: {moved} vs {closed}");
+}
+
 #[test]
 fn bad_diagnosis_input_fails_at_once_with_the_reason() {
     let tmp = tempfile::tempdir().unwrap();
@@ -215,6 +309,10 @@ fn bad_diagnosis_input_fails_at_once_with_the_reason() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("void_fraction"));
     let bad = gepdem(&["twin", "--tests", "ut", "--held-out", "ut", "--out", exp.to_str().unwrap()], None);
     assert!(String::from_utf8_lossy(&bad.stderr).contains("calibration test"));
+    let bad = gepdem(&["twin", "--tests", "ut", "--rates", "0.01,-2", "--out", exp.to_str().unwrap()], None);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("`-2` is not a strain rate"));
+    let bad = gepdem(&["twin", "--tests", "ut", "--validation", "dcb", "--out", exp.to_str().unwrap()], None);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--validation dcb: not among the tests made"));
     // An experiments folder without model.toml and no --model.
     twin(&exp, "");
     std::fs::remove_file(exp.join("model.toml")).unwrap();

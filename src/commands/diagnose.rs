@@ -70,11 +70,10 @@ impl CachedRunner {
 impl Runner for CachedRunner {
     fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
         let parameters = toml::to_string(&case.parameters)?;
-        // A run belongs to the gepdem that made it: an upgrade redoes it, and so does
-        // a change to an effect's curves within a version (its revision).
+        // A run belongs to the code that made it: any other build redoes it.
         let key = format!(
             "{}|{}|{}|{}|{seed}|{}|{parameters}",
-            env!("CARGO_PKG_VERSION"),
+            gepdem::code_revision::code_revision(),
             case.test,
             self.engine,
             effects.cache_key(),

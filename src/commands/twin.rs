@@ -280,23 +280,22 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
                 )
             })
             .map_err(Failure::Run)?;
-        let best = calibrated.outcome.best_run();
         let text = toml::to_string(&calibrated.parameters).map_err(|e| Failure::Run(e.into()))?;
-        let on: std::collections::BTreeSet<&str> = calibrated.targets.iter().map(|t| t.test.as_str()).collect();
-        let values: Vec<String> =
-            calibrated.space.names.iter().zip(&best.parameters).map(|(n, v)| format!("{n} = {v:.4}")).collect();
+        let on: std::collections::BTreeSet<&str> =
+            calibrated.stages.iter().flat_map(|s| s.targets.iter().map(|t| t.test.as_str())).collect();
+        let values: Vec<String> = calibrated.values().iter().map(|(n, v)| format!("{n} = {v:.4}")).collect();
         let header = format!(
             "# Calibrated by gepdem twin on the calibration tests ({}), as a lab would calibrate:\n\
              # {}; worst miss {:.1} % after {} runs.\n",
             on.into_iter().collect::<Vec<_>>().join(", "),
             values.join(", "),
-            100.0 * best.worst(),
-            calibrated.outcome.runs.len()
+            100.0 * calibrated.worst_miss(),
+            calibrated.runs()
         );
-        if !best.met() {
+        if !calibrated.met() {
             eprintln!(
                 "twin: the calibration misses its targets by up to {:.1} %; model.toml is its best run",
-                100.0 * best.worst()
+                100.0 * calibrated.worst_miss()
             );
         }
         (format!("{header}\n{text}"), Some(calibrated))

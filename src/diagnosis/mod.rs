@@ -878,7 +878,8 @@ fn summary(d: &Diagnosis) -> String {
     let others = d.screening.len().saturating_sub(singles);
     let unmatched = others.saturating_sub(d.not_identifiable.len());
     if unmatched > 0 {
-        parts.push(format!("{unmatched} effects do not match the pattern in screening"));
+        let effects = if unmatched == 1 { "effect does" } else { "effects do" };
+        parts.push(format!("{unmatched} {effects} not match the pattern in screening"));
     }
     if !d.not_identifiable.is_empty() {
         parts.push(format!(

@@ -26,9 +26,12 @@ pub fn gepdem_bin() -> std::path::PathBuf {
 /// `gepdem twin` of the cheap diagnosis set (UT and the two interlaminar
 /// models on a coarse packing, shear held out, 3 specimens, 1 % noise) with
 /// `effects` withheld, into `dir`.
+/// A twin on the generating model itself (`--exact-model`): what the
+/// diagnosis's machinery is checked on. `realistic_rate_twin` faces a
+/// calibrated model.
 pub fn cheap_twin(dir: &std::path::Path, effects: &str) -> std::process::Output {
     std::process::Command::new(gepdem_bin())
-        .args(["twin", "--effects", effects, "--tests", "ut,normal,shear", "--held-out", "shear"])
+        .args(["twin", "--exact-model", "--effects", effects, "--tests", "ut,normal,shear", "--held-out", "shear"])
         .args(["--specimens", "3", "--noise", "0.01", "--seed", "5", "--set", "material.rmin_mm=0.2", "--out"])
         .arg(dir)
         .output()
