@@ -7,7 +7,9 @@ That repository states no licence, so gepdem does not ship its data: this
 script fetches it (git clone) or reads a copy you already have, and writes
 
   OUT/manifest.toml         three UT tests, one per rate (0.01/s for calibration,
-                            0.03/s and 0.05/s held out), specimen 22 mm x 1 mm over
+                            0.03/s for validation, where the diagnosis looks for
+                            the gap, and 0.05/s held out, the independent check
+                            of its verdict), specimen 22 mm x 1 mm over
                             an 80 mm gauge, as the data set's figure gives them
   OUT/ut_<rate>_<stretch>.csv
                             time_s, displacement_mm, load_n: each loading–unloading
@@ -35,7 +37,7 @@ GAUGE_MM = 80.0
 WIDTH_MM = 22.0
 THICKNESS_MM = 1.0
 # Strain rate (1/s) -> role; the grip speed is rate x gauge.
-RATES = {"0d01": ("0.01", "calibration"), "0d03": ("0.03", "held_out"), "0d05": ("0.05", "held_out")}
+RATES = {"0d01": ("0.01", "calibration"), "0d03": ("0.03", "validation"), "0d05": ("0.05", "held_out")}
 
 
 def reader(source):

@@ -39,6 +39,11 @@ pub struct DiagnoseArgs {
     /// Effects taken from screening to confirmation.
     #[arg(long, default_value_t = 2)]
     pub candidates: usize,
+    /// Judge each effect on the model as given, without recalibrating it on
+    /// the calibration tests (right only for a model that was not calibrated
+    /// on data carrying the effect, e.g. a `twin --exact-model`).
+    #[arg(long)]
+    pub no_recalibration: bool,
     /// Parallel runs (default: all cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -177,7 +182,21 @@ fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> 
                     })
                 })
                 .collect::<Result<Vec<_>, _>>()?;
+            let specimens: Vec<(&[f64], &[f64])> = t.curves.iter().map(|c| (&c.x[..], &c.y[..])).collect();
+            let x_limit = diagnosis::comparable_extent(&specimens);
+            let experiment = match x_limit {
+                None => experiment,
+                Some(limit) => t
+                    .curves
+                    .iter()
+                    .filter_map(|c| {
+                        let n = c.x.iter().position(|&v| v > limit).unwrap_or(c.x.len());
+                        diagnosis::phases::measure(&c.x[..n], &c.y[..n])
+                    })
+                    .collect(),
+            };
             Ok(Case {
+                x_limit,
                 name: t.name.clone(),
                 test: t.entry.test.clone(),
                 role: t.entry.role,
@@ -223,8 +242,13 @@ pub fn run(args: DiagnoseArgs) -> Result<(), Failure> {
         done: Mutex::new(0),
         seconds: Mutex::new(BTreeMap::new()),
     };
-    let settings =
-        Settings { seeds, significance: args.significance, candidates: args.candidates, ..Settings::default() };
+    let settings = Settings {
+        seeds,
+        significance: args.significance,
+        candidates: args.candidates,
+        recalibrate: !args.no_recalibration,
+        ..Settings::default()
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()

@@ -19,6 +19,15 @@ pub struct Cell {
     pub case: usize,
     pub phase: Phase,
     pub held_out: bool,
+    /// The same phase of the calibration test of this test's kind (same
+    /// virtual test and specimen, another rate), whose residual this cell's
+    /// experiment values have been shifted by: the model's own misfit at the
+    /// calibration rate is carried over, and the cell is judged on what it
+    /// adds to it.
+    pub reference: Option<usize>,
+    /// A calibration cell whose residual other cells carry: it takes no part
+    /// in screening, fitting or closure.
+    pub is_reference: bool,
     /// Per specimen.
     pub experiment: Vec<f64>,
     /// Per packing seed of the base model, the first seed first.
@@ -77,7 +86,7 @@ pub fn screen(effect: &str, cells: &[Cell], delta: &[Option<f64>]) -> Screening 
     let pairs: Vec<(f64, f64, bool)> = cells
         .iter()
         .zip(delta)
-        .filter(|(c, _)| !c.held_out)
+        .filter(|(c, _)| !c.held_out && !c.is_reference)
         .filter_map(|(c, d)| d.map(|d| (c.z(), d / c.scatter, c.significant)))
         .collect();
     let zs: f64 = pairs.iter().map(|p| p.0 * p.1).sum();
@@ -295,6 +304,9 @@ pub fn indistinguishable_interval(
 pub struct PairSurrogate<'a> {
     pub members: [&'a Surrogate; 2],
     pub interaction: Vec<f64>,
+    /// Per cell, the change both members' surrogates include at neutral (the
+    /// model's recalibration alone), counted once in the pair.
+    pub shared: Vec<f64>,
 }
 
 /// Coordinate sweeps of the pair fit: each sweep refits one member with the
@@ -303,11 +315,14 @@ const PAIR_SWEEPS: usize = 20;
 
 impl<'a> PairSurrogate<'a> {
     pub fn new(first: &'a Surrogate, second: &'a Surrogate, cells: usize) -> PairSurrogate<'a> {
-        PairSurrogate { members: [first, second], interaction: vec![0.0; cells] }
+        PairSurrogate { members: [first, second], interaction: vec![0.0; cells], shared: vec![0.0; cells] }
     }
 
     pub fn predict(&self, values: [f64; 2], k: usize) -> Option<f64> {
-        Some(self.members[0].predict(values[0], k)? + self.members[1].predict(values[1], k)? + self.interaction[k])
+        Some(
+            self.members[0].predict(values[0], k)? + self.members[1].predict(values[1], k)? - self.shared[k]
+                + self.interaction[k],
+        )
     }
 
     /// Records the pair's measured changes at `values`: what the sum of the
@@ -319,7 +334,7 @@ impl<'a> PairSurrogate<'a> {
             else {
                 continue;
             };
-            self.interaction[k] = d - a - b;
+            self.interaction[k] = d - a - b + self.shared[k];
         }
     }
 
@@ -327,7 +342,10 @@ impl<'a> PairSurrogate<'a> {
     /// against them, the other member is fitted as a single effect.
     fn base_with(&self, base_mean: &[f64], held: usize, value: f64) -> Vec<f64> {
         (0..base_mean.len())
-            .map(|k| base_mean[k] + self.members[held].predict(value, k).unwrap_or(0.0) + self.interaction[k])
+            .map(|k| {
+                base_mean[k] + self.members[held].predict(value, k).unwrap_or(0.0) - self.shared[k]
+                    + self.interaction[k]
+            })
             .collect()
     }
 
@@ -476,6 +494,8 @@ mod tests {
             case: k,
             phase: Phase::PeakLoad,
             held_out,
+            reference: None,
+            is_reference: false,
             experiment: vec![experiment - 0.1, experiment, experiment + 0.1],
             base: vec![base, base],
             scatter: 0.1,

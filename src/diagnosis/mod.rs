@@ -28,6 +28,7 @@ pub mod attribution;
 pub mod gaps;
 pub mod location;
 pub mod phases;
+pub mod recalibration;
 pub mod twin;
 
 use std::collections::BTreeMap;
@@ -60,6 +61,19 @@ pub struct Case {
     pub y_quantity: Quantity,
     /// Per specimen.
     pub experiment: Vec<PhaseValues>,
+    /// When no specimen was taken to failure (see [`comparable_extent`]):
+    /// the abscissa (SI) both sides are compared up to.
+    pub x_limit: Option<f64>,
+}
+
+/// Specimens that all end still rising (none failed, e.g. a loading–unloading
+/// series turned at several stretches) are compared with the model up to the
+/// shortest one's end: a model run on to failure, or a specimen taken further,
+/// has a "peak" and an energy that no other side has.
+pub fn comparable_extent(curves: &[(&[f64], &[f64])]) -> Option<f64> {
+    let rising = |(x, y): &(&[f64], &[f64])| crate::reduction::bulk::ends_rising(x, y);
+    (!curves.is_empty() && curves.iter().all(rising))
+        .then(|| curves.iter().filter_map(|(x, _)| x.last().copied()).fold(f64::INFINITY, f64::min))
 }
 
 /// A simulated curve in the quantities (SI) of the experiment it is compared with.
@@ -73,6 +87,21 @@ impl ModelCurve {
     pub fn phases(&self) -> Option<PhaseValues> {
         phases::measure(&self.x, &self.y)
     }
+
+    /// The curve up to abscissa `limit` (the whole curve for `None`).
+    pub fn up_to(mut self, limit: Option<f64>) -> ModelCurve {
+        if let Some(limit) = limit {
+            let n = self.x.iter().position(|&v| v > limit).unwrap_or(self.x.len());
+            self.x.truncate(n);
+            self.y.truncate(n);
+        }
+        self
+    }
+}
+
+/// A run of `case` as the diagnosis compares it: up to the case's [`Case::x_limit`].
+pub fn run_case(runner: &dyn Runner, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
+    Ok(runner.run(case, effects, seed)?.up_to(case.x_limit))
 }
 
 /// The simulator, as the diagnosis sees it.
@@ -145,6 +174,9 @@ pub struct Settings {
     pub bootstrap: usize,
     /// Seed of the bootstrap's resampling.
     pub bootstrap_seed: u64,
+    /// Judge every effect with the model recalibrated on the calibration
+    /// tests ([`recalibration`]), as a lab would add it.
+    pub recalibrate: bool,
 }
 
 impl Default for Settings {
@@ -156,6 +188,7 @@ impl Default for Settings {
             refinements: 3,
             bootstrap: 400,
             bootstrap_seed: 1,
+            recalibrate: true,
         }
     }
 }
@@ -184,6 +217,10 @@ pub struct RankedEffect {
     pub held_out_uncertainty: Option<f64>,
     /// The roles of the tests that fixed the parameter, e.g. "calibration, validation".
     pub fitted_on: String,
+    /// With the effect on, the factor on each calibration parameter that
+    /// recalibrates the model on the calibration tests (empty when the
+    /// diagnosis does not recalibrate).
+    pub recalibration: BTreeMap<String, f64>,
     /// Parameter name → the values run while fitting, in order.
     pub values_run: BTreeMap<String, Vec<f64>>,
     pub gaps_after: Vec<PhaseGap>,
@@ -286,7 +323,7 @@ fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]
                 while !failed.load(AtomicOrdering::Relaxed) {
                     let Some(&j) = order.get(next.fetch_add(1, AtomicOrdering::Relaxed)) else { break };
                     let (k, effects, seed) = &jobs[j];
-                    let result = runner.run(&cases[*k], effects, *seed).map_err(|e| {
+                    let result = run_case(runner, &cases[*k], effects, *seed).map_err(|e| {
                         anyhow::anyhow!(
                             "{} (--test {}), effects {}, seed {seed}: {e:#}",
                             cases[*k].name,
@@ -341,6 +378,11 @@ fn largest_gap(gaps: &[PhaseGap]) -> Option<&PhaseGap> {
 
 pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Result<Diagnosis> {
     anyhow::ensure!(!s.seeds.is_empty(), "the diagnosis needs at least one packing seed");
+    let recalibrating = if s.recalibrate { recalibration::Recalibrating::new(runner, cases, s.seeds[0]) } else { None };
+    let runner: &dyn Runner = match &recalibrating {
+        Some(r) => r,
+        None => runner,
+    };
     let seeds = &s.seeds;
     runner.progress(&format!("base model: {} tests × {} seeds", cases.len(), seeds.len()));
     // The first seed of every test first: the time each took orders the rest.
@@ -364,7 +406,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             gaps::phase_gaps(&c.name, c.role, units, &c.experiment, m, s.significance)
         })
         .collect();
-    let cells = cells_of(cases, &base, &gaps);
+    let cells = cells_of(cases, &base, &gaps, s.significance);
     let seen = seen_cases(cases);
     let mut d = Diagnosis {
         gaps,
@@ -395,6 +437,17 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         return Ok(d);
     }
 
+    // The model recalibrated with no effect: what every effect's change is
+    // measured from in screening, and its surrogates' neutral point.
+    let neutral = match &recalibrating {
+        Some(_) => {
+            runner.progress("recalibrating the model on the calibration tests");
+            let first = effects::REGISTRY[0];
+            let by_case = runs_on(cases, runner, s, &seen, &single(first, first.parameter().neutral)?)?;
+            cells.iter().zip(deltas(&cells, &base, &by_case)).map(|(c, d)| if c.held_out { None } else { d }).collect()
+        }
+        None => cells.iter().map(|c| (!c.held_out).then_some(0.0)).collect::<Vec<Option<f64>>>(),
+    };
     runner.progress(&format!("screening {} effects", effects::REGISTRY.len()));
     let jobs: Vec<_> = effects::REGISTRY
         .iter()
@@ -417,7 +470,9 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
                 .zip(deltas(&cells, &base, &by_case))
                 .map(|(c, d)| if c.held_out { None } else { d })
                 .collect();
-            (attribution::screen(e.name(), &cells, &delta), *e, delta)
+            let pattern: Vec<Option<f64>> =
+                delta.iter().zip(&neutral).map(|(d, n)| d.zip(*n).map(|(d, n)| d - n)).collect();
+            (attribution::screen(e.name(), &cells, &pattern), *e, delta)
         })
         .collect();
     screened.sort_by(|a, b| b.0.explained_fraction.total_cmp(&a.0.explained_fraction));
@@ -438,7 +493,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             effect.name(),
             100.0 * screening.explained_fraction
         ));
-        fitted.push(confirm(cases, runner, s, &cells, &base, *effect, delta)?);
+        fitted.push(confirm(cases, runner, s, &cells, &base, *effect, &neutral, delta)?);
     }
     let closed = |r: &RankedEffect| r.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY);
     fitted.sort_by(|a, b| closed(&b.ranked).total_cmp(&closed(&a.ranked)));
@@ -451,7 +506,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
                 && closed(&first.ranked) <= 1.0 - PAIR_MIN_GAIN =>
         {
             runner.progress(&format!("fitting {} and {} together", first.effect.name(), second.effect.name()));
-            Some(confirm_pair(cases, runner, s, &cells, &base, [first, second])?)
+            Some(confirm_pair(cases, runner, s, &cells, &base, &neutral, [first, second])?)
         }
         _ => None,
     };
@@ -471,6 +526,9 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     // The verdict is fixed: only now are the held-out tests run with each candidate.
     for r in d.ranking.iter_mut().chain(d.rejected_pair.as_mut()) {
         held_out_check(cases, runner, s, &cells, r)?;
+        if let Some(re) = &recalibrating {
+            r.recalibration = re.describe(&effect_set(r)?).unwrap_or_default();
+        }
     }
     d.summary = summary(&d);
 
@@ -479,6 +537,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         let k = cases.iter().position(|c| c.name == g.test).expect("gap of a case");
         runner.progress(&format!("locating the {} gap of {}", g.phase.words(), g.test));
         let (curve, frames, groups) = runner.frames(&cases[k], seeds[0])?;
+        let curve = curve.up_to(cases[k].x_limit);
         let at = curve.phases().map(|p| p.at_x[g.phase as usize] + p.toe);
         if let Some(frame) = at.and_then(|at| frame_at(&curve, &frames, &groups, at)) {
             d.location = Some(location::locate(frame, &groups, &cases[k].name, g.phase.words()));
@@ -509,8 +568,33 @@ fn frame_at<'a>(
     Some(own[((fraction * (own.len() - 1) as f64).round() as usize).min(own.len() - 1)])
 }
 
-/// Attribution cells: test × phase where the experiment and every seed of the model have a value.
-fn cells_of(cases: &[Case], base: &[&[ModelCurve]], gaps: &[PhaseGap]) -> Vec<Cell> {
+/// The calibration test whose residual `cases[k]` inherits: one of the same
+/// virtual test and specimen (parameters equal once the loading speeds are
+/// set aside), differing only in rate.
+fn reference_case(cases: &[Case], k: usize) -> Option<usize> {
+    let unspeeded = |c: &Case| {
+        let mut p = c.parameters.clone();
+        p.ut.grip_speed_m_s = 0.0;
+        p.joint.load_speed_m_s = 0.0;
+        p
+    };
+    let own = unspeeded(&cases[k]);
+    (cases[k].role != Role::Calibration)
+        .then(|| {
+            (0..cases.len()).find(|&r| {
+                r != k
+                    && cases[r].role == Role::Calibration
+                    && cases[r].test == cases[k].test
+                    && unspeeded(&cases[r]) == own
+            })
+        })
+        .flatten()
+}
+
+/// Attribution cells: test × phase where the experiment and every seed of
+/// the model have a value; a test with a calibration test of its kind
+/// ([`reference_case`]) is judged on what it adds to that test's residual.
+fn cells_of(cases: &[Case], base: &[&[ModelCurve]], gaps: &[PhaseGap], significance: f64) -> Vec<Cell> {
     let mut cells = vec![];
     for (k, case) in cases.iter().enumerate() {
         for &phase in &PHASES {
@@ -523,6 +607,8 @@ fn cells_of(cases: &[Case], base: &[&[ModelCurve]], gaps: &[PhaseGap]) -> Vec<Ce
                 case: k,
                 phase,
                 held_out: !case.role.seen_before_verdict(),
+                reference: None,
+                is_reference: false,
                 experiment,
                 base: model.into_iter().flatten().collect(),
                 scatter,
@@ -530,14 +616,35 @@ fn cells_of(cases: &[Case], base: &[&[ModelCurve]], gaps: &[PhaseGap]) -> Vec<Ce
             });
         }
     }
+    for i in 0..cells.len() {
+        let Some(r) = reference_case(cases, cells[i].case) else { continue };
+        let Some(j) = cells.iter().position(|c| c.case == r && c.phase == cells[i].phase) else { continue };
+        let residual = attribution::mean(&cells[j].experiment) - attribution::mean(&cells[j].base);
+        let scatter = cells[i].scatter.hypot(cells[j].scatter);
+        let c = &mut cells[i];
+        c.experiment.iter_mut().for_each(|v| *v -= residual);
+        c.scatter = scatter;
+        c.reference = Some(j);
+        c.significant = c.z().abs() > significance;
+        cells[j].is_reference = true;
+    }
     cells
 }
 
-/// Per cell: the change from the base's first seed to `runs` (one per case, same seed).
+/// Per cell: the change from the base's first seed to `runs` (one per case,
+/// same seed), less its reference cell's change.
 fn deltas(cells: &[Cell], base: &[&[ModelCurve]], runs: &[ModelCurve]) -> Vec<Option<f64>> {
-    cells
+    let raw: Vec<Option<f64>> = cells
         .iter()
         .map(|c| value(&runs[c.case], c.phase).map(|v| v - value(&base[c.case][0], c.phase).unwrap_or(v)))
+        .collect();
+    cells
+        .iter()
+        .zip(&raw)
+        .map(|(c, d)| match c.reference {
+            Some(j) => d.zip(raw[j]).map(|(d, r)| d - r),
+            None => *d,
+        })
         .collect()
 }
 
@@ -548,9 +655,10 @@ struct Fitted {
     ranked: RankedEffect,
 }
 
-/// Only the cells of tests seen before the verdict fit an effect.
+/// Only the cells of tests seen before the verdict fit an effect (a
+/// calibration residual carried to other tests is not fitted itself).
 fn fitting_cell(c: &Cell) -> bool {
-    !c.held_out
+    !c.held_out && !c.is_reference
 }
 
 /// Runs `set` on the calibration and validation tests (first seed) and
@@ -588,12 +696,25 @@ fn runs_on_every_seed(
     Ok(by_case)
 }
 
-/// Per cell, its phase value on every seed of `after` (empty unless every seed reached it).
+/// Per cell, its phase value on every seed of `after` (empty unless every
+/// seed reached it); a cell with a reference is less the reference's change
+/// from the base, seed by seed.
 fn after_cells(cells: &[Cell], after: &[Vec<ModelCurve>], seeds: usize) -> Vec<Vec<f64>> {
-    cells
+    let raw: Vec<Vec<f64>> = cells
         .iter()
         .map(|c| after[c.case].iter().filter_map(|r| value(r, c.phase)).collect::<Vec<f64>>())
         .map(|v| if v.len() == seeds { v } else { vec![] })
+        .collect();
+    cells
+        .iter()
+        .zip(&raw)
+        .map(|(c, v)| match c.reference {
+            Some(j) if raw[j].len() == v.len() && cells[j].base.len() == v.len() => {
+                (0..v.len()).map(|s| v[s] - raw[j][s] + cells[j].base[s]).collect()
+            }
+            Some(_) => vec![],
+            None => v.clone(),
+        })
         .collect()
 }
 
@@ -665,7 +786,17 @@ fn held_out_check(
     }
     let set = effect_set(r)?;
     runner.progress(&format!("checking {} on the held-out tests", set.describe()));
-    let after = runs_on_every_seed(cases, runner, s, &held, &set)?;
+    // Their reference calibration tests too (already run, so cached): a held-out
+    // test of a calibration test's kind is judged against its residual.
+    let mut with_references = held.clone();
+    for c in cells.iter().filter(|c| c.held_out) {
+        if let Some(j) = c.reference {
+            if !with_references.contains(&cells[j].case) {
+                with_references.push(cells[j].case);
+            }
+        }
+    }
+    let after = runs_on_every_seed(cases, runner, s, &with_references, &set)?;
     let values = after_cells(cells, &after, s.seeds.len());
     let check = attribution::bootstrap(cells, &values, &|_, _| vec![], |c| c.held_out, s.bootstrap, s.bootstrap_seed);
     r.held_out_gap_closed_fraction = check.gap_closed_fraction;
@@ -705,12 +836,14 @@ fn ranked(members: &[(&'static dyn Effect, f64, [f64; 2], Vec<f64>)], fitted_on:
         held_out_gap_closed_fraction: None,
         held_out_uncertainty: None,
         fitted_on,
+        recalibration: BTreeMap::new(),
         values_run: (0..members.len()).map(|i| (name(i), members[i].3.clone())).collect(),
         gaps_after: v.gaps_after,
         curves_after: v.curves_after,
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn confirm(
     cases: &[Case],
     runner: &dyn Runner,
@@ -718,11 +851,13 @@ fn confirm(
     cells: &[Cell],
     base: &[&[ModelCurve]],
     effect: &'static dyn Effect,
+    neutral: &[Option<f64>],
     screening_delta: &[Option<f64>],
 ) -> anyhow::Result<Fitted> {
     let p = effect.parameter();
     let range = (p.min, p.max);
     let mut surrogate = Surrogate::new(p.neutral, cells.len());
+    surrogate.add(p.neutral, neutral.to_vec());
     surrogate.add(p.screening, screening_delta.to_vec());
     let (e, b) = attribution::cell_means(cells);
     let mut values_run = vec![p.screening];
@@ -772,11 +907,14 @@ fn confirm_pair(
     s: &Settings,
     cells: &[Cell],
     base: &[&[ModelCurve]],
+    neutral: &[Option<f64>],
     members: [&Fitted; 2],
 ) -> anyhow::Result<RankedEffect> {
     let ranges = members.map(|m| (m.effect.parameter().min, m.effect.parameter().max));
     let (e, b) = attribution::cell_means(cells);
     let mut pair = attribution::PairSurrogate::new(&members[0].surrogate, &members[1].surrogate, cells.len());
+    // Each member's surrogate carries the recalibration's own change once: the pair counts it once.
+    pair.shared = neutral.iter().map(|n| n.unwrap_or(0.0)).collect();
     let pair_set = |v: [f64; 2]| -> anyhow::Result<EffectSet> {
         let mut set = single(members[0].effect, v[0])?;
         set.push(members[1].effect, v[1])?;

@@ -1,0 +1,228 @@
+//! An effect judged as a lab would add it: switched on, and the model then
+//! recalibrated on the calibration tests.
+//!
+//! A calibrated model was fitted on data that already carry the unmodelled
+//! effect, so the calibration absorbed part of it (voids lower the UT
+//! modulus, and calibration raised E_m to match). Switching the effect on in
+//! that model counts its share twice on the calibration tests. So every run
+//! with an effect goes through [`Recalibrating`]: the effect's runs on the
+//! calibration tests (first seed) show how far it moves the properties the
+//! calibration fitted, and the calibration's parameters are moved back, by
+//! one Gauss–Newton step on the calibration's own Jacobian (measured once,
+//! by finite differences), until those properties meet the experiment again.
+//! The effect is then judged on what it changes beyond them.
+//!
+//! Which properties and parameters are the calibration's follows the paper's
+//! sequence, as [`crate::calibration::from_experiments`] runs it: the UT's
+//! initial stiffness, peak and strain at peak against E_m, f_r and m (the
+//! modulus alone against E_m when no UT specimen failed); the normal model's
+//! energy against f_r; the shear model's against β. Held-out
+//! and validation tests are never looked at, so nothing leaks.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use nalgebra::{DMatrix, DVector};
+
+use super::phases::Phase;
+use super::{Case, ModelCurve, Runner};
+use crate::config;
+use crate::effects::EffectSet;
+use crate::engine::Frame;
+use crate::experiments::Role;
+
+/// The calibration's properties of a test: (virtual test, the phases it fits, the parameters that fit them).
+fn calibrated_by(test: &str) -> (&'static [Phase], &'static [&'static str]) {
+    match test {
+        "ut" => (
+            &[Phase::InitialStiffness, Phase::PeakLoad, Phase::DisplacementAtPeak],
+            &["sb_emod_mpa", "sb_ref_str_mpa", "sb_rmul"],
+        ),
+        "normal" | "dcb" => (&[Phase::EnergyToFailure], &["sb_ref_str_mpa"]),
+        "shear" | "enf" => (&[Phase::EnergyToFailure], &["beta"]),
+        _ => (&[], &[]),
+    }
+}
+
+/// Relative step of the finite differences.
+const STEP: f64 = 0.1;
+/// A recalibration moves no parameter beyond these factors of its calibrated value.
+const FACTOR_RANGE: (f64, f64) = (0.5, 2.0);
+/// Damping of the least-squares step, relative to the Jacobian's largest singular value squared.
+const DAMPING: f64 = 1e-6;
+
+/// One fitted property: a phase of a calibration test, with the experiment's mean.
+struct Target {
+    case: usize,
+    phase: Phase,
+    experiment: f64,
+}
+
+type Shared<T> = Arc<OnceLock<Result<T, String>>>;
+
+/// A [`Runner`] that recalibrates every run with effects (see the module docs).
+pub struct Recalibrating<'a> {
+    inner: &'a dyn Runner,
+    cases: &'a [Case],
+    seed: u64,
+    targets: Vec<Target>,
+    levers: Vec<&'static str>,
+    jacobian: OnceLock<Result<(Vec<f64>, DMatrix<f64>), String>>,
+    factors: Mutex<HashMap<String, Shared<Vec<f64>>>>,
+}
+
+impl<'a> Recalibrating<'a> {
+    /// `None` when no calibration test has a property the calibration fits.
+    pub fn new(inner: &'a dyn Runner, cases: &'a [Case], seed: u64) -> Option<Recalibrating<'a>> {
+        let (mut targets, mut levers) = (vec![], vec![]);
+        for (k, c) in cases.iter().enumerate().filter(|(_, c)| c.role == Role::Calibration) {
+            let (mut phases, mut parameters) = calibrated_by(&c.test);
+            // Specimens not taken to failure calibrated the modulus alone.
+            if c.x_limit.is_some() {
+                (phases, parameters) = (&phases[..phases.len().min(1)], &parameters[..parameters.len().min(1)]);
+            }
+            for &phase in phases {
+                let v: Vec<f64> = c.experiment.iter().filter_map(|p| p.get(phase)).collect();
+                if v.is_empty() {
+                    continue;
+                }
+                targets.push(Target { case: k, phase, experiment: v.iter().sum::<f64>() / v.len() as f64 });
+            }
+            for p in parameters {
+                if !levers.contains(p) {
+                    levers.push(*p);
+                }
+            }
+        }
+        (!targets.is_empty() && !levers.is_empty()).then(|| Recalibrating {
+            inner,
+            cases,
+            seed,
+            targets,
+            levers,
+            jacobian: OnceLock::new(),
+            factors: Mutex::new(HashMap::new()),
+        })
+    }
+
+    /// The calibration tests' cases.
+    fn calibration_cases(&self) -> Vec<usize> {
+        let mut k: Vec<usize> = self.targets.iter().map(|t| t.case).collect();
+        k.dedup();
+        k
+    }
+
+    /// Relative misses of the calibrated properties with `effects` and the parameters scaled by `factors`.
+    fn misses(&self, effects: &EffectSet, factors: &[f64]) -> anyhow::Result<Vec<f64>> {
+        let mut curves: HashMap<usize, ModelCurve> = HashMap::new();
+        for k in self.calibration_cases() {
+            let case = self.scaled(&self.cases[k], factors)?;
+            curves.insert(k, super::run_case(self.inner, &case, effects, self.seed)?);
+        }
+        Ok(self
+            .targets
+            .iter()
+            .map(|t| {
+                let v = curves[&t.case].phases().and_then(|p| p.get(t.phase)).unwrap_or(f64::NAN);
+                (v - t.experiment) / t.experiment
+            })
+            .collect())
+    }
+
+    fn scaled(&self, case: &Case, factors: &[f64]) -> anyhow::Result<Case> {
+        if factors.iter().all(|&f| f == 1.0) {
+            return Ok(case.clone());
+        }
+        let overrides: Vec<String> = self
+            .levers
+            .iter()
+            .zip(factors)
+            .map(|(key, f)| {
+                let v = config::numeric_value(&case.parameters, key).expect("a calibration parameter");
+                format!("{key}={}", v * f)
+            })
+            .collect();
+        Ok(Case { parameters: config::apply(&case.parameters, &overrides)?, ..case.clone() })
+    }
+
+    /// The base's misses and the Jacobian of the misses against each
+    /// parameter's relative change, measured once.
+    fn jacobian(&self) -> Result<&(Vec<f64>, DMatrix<f64>), String> {
+        self.jacobian
+            .get_or_init(|| {
+                let none = EffectSet::none();
+                let ones = vec![1.0; self.levers.len()];
+                let base = self.misses(&none, &ones).map_err(|e| format!("{e:#}"))?;
+                let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
+                for l in 0..self.levers.len() {
+                    let mut f = ones.clone();
+                    f[l] = 1.0 + STEP;
+                    let bumped = self.misses(&none, &f).map_err(|e| format!("{e:#}"))?;
+                    for t in 0..self.targets.len() {
+                        j[(t, l)] = (bumped[t] - base[t]) / STEP;
+                    }
+                }
+                Ok((base, j))
+            })
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// The factors on the calibration's parameters that bring the calibrated
+    /// properties back to the experiment with `effects` on.
+    pub fn factors(&self, effects: &EffectSet) -> anyhow::Result<Vec<f64>> {
+        let slot = {
+            let mut map = self.factors.lock().expect("recalibration lock");
+            map.entry(effects.cache_key()).or_default().clone()
+        };
+        slot.get_or_init(|| {
+            let (_, j) = self.jacobian()?;
+            let ones = vec![1.0; self.levers.len()];
+            let r = self.misses(effects, &ones).map_err(|e| format!("{e:#}"))?;
+            if r.iter().any(|v| !v.is_finite()) {
+                return Ok(ones);
+            }
+            let r = DVector::from_vec(r);
+            let jt = j.transpose();
+            let normal = &jt * j;
+            let scale = normal.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+            let damped = normal + DMatrix::identity(self.levers.len(), self.levers.len()) * (DAMPING * scale);
+            let step = damped.lu().solve(&(-(jt * r))).unwrap_or_else(|| DVector::zeros(self.levers.len()));
+            Ok(step.iter().map(|s| (1.0 + s).clamp(FACTOR_RANGE.0, FACTOR_RANGE.1)).collect())
+        })
+        .clone()
+        .map_err(anyhow::Error::msg)
+    }
+
+    /// "sb_emod_mpa × 1.12, ..." for the recalibration that goes with `effects`.
+    pub fn describe(&self, effects: &EffectSet) -> Option<std::collections::BTreeMap<String, f64>> {
+        let f = self.factors(effects).ok()?;
+        Some(self.levers.iter().map(|s| s.to_string()).zip(f).collect())
+    }
+}
+
+impl Runner for Recalibrating<'_> {
+    fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
+        if effects.active.is_empty() {
+            return self.inner.run(case, effects, seed);
+        }
+        let factors = self.factors(effects)?;
+        self.inner.run(&self.scaled(case, &factors)?, effects, seed)
+    }
+
+    fn frames(
+        &self,
+        case: &Case,
+        seed: u64,
+    ) -> anyhow::Result<(ModelCurve, Vec<Frame>, std::collections::BTreeMap<String, Vec<u32>>)> {
+        self.inner.frames(case, seed)
+    }
+
+    fn progress(&self, message: &str) {
+        self.inner.progress(message)
+    }
+
+    fn cost_hint(&self, case: &Case) -> f64 {
+        self.inner.cost_hint(case)
+    }
+}
