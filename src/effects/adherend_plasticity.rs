@@ -22,6 +22,7 @@ const PARAMETER: EffectParameter = EffectParameter {
     // An ENF's 3 mm aluminium arms reach bond edge stresses near 90 MPa;
     // a lap joint's 1.6 mm adherends stay near 40 MPa and barely yield.
     screening: 60.0,
+    detectable: (20.0, 150.0),
 };
 
 /// The bond would give out once softened to this fraction of the yield

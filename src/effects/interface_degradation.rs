@@ -10,8 +10,15 @@ use crate::specimen::BondRole;
 
 pub struct InterfaceDegradation;
 
-const PARAMETER: EffectParameter =
-    EffectParameter { name: "interface_strength_factor", unit: "-", min: 0.1, max: 1.0, neutral: 1.0, screening: 0.5 };
+const PARAMETER: EffectParameter = EffectParameter {
+    name: "interface_strength_factor",
+    unit: "-",
+    min: 0.1,
+    max: 1.0,
+    neutral: 1.0,
+    screening: 0.5,
+    detectable: (0.1, 0.8),
+};
 
 impl Effect for InterfaceDegradation {
     fn name(&self) -> &'static str {

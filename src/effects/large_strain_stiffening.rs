@@ -10,8 +10,15 @@ use crate::scene::Scene;
 
 pub struct LargeStrainStiffening;
 
-const PARAMETER: EffectParameter =
-    EffectParameter { name: "stiffening_coefficient", unit: "-", min: 0.0, max: 5.0, neutral: 0.0, screening: 1.5 };
+const PARAMETER: EffectParameter = EffectParameter {
+    name: "stiffening_coefficient",
+    unit: "-",
+    min: 0.0,
+    max: 5.0,
+    neutral: 0.0,
+    screening: 1.5,
+    detectable: (0.25, 5.0),
+};
 
 impl Effect for LargeStrainStiffening {
     fn name(&self) -> &'static str {

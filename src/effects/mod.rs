@@ -31,11 +31,15 @@ pub struct EffectParameter {
     pub min: f64,
     pub max: f64,
     /// The value at which the effect is off (the base model).
-    #[serde(skip)]
     pub neutral: f64,
     /// A clearly active value, where the diagnosis measures the sensitivity.
-    #[serde(skip)]
     pub screening: f64,
+    /// The magnitudes at which some phase of a standard test (the blind
+    /// bench's UT, normal, shear, lap joint and short DCB on
+    /// data/diagnosis_quick.toml) moves by more than twice the scatter, as
+    /// the blind bench measured them (`cargo bench --bench diagnosis_blind`
+    /// prints the measurement beside this declaration).
+    pub detectable: (f64, f64),
 }
 
 /// Where an effect is being applied: the test, its parameters and its seed,

@@ -15,8 +15,15 @@ use crate::scene::Scene;
 
 pub struct StrainRate;
 
-const PARAMETER: EffectParameter =
-    EffectParameter { name: "rate_exponent", unit: "-", min: 0.0, max: 0.3, neutral: 0.0, screening: 0.1 };
+const PARAMETER: EffectParameter = EffectParameter {
+    name: "rate_exponent",
+    unit: "-",
+    min: 0.0,
+    max: 0.3,
+    neutral: 0.0,
+    screening: 0.1,
+    detectable: (0.03, 0.3),
+};
 
 /// The nominal strain rate (1/s) of the parameter set's UT.
 pub fn ut_strain_rate(parameters: &crate::config::Parameters) -> f64 {

@@ -15,8 +15,15 @@ use crate::specimen::joint::ADHESIVE;
 
 pub struct Voids;
 
-const PARAMETER: EffectParameter =
-    EffectParameter { name: "void_fraction", unit: "-", min: 0.0, max: 0.3, neutral: 0.0, screening: 0.1 };
+const PARAMETER: EffectParameter = EffectParameter {
+    name: "void_fraction",
+    unit: "-",
+    min: 0.0,
+    max: 0.3,
+    neutral: 0.0,
+    screening: 0.1,
+    detectable: (0.03, 0.3),
+};
 
 /// Keeps the voids apart from the packing's own random stream.
 const VOID_STREAM: u64 = 0x766f_6964;
