@@ -110,11 +110,19 @@ fn twin(dir: &Path, effects: &str) {
     ok(&common::cheap_twin(dir, effects));
 }
 
+/// `gepdem diagnose` with two seeds; an exact-model twin (`cheap_twin`) is
+/// judged without recalibration, since its model was never calibrated.
 fn diagnose(experiments: &Path, out: &Path) -> (serde_json::Value, String) {
-    let stderr = ok(&gepdem(
-        &["diagnose", "--experiments", experiments.to_str().unwrap(), "--seeds", "1,2", "--out", out.to_str().unwrap()],
-        None,
-    ));
+    diagnose_with(experiments, out, false)
+}
+
+fn diagnose_with(experiments: &Path, out: &Path, recalibrate: bool) -> (serde_json::Value, String) {
+    let (e, o) = (experiments.to_str().unwrap(), out.to_str().unwrap());
+    let mut args = vec!["diagnose", "--experiments", e, "--seeds", "1,2", "--out", o];
+    if !recalibrate {
+        args.push("--no-recalibration");
+    }
+    let stderr = ok(&gepdem(&args, None));
     let d = serde_json::from_str(&std::fs::read_to_string(out.join("diagnosis.json")).unwrap()).unwrap();
     (d, stderr)
 }
@@ -238,7 +246,7 @@ fn a_calibrated_model_of_a_rate_series_is_diagnosed_and_held_out_data_never_move
     let first = &stage["outcome"]["runs"][0];
     assert!(best["misfit"].as_f64().unwrap() <= first["misfit"].as_f64().unwrap(), "{stage}");
 
-    let (d, _) = diagnose(&exp, &out);
+    let (d, _) = diagnose_with(&exp, &out, true);
     assert_eq!(d["verdict"], "strain_rate", "{}", d["summary"]);
     let top = &d["ranking"][0];
     let n = top["parameters"]["rate_exponent"].as_f64().unwrap();
@@ -279,7 +287,7 @@ fn a_calibrated_model_of_a_rate_series_is_diagnosed_and_held_out_data_never_move
         std::fs::create_dir_all(leaky_out.join("runs")).unwrap();
         std::fs::copy(&path, leaky_out.join("runs").join(path.file_name().unwrap())).unwrap();
     }
-    let (l, _) = diagnose(&leaky, &leaky_out);
+    let (l, _) = diagnose_with(&leaky, &leaky_out, true);
     assert_eq!(l["verdict"], d["verdict"], "{}", l["summary"]);
     for (a, b) in l["ranking"].as_array().unwrap().iter().zip(d["ranking"].as_array().unwrap()) {
         for key in [

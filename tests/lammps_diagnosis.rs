@@ -26,6 +26,7 @@ fn a_native_twin_diagnosed_on_lammps_names_the_withheld_effect() {
         "lammps",
         "--seeds",
         "1,2",
+        "--no-recalibration",
         "--out",
         out.to_str().unwrap(),
     ]);

@@ -10,6 +10,9 @@
 //! calibration fitted, and the calibration's parameters are moved back, by
 //! one Gauss–Newton step on the calibration's own Jacobian (measured once,
 //! by finite differences), until those properties meet the experiment again.
+//! The step follows the calibration's sequence: the bulk first, then each
+//! interlaminar stage with what the bulk left, so a later stage may undo part
+//! of the bulk fit exactly as it did when the model was calibrated.
 //! The effect is then judged on what it changes beyond them.
 //!
 //! Which properties and parameters are the calibration's follows the paper's
@@ -48,14 +51,18 @@ fn calibrated_by(test: &str) -> (&'static [Phase], &'static [&'static str]) {
 const STEP: f64 = 0.1;
 /// A recalibration moves no parameter beyond these factors of its calibrated value.
 const FACTOR_RANGE: (f64, f64) = (0.5, 2.0);
-/// Damping of the least-squares step, relative to the Jacobian's largest singular value squared.
-const DAMPING: f64 = 1e-6;
+/// Damping of the least-squares step, relative to the Jacobian's largest
+/// singular value squared: the Jacobian comes from one packing, and an
+/// undamped step through its noisy directions moves parameters that no
+/// target asked to move.
+const DAMPING: f64 = 1e-2;
 
-/// One fitted property: a phase of a calibration test, with the experiment's mean.
+/// One fitted property: a phase of a calibration test, and the experiment's
+/// mean when that is what the recalibration restores.
 struct Target {
     case: usize,
     phase: Phase,
-    experiment: f64,
+    experiment: Option<f64>,
 }
 
 type Shared<T> = Arc<OnceLock<Result<T, String>>>;
@@ -67,6 +74,8 @@ pub struct Recalibrating<'a> {
     seed: u64,
     targets: Vec<Target>,
     levers: Vec<&'static str>,
+    /// In calibration order: the targets of one calibration test and the levers it moves.
+    stages: Vec<(Vec<usize>, Vec<usize>)>,
     jacobian: OnceLock<Result<(Vec<f64>, DMatrix<f64>), String>>,
     factors: Mutex<HashMap<String, Shared<Vec<f64>>>>,
 }
@@ -74,32 +83,42 @@ pub struct Recalibrating<'a> {
 impl<'a> Recalibrating<'a> {
     /// `None` when no calibration test has a property the calibration fits.
     pub fn new(inner: &'a dyn Runner, cases: &'a [Case], seed: u64) -> Option<Recalibrating<'a>> {
-        let (mut targets, mut levers) = (vec![], vec![]);
+        let (mut targets, mut levers, mut stages) = (vec![], vec![], vec![]);
         for (k, c) in cases.iter().enumerate().filter(|(_, c)| c.role == Role::Calibration) {
             let (mut phases, mut parameters) = calibrated_by(&c.test);
             // Specimens not taken to failure calibrated the modulus alone.
             if c.x_limit.is_some() {
                 (phases, parameters) = (&phases[..phases.len().min(1)], &parameters[..parameters.len().min(1)]);
             }
+            let mut stage: (Vec<usize>, Vec<usize>) = (vec![], vec![]);
             for &phase in phases {
                 let v: Vec<f64> = c.experiment.iter().filter_map(|p| p.get(phase)).collect();
                 if v.is_empty() {
                     continue;
                 }
-                targets.push(Target { case: k, phase, experiment: v.iter().sum::<f64>() / v.len() as f64 });
+                let experiment = Some(v.iter().sum::<f64>() / v.len() as f64);
+                stage.0.push(targets.len());
+                targets.push(Target { case: k, phase, experiment });
             }
             for p in parameters {
                 if !levers.contains(p) {
                     levers.push(*p);
                 }
+                stage.1.push(levers.iter().position(|l| l == p).expect("just pushed"));
+            }
+            if !stage.0.is_empty() {
+                stages.push(stage);
             }
         }
+        // The bulk (UT) stage first, as the calibration ran.
+        stages.sort_by_key(|(t, _)| cases[targets[t[0]].case].test != "ut");
         (!targets.is_empty() && !levers.is_empty()).then(|| Recalibrating {
             inner,
             cases,
             seed,
             targets,
             levers,
+            stages,
             jacobian: OnceLock::new(),
             factors: Mutex::new(HashMap::new()),
         })
@@ -112,8 +131,8 @@ impl<'a> Recalibrating<'a> {
         k
     }
 
-    /// Relative misses of the calibrated properties with `effects` and the parameters scaled by `factors`.
-    fn misses(&self, effects: &EffectSet, factors: &[f64]) -> anyhow::Result<Vec<f64>> {
+    /// The calibrated properties with `effects` and the parameters scaled by `factors`.
+    fn properties(&self, effects: &EffectSet, factors: &[f64]) -> anyhow::Result<Vec<f64>> {
         let mut curves: HashMap<usize, ModelCurve> = HashMap::new();
         for k in self.calibration_cases() {
             let case = self.scaled(&self.cases[k], factors)?;
@@ -122,10 +141,7 @@ impl<'a> Recalibrating<'a> {
         Ok(self
             .targets
             .iter()
-            .map(|t| {
-                let v = curves[&t.case].phases().and_then(|p| p.get(t.phase)).unwrap_or(f64::NAN);
-                (v - t.experiment) / t.experiment
-            })
+            .map(|t| curves[&t.case].phases().and_then(|p| p.get(t.phase)).unwrap_or(f64::NAN))
             .collect())
     }
 
@@ -145,21 +161,21 @@ impl<'a> Recalibrating<'a> {
         Ok(Case { parameters: config::apply(&case.parameters, &overrides)?, ..case.clone() })
     }
 
-    /// The base's misses and the Jacobian of the misses against each
-    /// parameter's relative change, measured once.
+    /// The calibrated model's properties and the Jacobian of their relative
+    /// change against each parameter's relative change, measured once.
     fn jacobian(&self) -> Result<&(Vec<f64>, DMatrix<f64>), String> {
         self.jacobian
             .get_or_init(|| {
                 let none = EffectSet::none();
                 let ones = vec![1.0; self.levers.len()];
-                let base = self.misses(&none, &ones).map_err(|e| format!("{e:#}"))?;
+                let base = self.properties(&none, &ones).map_err(|e| format!("{e:#}"))?;
                 let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
                 for l in 0..self.levers.len() {
                     let mut f = ones.clone();
                     f[l] = 1.0 + STEP;
-                    let bumped = self.misses(&none, &f).map_err(|e| format!("{e:#}"))?;
+                    let bumped = self.properties(&none, &f).map_err(|e| format!("{e:#}"))?;
                     for t in 0..self.targets.len() {
-                        j[(t, l)] = (bumped[t] - base[t]) / STEP;
+                        j[(t, l)] = (bumped[t] - base[t]) / base[t] / STEP;
                     }
                 }
                 Ok((base, j))
@@ -169,25 +185,43 @@ impl<'a> Recalibrating<'a> {
     }
 
     /// The factors on the calibration's parameters that bring the calibrated
-    /// properties back to the experiment with `effects` on.
+    /// properties back to the calibrated model's with `effects` on.
     pub fn factors(&self, effects: &EffectSet) -> anyhow::Result<Vec<f64>> {
         let slot = {
             let mut map = self.factors.lock().expect("recalibration lock");
             map.entry(effects.cache_key()).or_default().clone()
         };
         slot.get_or_init(|| {
-            let (_, j) = self.jacobian()?;
+            let (base, j) = self.jacobian()?;
             let ones = vec![1.0; self.levers.len()];
-            let r = self.misses(effects, &ones).map_err(|e| format!("{e:#}"))?;
+            let with = self.properties(effects, &ones).map_err(|e| format!("{e:#}"))?;
+            let r: Vec<f64> = with
+                .iter()
+                .zip(base)
+                .zip(&self.targets)
+                .map(|((v, b), t)| (v - t.experiment.unwrap_or(*b)) / b)
+                .collect();
             if r.iter().any(|v| !v.is_finite()) {
                 return Ok(ones);
             }
             let r = DVector::from_vec(r);
-            let jt = j.transpose();
-            let normal = &jt * j;
-            let scale = normal.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
-            let damped = normal + DMatrix::identity(self.levers.len(), self.levers.len()) * (DAMPING * scale);
-            let step = damped.lu().solve(&(-(jt * r))).unwrap_or_else(|| DVector::zeros(self.levers.len()));
+            let mut step = DVector::zeros(self.levers.len());
+            for (rows, columns) in &self.stages {
+                // What this stage's targets miss with the earlier stages' steps taken.
+                let left = DVector::from_iterator(rows.len(), rows.iter().map(|&t| r[t] + (j.row(t) * &step)[0]));
+                let js = DMatrix::from_fn(rows.len(), columns.len(), |a, b| j[(rows[a], columns[b])]);
+                let jt = js.transpose();
+                let normal = &jt * &js;
+                let scale = normal.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+                let damped = normal + DMatrix::identity(columns.len(), columns.len()) * (DAMPING * scale);
+                let delta = damped.lu().solve(&(-(jt * left))).unwrap_or_else(|| DVector::zeros(columns.len()));
+                for (b, &l) in columns.iter().enumerate() {
+                    step[l] += delta[b];
+                }
+            }
+            if std::env::var_os("GEPDEM_DEBUG_RECAL").is_some() {
+                eprintln!("recal {}: r {:?} J {j} step {:?}", effects.describe(), r.as_slice(), step.as_slice());
+            }
             Ok(step.iter().map(|s| (1.0 + s).clamp(FACTOR_RANGE.0, FACTOR_RANGE.1)).collect())
         })
         .clone()
