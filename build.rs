@@ -14,6 +14,12 @@ fn main() {
         .unwrap_or_else(|| "unknown".to_string());
     println!("cargo:rustc-env=GEPDEM_GIT_REV={rev}");
     println!("cargo:rerun-if-changed=.git/HEAD");
+    // A commit moves the branch, not HEAD: watch the branch HEAD names too.
+    if let Some(branch) =
+        std::fs::read_to_string(".git/HEAD").ok().and_then(|h| h.strip_prefix("ref: ").map(|r| r.trim().to_string()))
+    {
+        println!("cargo:rerun-if-changed=.git/{branch}");
+    }
     #[cfg(feature = "lammps")]
     lammps::build();
     #[cfg(feature = "liggghts")]

@@ -288,7 +288,6 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
             .filter(|v: &Vec<u64>| !v.is_empty())
             .ok_or_else(|| input_error(format!("--seeds {}: expected seeds like 1,2,3", args.seeds)))?;
         let refiner = calibration::Refiner::new(&space, &props, &final_solution.parameters);
-        let varied = refiner.varied().to_vec();
         let targets: Vec<f64> = props.iter().map(|p| p.target).collect();
         let settings = closed_loop::LoopSettings { tolerance: args.tolerance, max_refinements: args.max_refinements };
         let outcome = closed_loop::run(
@@ -314,8 +313,11 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
         let sr_misses = |x: &[f64]| -> Vec<f64> {
             props.iter().zip(&offset).map(|(p, o)| ((p.predict)(x) - p.target) / p.target + o).collect()
         };
+        // Every free parameter, not only those the refinement moved: one the
+        // targets barely see (K for the UT) may sit anywhere in its range.
+        let free: Vec<usize> = (0..space.names.len()).filter(|&i| space.free[i]).collect();
         let identifiability =
-            closed_loop::identifiability(&space, &best_run.parameters, &varied, &best_run.allowed, &sr_misses);
+            closed_loop::identifiability(&space, &best_run.parameters, &free, &best_run.allowed, &sr_misses);
         for id in identifiability.iter().filter(|i| !i.pinned) {
             println!(
                 "not pinned: {} = {:.4} meets every target anywhere in [{:.4}, {:.4}] ({:.0} % of its range)",

@@ -56,6 +56,8 @@ pub struct Budget {
     /// Overrides of the calibrated model that the diagnosis (twin and model) runs on.
     pub diagnosis_model: Vec<String>,
     pub twin_tests: &'static str,
+    /// Of the twin's tests: where the diagnosis looks for the gap (not calibrated on).
+    pub twin_validation: &'static str,
     pub twin_held_out: &'static str,
     pub twin_specimens: usize,
     pub diagnosis_seeds: &'static str,
@@ -102,12 +104,13 @@ impl Budget {
             slj_moduli_gpa: vec![70.0, 10.0, 200.0],
             withheld_effect: "interface_degradation=0.6",
             withheld_because: "a weaker adhesion than the calibration assumed, one reading of the paper's \
-                               PPA–PPA joints failing earlier than modelled; the quick test set (UT and the \
-                               interlaminar models) can see it, where the ENF that shows compression stiffening is \
+                               PPA–PPA joints failing earlier than modelled; the quick test set (UT, the \
+                               interlaminar models and a lap joint) can see it, where the ENF that shows compression stiffening is \
                                too slow for a quick run",
             diagnosis_model: Vec::new(),
-            twin_tests: "ut,normal,shear",
-            twin_held_out: "shear",
+            twin_tests: "ut,normal,shear,slj",
+            twin_validation: "shear",
+            twin_held_out: "slj",
             twin_specimens: 3,
             diagnosis_seeds: "1,2",
         }
@@ -164,6 +167,7 @@ impl Budget {
             // model's UT, normal and SLJ barely respond to κ, the fit stays at
             // neutral and the verdict is `none` (measured on a full run).
             twin_tests: "ut,dcb,slj,enf",
+            twin_validation: "dcb,slj",
             twin_held_out: "enf",
             twin_specimens: 3,
             diagnosis_seeds: "1,2",
@@ -682,7 +686,8 @@ pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
         None => {
             let twin = path(&[DIAGNOSIS, "experiments"]);
             let mut args = strings(&["twin", "--effects", budget.withheld_effect, "--tests", budget.twin_tests]);
-            args.extend(strings(&["--held-out", budget.twin_held_out, "--specimens"]));
+            args.extend(strings(&["--validation", budget.twin_validation, "--held-out", budget.twin_held_out]));
+            args.push("--specimens".into());
             args.extend(strings(&[&budget.twin_specimens.to_string(), "--noise", "0.01", "--seed", "5"]));
             args.extend(strings(&["--engine", engine, "--params", &calibrated, "--out", &twin]));
             let mut model = budget.joints.clone();
