@@ -87,7 +87,7 @@ fn sensitivity_reproduces_the_papers_fig8_rankings() {
 /// another packing seed than calibration verifies with; all three properties
 /// must land within 5 %.
 #[test]
-fn closed_loop_calibration_lands_within_five_percent_of_a_de_run() {
+fn closed_loop_calibration_lands_within_the_seed_scatter_of_a_de_run_and_flags_what_it_does_not_pin() {
     let tmp = tempfile::tempdir().unwrap();
     let truth = tmp.path().join("truth");
     let set = [
@@ -114,11 +114,23 @@ fn closed_loop_calibration_lands_within_five_percent_of_a_de_run() {
     eprintln!("{}", String::from_utf8_lossy(&o.stdout));
     ok(&o);
     let cal = json(&out.join("calibration.json"));
+    // Each run is the mean of seeds 1-3; the target came from seed 7. A property
+    // counts as met within max(3 %, twice the seed scatter of that mean).
+    assert_eq!(cal["verified"], true, "{cal}");
     for t in TARGETS {
         let (want, got) = (properties[t].as_f64().unwrap(), cal["achieved"][t].as_f64().unwrap());
-        assert!(((got - want) / want).abs() <= 0.05, "{t}: achieved {got}, target {want}");
+        let scatter = cal["achieved_scatter_of_mean"][t].as_f64().unwrap();
+        let allowed = 0.03f64.max(2.0 * scatter / want);
+        assert!(((got - want) / want).abs() <= allowed, "{t}: achieved {got} ± {scatter}, target {want}");
         assert!(cal["predicted"][t].is_number() && cal["parameters"]["sb_emod_mpa"].is_number());
     }
+    // The loop never ends worse than its first run.
+    let runs = cal["verification_runs"].as_array().unwrap();
+    let misfit = |r: &serde_json::Value| r["misfit"].as_f64().unwrap();
+    assert!(runs.iter().map(misfit).fold(f64::INFINITY, f64::min) <= misfit(&runs[0]));
+    // K does not move the UT: the profile says the targets leave it free.
+    let k = cal["identifiability"].as_array().unwrap().iter().find(|i| i["parameter"] == "sb_kratio").unwrap();
+    assert_eq!(k["pinned"], false, "{k}");
     assert!(out.join("params.toml").is_file());
     // The parameters written are a valid parameter file.
     ok(&gepdem(&["params", "--params"]).arg(out.join("params.toml")).output().unwrap());

@@ -279,14 +279,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
     let mut final_solution = best;
     let mut met = true;
     if args.verify {
-        let seeds: Vec<u64> = args
-            .seeds
-            .split(',')
-            .map(|v| v.trim().parse::<u64>())
-            .collect::<Result<_, _>>()
-            .ok()
-            .filter(|v: &Vec<u64>| !v.is_empty())
-            .ok_or_else(|| input_error(format!("--seeds {}: expected seeds like 1,2,3", args.seeds)))?;
+        let seeds = crate::commands::parse_seeds("--seeds", &args.seeds)?;
         let refiner = calibration::Refiner::new(&space, &props, &final_solution.parameters);
         let targets: Vec<f64> = props.iter().map(|p| p.target).collect();
         let settings = closed_loop::LoopSettings { tolerance: args.tolerance, max_refinements: args.max_refinements };

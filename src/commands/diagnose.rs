@@ -219,14 +219,9 @@ pub fn run(args: DiagnoseArgs) -> Result<(), Failure> {
             model.display()
         )));
     }
-    let seeds: Vec<u64> = args
-        .seeds
-        .split(',')
-        .map(|s| s.trim().parse::<u64>())
-        .collect::<Result<_, _>>()
-        .map_err(|e| input(anyhow::anyhow!("--seeds {}: {e}", args.seeds)))?;
-    if seeds.is_empty() || !(args.significance > 0.0) {
-        return Err(input(anyhow::anyhow!("--seeds needs at least one seed and --significance must be > 0")));
+    let seeds = crate::commands::parse_seeds("--seeds", &args.seeds)?;
+    if !(args.significance > 0.0) {
+        return Err(input(anyhow::anyhow!("--significance must be > 0")));
     }
     gepdem::engine::create(&args.engine, &EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None })
         .map_err(input)?;

@@ -22,3 +22,13 @@ pub struct ParameterArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
 }
+
+/// A comma-separated list of packing seeds, e.g. `1,2,3`; `flag` names the option in the error.
+pub fn parse_seeds(flag: &str, text: &str) -> Result<Vec<u64>, crate::Failure> {
+    text.split(',')
+        .map(|v| v.trim().parse::<u64>())
+        .collect::<Result<Vec<_>, _>>()
+        .ok()
+        .filter(|v| !v.is_empty())
+        .ok_or_else(|| crate::Failure::Input(anyhow::anyhow!("{flag} {text}: expected seeds like 1,2,3")))
+}

@@ -170,16 +170,7 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
             "--held-out and --validation take every test: keep at least one calibration test"
         )));
     }
-    let calibration_seeds: Vec<u64> = args
-        .calibration_seeds
-        .split(',')
-        .map(|v| v.trim().parse::<u64>())
-        .collect::<Result<_, _>>()
-        .ok()
-        .filter(|v: &Vec<u64>| !v.is_empty())
-        .ok_or_else(|| {
-            input(anyhow::anyhow!("--calibration-seeds {}: expected seeds like 1,2,3", args.calibration_seeds))
-        })?;
+    let calibration_seeds = crate::commands::parse_seeds("--calibration-seeds", &args.calibration_seeds)?;
     if args.specimens == 0 || !(args.noise >= 0.0 && args.noise < 0.5) {
         return Err(input(anyhow::anyhow!("--specimens must be ≥ 1 and --noise in [0, 0.5)")));
     }

@@ -22,7 +22,9 @@ const PARAMETER: EffectParameter = EffectParameter {
     // An ENF's 3 mm aluminium arms reach bond edge stresses near 90 MPa;
     // a lap joint's 1.6 mm adherends stay near 40 MPa and barely yield.
     screening: 60.0,
-    detectable: (20.0, 150.0),
+    // Measured on the bench's grid (1000, 951, 902, 804, 657, 412, 20 MPa):
+    // only 20 MPa moved a phase; between 412 and 20 nothing was run.
+    detectable: (20.0, 20.0),
 };
 
 /// The bond would give out once softened to this fraction of the yield

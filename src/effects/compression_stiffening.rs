@@ -19,7 +19,7 @@ const PARAMETER: EffectParameter = EffectParameter {
     max: 30.0,
     neutral: 1.0,
     screening: 10.0,
-    detectable: (3.0, 30.0),
+    detectable: (2.45, 30.0),
 };
 
 impl Effect for CompressionStiffening {

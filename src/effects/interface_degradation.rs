@@ -17,7 +17,7 @@ const PARAMETER: EffectParameter = EffectParameter {
     max: 1.0,
     neutral: 1.0,
     screening: 0.5,
-    detectable: (0.1, 0.8),
+    detectable: (0.1, 0.91),
 };
 
 impl Effect for InterfaceDegradation {

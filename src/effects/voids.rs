@@ -22,7 +22,7 @@ const PARAMETER: EffectParameter = EffectParameter {
     max: 0.3,
     neutral: 0.0,
     screening: 0.1,
-    detectable: (0.03, 0.3),
+    detectable: (0.015, 0.3),
 };
 
 /// Keeps the voids apart from the packing's own random stream.
