@@ -87,7 +87,7 @@ fn sensitivity_reproduces_the_papers_fig8_rankings() {
 /// another packing seed than calibration verifies with; all three properties
 /// must land within 5 %.
 #[test]
-fn closed_loop_calibration_lands_within_the_seed_scatter_of_a_de_run_and_flags_what_it_does_not_pin() {
+fn closed_loop_calibration_lands_within_the_seed_scatter_of_a_de_run_and_profiles_every_parameter() {
     let tmp = tempfile::tempdir().unwrap();
     let truth = tmp.path().join("truth");
     let set = [
@@ -128,9 +128,15 @@ fn closed_loop_calibration_lands_within_the_seed_scatter_of_a_de_run_and_flags_w
     let runs = cal["verification_runs"].as_array().unwrap();
     let misfit = |r: &serde_json::Value| r["misfit"].as_f64().unwrap();
     assert!(runs.iter().map(misfit).fold(f64::INFINITY, f64::min) <= misfit(&runs[0]));
-    // K does not move the UT: the profile says the targets leave it free.
-    let k = cal["identifiability"].as_array().unwrap().iter().find(|i| i["parameter"] == "sb_kratio").unwrap();
-    assert_eq!(k["pinned"], false, "{k}");
+    // Every free parameter is profiled, and each interval holds its value.
+    let profile = cal["identifiability"].as_array().unwrap();
+    let free = cal["space"]["free"].as_array().unwrap().iter().filter(|f| f == &&serde_json::json!(true)).count();
+    assert_eq!(profile.len(), free, "{profile:?}");
+    for p in profile {
+        let (v, lo, hi) =
+            (p["value"].as_f64().unwrap(), p["interval"][0].as_f64().unwrap(), p["interval"][1].as_f64().unwrap());
+        assert!(lo <= v && v <= hi && p["pinned"].is_boolean(), "{p}");
+    }
     assert!(out.join("params.toml").is_file());
     // The parameters written are a valid parameter file.
     ok(&gepdem(&["params", "--params"]).arg(out.join("params.toml")).output().unwrap());

@@ -23,7 +23,7 @@
 //! and validation tests are never looked at, so nothing leaks.
 
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::Mutex;
 
 use nalgebra::{DMatrix, DVector};
 
@@ -65,8 +65,6 @@ struct Target {
     experiment: Option<f64>,
 }
 
-type Shared<T> = Arc<OnceLock<Result<T, String>>>;
-
 /// A [`Runner`] that recalibrates every run with effects (see the module docs).
 pub struct Recalibrating<'a> {
     inner: &'a dyn Runner,
@@ -76,8 +74,14 @@ pub struct Recalibrating<'a> {
     levers: Vec<&'static str>,
     /// In calibration order: the targets of one calibration test and the levers it moves.
     stages: Vec<(Vec<usize>, Vec<usize>)>,
-    jacobian: OnceLock<Result<(Vec<f64>, DMatrix<f64>), String>>,
-    factors: Mutex<HashMap<String, Shared<Vec<f64>>>>,
+    // Plain caches, filled without holding a lock while the runs are made: a
+    // rayon worker waiting inside an engine run steals other jobs of the
+    // diagnosis, and one of them may need the same entry (a lock held across
+    // the runs, or a OnceLock, would then wait on its own thread). Two threads
+    // may compute one entry at once; the runs are cached, so both get the
+    // same numbers.
+    jacobian: Mutex<Option<(Vec<f64>, DMatrix<f64>)>>,
+    factors: Mutex<HashMap<String, Vec<f64>>>,
 }
 
 impl<'a> Recalibrating<'a> {
@@ -119,7 +123,7 @@ impl<'a> Recalibrating<'a> {
             targets,
             levers,
             stages,
-            jacobian: OnceLock::new(),
+            jacobian: Mutex::new(None),
             factors: Mutex::new(HashMap::new()),
         })
     }
@@ -163,47 +167,45 @@ impl<'a> Recalibrating<'a> {
 
     /// The calibrated model's properties and the Jacobian of their relative
     /// change against each parameter's relative change, measured once.
-    fn jacobian(&self) -> Result<&(Vec<f64>, DMatrix<f64>), String> {
-        self.jacobian
-            .get_or_init(|| {
-                let none = EffectSet::none();
-                let ones = vec![1.0; self.levers.len()];
-                let base = self.properties(&none, &ones).map_err(|e| format!("{e:#}"))?;
-                let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
-                for l in 0..self.levers.len() {
-                    let mut f = ones.clone();
-                    f[l] = 1.0 + STEP;
-                    let bumped = self.properties(&none, &f).map_err(|e| format!("{e:#}"))?;
-                    for t in 0..self.targets.len() {
-                        j[(t, l)] = (bumped[t] - base[t]) / base[t] / STEP;
-                    }
-                }
-                Ok((base, j))
-            })
-            .as_ref()
-            .map_err(Clone::clone)
+    fn jacobian(&self) -> anyhow::Result<(Vec<f64>, DMatrix<f64>)> {
+        if let Some(j) = self.jacobian.lock().expect("recalibration lock").clone() {
+            return Ok(j);
+        }
+        let none = EffectSet::none();
+        let ones = vec![1.0; self.levers.len()];
+        let base = self.properties(&none, &ones)?;
+        let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
+        for l in 0..self.levers.len() {
+            let mut f = ones.clone();
+            f[l] = 1.0 + STEP;
+            let bumped = self.properties(&none, &f)?;
+            for t in 0..self.targets.len() {
+                j[(t, l)] = (bumped[t] - base[t]) / base[t] / STEP;
+            }
+        }
+        *self.jacobian.lock().expect("recalibration lock") = Some((base.clone(), j.clone()));
+        Ok((base, j))
     }
 
     /// The factors on the calibration's parameters that bring the calibrated
     /// properties back to the calibrated model's with `effects` on.
     pub fn factors(&self, effects: &EffectSet) -> anyhow::Result<Vec<f64>> {
-        let slot = {
-            let mut map = self.factors.lock().expect("recalibration lock");
-            map.entry(effects.cache_key()).or_default().clone()
-        };
-        slot.get_or_init(|| {
-            let (base, j) = self.jacobian()?;
-            let ones = vec![1.0; self.levers.len()];
-            let with = self.properties(effects, &ones).map_err(|e| format!("{e:#}"))?;
+        let key = effects.cache_key();
+        if let Some(f) = self.factors.lock().expect("recalibration lock").get(&key) {
+            return Ok(f.clone());
+        }
+        let (base, j) = self.jacobian()?;
+        let ones = vec![1.0; self.levers.len()];
+        let with = self.properties(effects, &ones)?;
+        let factors = if with.iter().any(|v| !v.is_finite()) {
+            ones
+        } else {
             let r: Vec<f64> = with
                 .iter()
-                .zip(base)
+                .zip(&base)
                 .zip(&self.targets)
                 .map(|((v, b), t)| (v - t.experiment.unwrap_or(*b)) / b)
                 .collect();
-            if r.iter().any(|v| !v.is_finite()) {
-                return Ok(ones);
-            }
             let r = DVector::from_vec(r);
             let mut step = DVector::zeros(self.levers.len());
             for (rows, columns) in &self.stages {
@@ -219,13 +221,10 @@ impl<'a> Recalibrating<'a> {
                     step[l] += delta[b];
                 }
             }
-            if std::env::var_os("GEPDEM_DEBUG_RECAL").is_some() {
-                eprintln!("recal {}: r {:?} J {j} step {:?}", effects.describe(), r.as_slice(), step.as_slice());
-            }
-            Ok(step.iter().map(|s| (1.0 + s).clamp(FACTOR_RANGE.0, FACTOR_RANGE.1)).collect())
-        })
-        .clone()
-        .map_err(anyhow::Error::msg)
+            step.iter().map(|s| (1.0 + s).clamp(FACTOR_RANGE.0, FACTOR_RANGE.1)).collect()
+        };
+        self.factors.lock().expect("recalibration lock").insert(key, factors.clone());
+        Ok(factors)
     }
 
     /// "sb_emod_mpa × 1.12, ..." for the recalibration that goes with `effects`.
