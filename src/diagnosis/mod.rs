@@ -111,6 +111,11 @@ pub trait Runner: Sync {
     fn frames(&self, case: &Case, seed: u64) -> anyhow::Result<(ModelCurve, Vec<Frame>, BTreeMap<String, Vec<u32>>)>;
     /// Called as stages start and runs finish.
     fn progress(&self, _message: &str) {}
+    /// Called once per effect set before its runs are dispatched, on the
+    /// dispatching thread: work every run of the set shares is done here.
+    fn prepare(&self, _effects: &EffectSet) -> anyhow::Result<()> {
+        Ok(())
+    }
     /// How long a run of `case` is expected to take, in any unit (0 when
     /// unknown): the longest runs are started first.
     fn cost_hint(&self, _case: &Case) -> f64 {
@@ -311,6 +316,14 @@ pub fn pair_preferred(pair: &RankedEffect, single: &RankedEffect) -> bool {
 /// the other beside an idle core. The order of execution changes no result.
 /// After a failure no further job starts; finished runs stay in the runner's cache.
 fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
+    let mut prepared: Vec<String> = vec![];
+    for (_, effects, _) in jobs {
+        let key = effects.cache_key();
+        if !prepared.contains(&key) {
+            runner.prepare(effects)?;
+            prepared.push(key);
+        }
+    }
     let cost = |j: usize| runner.cost_hint(&cases[jobs[j].0]);
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));

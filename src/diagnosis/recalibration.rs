@@ -255,6 +255,15 @@ impl Runner for Recalibrating<'_> {
         self.inner.progress(message)
     }
 
+    /// The recalibration an effect set needs, made before its runs are
+    /// dispatched, so that parallel runs find it ready.
+    fn prepare(&self, effects: &EffectSet) -> anyhow::Result<()> {
+        if !effects.active.is_empty() {
+            self.factors(effects)?;
+        }
+        Ok(())
+    }
+
     fn cost_hint(&self, case: &Case) -> f64 {
         self.inner.cost_hint(case)
     }
