@@ -243,6 +243,10 @@ mod tests {
             assert!(p.min < p.max, "{}", effect.name());
             assert!((p.min..=p.max).contains(&p.neutral), "{}", effect.name());
             assert!((p.min..=p.max).contains(&p.screening) && p.screening != p.neutral, "{}", effect.name());
+            // The detectable range lies in the range and excludes neutral: the base model is not detectably different from itself.
+            let (lo, hi) = p.detectable;
+            assert!(p.min <= lo && lo <= hi && hi <= p.max, "{}", effect.name());
+            assert!(!(lo < p.neutral && p.neutral < hi) && (lo != p.neutral || hi != p.neutral), "{}", effect.name());
         }
     }
 }
