@@ -108,6 +108,35 @@ fn first_error(log: &Path) -> Option<String> {
     Some(message)
 }
 
+/// A session directory of its own for an Open MPI process about to start:
+/// Open MPI singletons started at the same moment race to create the shared
+/// one (/tmp/ompi.HOST.UID) and one of them fails with "mkdir ... File
+/// exists" (seen with parallel diagnosis runs on LAMMPS). Short, under the
+/// temporary folder, since Open MPI puts Unix sockets in it. Removed when the
+/// returned guard drops.
+pub struct MpiSessionDir(pub std::path::PathBuf);
+
+impl MpiSessionDir {
+    pub fn new() -> std::io::Result<MpiSessionDir> {
+        static COUNT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let dir = std::env::temp_dir().join(format!("gepdem-mpi-{}-{n}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        Ok(MpiSessionDir(dir))
+    }
+
+    /// Points `command`'s Open MPI at this directory.
+    pub fn apply(&self, command: &mut std::process::Command) {
+        command.env("OMPI_MCA_orte_tmpdir_base", &self.0);
+    }
+}
+
+impl Drop for MpiSessionDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -106,7 +106,11 @@ impl Engine for LammpsEngine {
             Some(bin) => PathBuf::from(bin),
             None => std::env::current_exe().map_err(|e| failed(format!("cannot find the gepdem binary: {e}")))?,
         };
-        let child = worker_command(&exe, self.mpi_ranks, &job_path)
+        let session = super::worker_process::MpiSessionDir::new()
+            .map_err(|e| failed(format!("cannot create an Open MPI session folder: {e}")))?;
+        let mut command = worker_command(&exe, self.mpi_ranks, &job_path);
+        session.apply(&mut command);
+        let child = command
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())

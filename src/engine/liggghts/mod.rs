@@ -361,7 +361,11 @@ impl Engine for LiggghtsEngine {
         let workdir = workdir.canonicalize().map_err(|e| failed(format!("{}: {e}", workdir.display())))?;
         let job_path = write_files(scene, protocol, &workdir).map_err(|e| failed(format!("{e:#}")))?;
         let worker = worker_binary()?;
-        let child = Command::new(&worker)
+        let session = super::worker_process::MpiSessionDir::new()
+            .map_err(|e| failed(format!("cannot create an Open MPI session folder: {e}")))?;
+        let mut command = Command::new(&worker);
+        session.apply(&mut command);
+        let child = command
             .arg(&job_path)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
