@@ -57,12 +57,11 @@ const FACTOR_RANGE: (f64, f64) = (0.5, 2.0);
 /// target asked to move.
 const DAMPING: f64 = 1e-2;
 
-/// One fitted property: a phase of a calibration test, and the experiment's
-/// mean when that is what the recalibration restores.
+/// One fitted property: a phase of a calibration test, with the experiment's mean.
 struct Target {
     case: usize,
     phase: Phase,
-    experiment: Option<f64>,
+    experiment: f64,
 }
 
 /// A [`Runner`] that recalibrates every run with effects (see the module docs).
@@ -100,7 +99,7 @@ impl<'a> Recalibrating<'a> {
                 if v.is_empty() {
                     continue;
                 }
-                let experiment = Some(v.iter().sum::<f64>() / v.len() as f64);
+                let experiment = v.iter().sum::<f64>() / v.len() as f64;
                 stage.0.push(targets.len());
                 targets.push(Target { case: k, phase, experiment });
             }
@@ -200,12 +199,8 @@ impl<'a> Recalibrating<'a> {
         let factors = if with.iter().any(|v| !v.is_finite()) {
             ones
         } else {
-            let r: Vec<f64> = with
-                .iter()
-                .zip(&base)
-                .zip(&self.targets)
-                .map(|((v, b), t)| (v - t.experiment.unwrap_or(*b)) / b)
-                .collect();
+            let r: Vec<f64> =
+                with.iter().zip(&base).zip(&self.targets).map(|((v, b), t)| (v - t.experiment) / b).collect();
             let r = DVector::from_vec(r);
             let mut step = DVector::zeros(self.levers.len());
             for (rows, columns) in &self.stages {
