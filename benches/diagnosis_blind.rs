@@ -77,9 +77,7 @@ fn read_json(path: &Path) -> serde_json::Value {
 
 /// The revision of the binary the bench runs: its git revision and a hash of its bytes.
 fn revision() -> String {
-    let bytes = std::fs::read(bin()).unwrap_or_default();
-    let hash = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3));
-    format!("{}-{hash:016x}", env!("GEPDEM_GIT_REV"))
+    gepdem::code_revision::of_binary(Path::new(&bin()))
 }
 
 fn model_parameters(model: &Path, overrides: &[String]) -> gepdem::config::Parameters {

@@ -2,15 +2,19 @@
 //! a hash of the running binary itself. Run caches key on it, so a run made
 //! by other code (an older build, or uncommitted changes) is never reused.
 
+use std::path::Path;
 use std::sync::OnceLock;
 
-/// "<git revision>-<16 hex digits of the binary's hash>".
+/// "<git revision>-<16 hex digits of the binary's hash>" for this process.
 pub fn code_revision() -> &'static str {
     static REVISION: OnceLock<String> = OnceLock::new();
-    REVISION.get_or_init(|| {
-        let hash = std::env::current_exe().ok().and_then(|p| std::fs::read(p).ok()).map_or(0, |bytes| fnv1a(&bytes));
-        format!("{}-{hash:016x}", env!("GEPDEM_GIT_REV"))
-    })
+    REVISION.get_or_init(|| std::env::current_exe().map_or_else(|_| of_binary(Path::new("")), |p| of_binary(&p)))
+}
+
+/// The same for the gepdem binary at `path` (a hash of 0 when it cannot be read).
+pub fn of_binary(path: &Path) -> String {
+    let hash = std::fs::read(path).map_or(0, |bytes| fnv1a(&bytes));
+    format!("{}-{hash:016x}", env!("GEPDEM_GIT_REV"))
 }
 
 /// FNV-1a over 8-byte words (the tail byte by byte): fast enough for a

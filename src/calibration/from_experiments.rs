@@ -195,6 +195,10 @@ fn calibrate_stage(
             tests.push((t.test.clone(), entry.test.clone(), entry.model_overrides()));
         }
     }
+    let test_of: Vec<usize> = targets
+        .iter()
+        .map(|t| tests.iter().position(|(name, ..)| *name == t.test).expect("a calibration test"))
+        .collect();
     let mut evaluate = |x: &[f64], run: usize| -> anyhow::Result<Measured> {
         let model = with(x)?;
         let jobs: Vec<(usize, u64)> = (0..tests.len()).flat_map(|k| seeds.iter().map(move |&s| (k, s))).collect();
@@ -210,10 +214,8 @@ fn calibrate_stage(
             .map(|s| {
                 targets
                     .iter()
-                    .map(|t| {
-                        let k = tests.iter().position(|(name, ..)| *name == t.test).expect("a calibration test");
-                        results[k * seeds.len() + s].get(&t.model_property).copied().flatten()
-                    })
+                    .zip(&test_of)
+                    .map(|(t, &k)| results[k * seeds.len() + s].get(&t.model_property).copied().flatten())
                     .collect()
             })
             .collect();

@@ -322,9 +322,9 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
             );
         }
         let by_target = |v: &[f64]| by_property(&props, v);
+        let predicted: Vec<f64> = props.iter().map(|p| (p.predict)(&best_run.parameters)).collect();
         record["parameters"] = json!(named(&space, &best_run.parameters));
-        record["predicted"] =
-            json!(by_target(&props.iter().map(|p| (p.predict)(&best_run.parameters)).collect::<Vec<_>>()));
+        record["predicted"] = json!(by_target(&predicted));
         record["achieved"] = json!(by_target(&best_run.measured.mean));
         record["achieved_scatter_of_mean"] = json!(by_target(&best_run.measured.scatter_of_mean));
         record["relative_error"] = json!(by_target(&best_run.misses));
@@ -352,7 +352,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
         final_solution = Solution {
             method: format!("{} verified", final_solution.method),
             objective: best_run.misfit,
-            predicted: props.iter().map(|p| (p.predict)(&best_run.parameters)).collect(),
+            predicted,
             parameters: best_run.parameters.clone(),
         };
     }

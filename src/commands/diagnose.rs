@@ -154,14 +154,14 @@ impl Runner for CachedRunner {
 /// Every manifest test as a case: the model with the test's overrides, and
 /// the phases of each specimen.
 fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> {
+    let calibrated = config::load(Some(model), &[])
+        .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", model.display())))?
+        .parameters
+        .with_calibration_rate_fixed();
     experiments
         .tests
         .iter()
         .map(|t| {
-            let calibrated = config::load(Some(model), &[])
-                .map_err(|e| Failure::Input(anyhow::anyhow!("{}: {e}", model.display())))?
-                .parameters
-                .with_calibration_rate_fixed();
             let parameters = config::apply(&calibrated, &t.entry.model_overrides()).map_err(|e| {
                 Failure::Input(anyhow::anyhow!(
                     "{} [tests.{}] applied to {}: {e}",
@@ -186,11 +186,11 @@ fn cases(experiments: &Experiments, model: &Path) -> Result<Vec<Case>, Failure> 
             let x_limit = diagnosis::comparable_extent(&specimens);
             let experiment = match x_limit {
                 None => experiment,
-                Some(limit) => t
+                Some(_) => t
                     .curves
                     .iter()
                     .filter_map(|c| {
-                        let n = c.x.iter().position(|&v| v > limit).unwrap_or(c.x.len());
+                        let n = diagnosis::points_up_to(&c.x, x_limit);
                         diagnosis::phases::measure(&c.x[..n], &c.y[..n])
                     })
                     .collect(),

@@ -90,13 +90,16 @@ impl ModelCurve {
 
     /// The curve up to abscissa `limit` (the whole curve for `None`).
     pub fn up_to(mut self, limit: Option<f64>) -> ModelCurve {
-        if let Some(limit) = limit {
-            let n = self.x.iter().position(|&v| v > limit).unwrap_or(self.x.len());
-            self.x.truncate(n);
-            self.y.truncate(n);
-        }
+        let n = points_up_to(&self.x, limit);
+        self.x.truncate(n);
+        self.y.truncate(n);
         self
     }
+}
+
+/// How many points of the abscissa `x` come before it first passes `limit` (all for `None`).
+pub fn points_up_to(x: &[f64], limit: Option<f64>) -> usize {
+    limit.and_then(|limit| x.iter().position(|&v| v > limit)).unwrap_or(x.len())
 }
 
 /// A run of `case` as the diagnosis compares it: up to the case's [`Case::x_limit`].
@@ -457,7 +460,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             runner.progress("recalibrating the model on the calibration tests");
             let first = effects::REGISTRY[0];
             let by_case = runs_on(cases, runner, s, &seen, &single(first, first.parameter().neutral)?)?;
-            cells.iter().zip(deltas(&cells, &base, &by_case)).map(|(c, d)| if c.held_out { None } else { d }).collect()
+            deltas_where(&cells, &base, &by_case, |c| !c.held_out)
         }
         None => cells.iter().map(|c| (!c.held_out).then_some(0.0)).collect::<Vec<Option<f64>>>(),
     };
@@ -478,11 +481,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             for (&k, r) in seen.iter().zip(runs) {
                 by_case[k] = r.clone();
             }
-            let delta: Vec<Option<f64>> = cells
-                .iter()
-                .zip(deltas(&cells, &base, &by_case))
-                .map(|(c, d)| if c.held_out { None } else { d })
-                .collect();
+            let delta = deltas_where(&cells, &base, &by_case, |c| !c.held_out);
             let pattern: Vec<Option<f64>> =
                 delta.iter().zip(&neutral).map(|(d, n)| d.zip(*n).map(|(d, n)| d - n)).collect();
             (attribution::screen(e.name(), &cells, &pattern), *e, delta)
@@ -661,6 +660,16 @@ fn deltas(cells: &[Cell], base: &[&[ModelCurve]], runs: &[ModelCurve]) -> Vec<Op
         .collect()
 }
 
+/// [`deltas`] on the cells `keep` takes, `None` on the others.
+fn deltas_where(
+    cells: &[Cell],
+    base: &[&[ModelCurve]],
+    runs: &[ModelCurve],
+    keep: impl Fn(&Cell) -> bool,
+) -> Vec<Option<f64>> {
+    cells.iter().zip(deltas(cells, base, runs)).map(|(c, d)| if keep(c) { d } else { None }).collect()
+}
+
 /// A confirmed single effect, with what fitting it in a pair reuses.
 struct Fitted {
     effect: &'static dyn Effect,
@@ -685,7 +694,7 @@ fn fitting_deltas(
     set: &EffectSet,
 ) -> anyhow::Result<Vec<Option<f64>>> {
     let by_case = runs_on(cases, runner, s, &seen_cases(cases), set)?;
-    Ok(cells.iter().zip(deltas(cells, base, &by_case)).map(|(c, d)| if fitting_cell(c) { d } else { None }).collect())
+    Ok(deltas_where(cells, base, &by_case, fitting_cell))
 }
 
 /// Per case, the curves of `set` on every seed (empty for cases not in `which`).
@@ -869,8 +878,8 @@ fn confirm(
 ) -> anyhow::Result<Fitted> {
     let p = effect.parameter();
     let range = (p.min, p.max);
-    let mut surrogate = Surrogate::new(p.neutral, cells.len());
-    surrogate.add(p.neutral, neutral.to_vec());
+    // Its neutral point is the recalibrated base (zero change without recalibration).
+    let mut surrogate = Surrogate { points: vec![(p.neutral, neutral.to_vec())] };
     surrogate.add(p.screening, screening_delta.to_vec());
     let (e, b) = attribution::cell_means(cells);
     let mut values_run = vec![p.screening];

@@ -187,7 +187,7 @@ impl<'a> Recalibrating<'a> {
     }
 
     /// The factors on the calibration's parameters that bring the calibrated
-    /// properties back to the calibrated model's with `effects` on.
+    /// properties back to the experiment's with `effects` on.
     pub fn factors(&self, effects: &EffectSet) -> anyhow::Result<Vec<f64>> {
         let key = effects.cache_key();
         if let Some(f) = self.factors.lock().expect("recalibration lock").get(&key) {
