@@ -33,7 +33,7 @@ fn main() -> anyhow::Result<()> {
             if history.state.is_broken() {
                 break;
             }
-            bond.update(&mut history, bond.rest_length_m + u, 0.0, 0.0, &mut response);
+            bond.update(&mut history, bond.rest_length_m + u, 0.0, 0.0, 0.0, &mut response);
             points.push((u / ut, response.normal_force / (bond.tensile_strength * bond.area)));
         }
         series.push(plot::Series { label: label.into(), points });

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use native_dem::laws::{BreakRule, SoftBondParams};
+use native_dem::laws::{BondLaw, BreakRule, SoftBondParams};
 
 pub const ADHERENDS_TOML: &str = include_str!("../data/adherends.toml");
 
@@ -91,6 +91,8 @@ pub fn lattice_bond(e_pa: f64, nu: f64) -> Result<SoftBondParams, AdherendError>
         compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
         tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
         break_rule: BreakRule::Gamma,
+        law: BondLaw::Soft,
+        dilatation_sensitivity: 0.0,
     })
 }
 
@@ -112,6 +114,9 @@ pub fn interface_bond(adhesive: &SoftBondParams, interface: &Interface) -> SoftB
             ref_strength_pa: 2.0 * normal_strength_mpa * 1e6,
             beta: normal_strength_mpa / shear_strength_mpa,
             softening_factor: 0.0,
+            // Adhesion to the surface does not grow voids: a fixed envelope.
+            law: BondLaw::Soft,
+            dilatation_sensitivity: 0.0,
             ..*adhesive
         },
     }

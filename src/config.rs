@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use native_dem::laws::{BreakRule, SoftBondParams};
+use native_dem::laws::{BondLaw, BreakRule, SoftBondParams};
 
 /// Parameters that change the particle arrangement itself (sizes, density of
 /// the packing), not just the bonds: the same seed gives a different specimen.
@@ -49,6 +49,12 @@ pub struct Material {
     /// effects scale from. "auto": the parameter set's own UT.
     #[serde(default = "auto")]
     pub calibration_rate_per_s: AutoOr,
+    /// The bond law, by its registered name (`native_dem::laws::bond_law`).
+    #[serde(default)]
+    pub bond_law: BondLaw,
+    /// α of `void_growth`: the envelope is scaled by exp(−α·⟨J̄ − 1⟩).
+    #[serde(default)]
+    pub sb_dilatation_sensitivity: f64,
 }
 
 fn auto() -> AutoOr {
@@ -70,6 +76,8 @@ impl Material {
             compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
             tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
             break_rule: self.sb_break,
+            law: self.bond_law,
+            dilatation_sensitivity: self.sb_dilatation_sensitivity,
         }
     }
 }
@@ -345,13 +353,29 @@ fn load_text(file: Option<(&Path, &str)>, overrides: &[String]) -> Result<Loaded
     }
     let parameters: Parameters = toml::Value::Table(table.clone()).try_into().map_err(|e: toml::de::Error| {
         let message = e.message().to_string();
-        let key = e.to_string();
-        let key = key.split('`').nth(1).unwrap_or("?").to_string();
+        let quoted = e.to_string().split('`').nth(1).unwrap_or("?").to_string();
+        // serde names the key for a wrong type but only the value for an
+        // unknown enum word: then the key is the one the user gave that word.
+        let key = if origins.contains_key(&quoted) {
+            quoted
+        } else {
+            origins
+                .keys()
+                .find(|k| value_at(&table, k).and_then(|v| v.as_str().map(|w| w == quoted)).unwrap_or(false))
+                .cloned()
+                .unwrap_or(quoted)
+        };
         ConfigError::BadValue { origin: origins.get(&key).cloned().unwrap_or(Origin::Default), key, message }
     })?;
     let loaded = Loaded { parameters, origins };
     validate(&loaded)?;
     Ok(loaded)
+}
+
+/// The value at a dotted key (`section.key`) of the merged table.
+fn value_at<'a>(table: &'a toml::value::Table, dotted: &str) -> Option<&'a toml::Value> {
+    let (section, key) = dotted.split_once('.')?;
+    table.get(section)?.as_table()?.get(key)
 }
 
 /// A bare word such as `one_minus_gamma` is taken as a string.
@@ -480,6 +504,16 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.rule("material.alpha_a", m.alpha_a, m.alpha_a >= 1.0, "must be ≥ 1 (it is rmax/rmin)")?;
     c.positive("material.density_kg_m3", m.density_kg_m3)?;
     c.rule("material.contact_friction", m.contact_friction, m.contact_friction >= 0.0, "must be ≥ 0")?;
+    c.rule(
+        "material.sb_dilatation_sensitivity",
+        m.sb_dilatation_sensitivity,
+        m.sb_dilatation_sensitivity >= 0.0 && (m.sb_dilatation_sensitivity == 0.0 || m.bond_law.needs_dilatation()),
+        &format!(
+            "must be ≥ 0, and is read only by bond_law = \"{}\" (this file has \"{}\")",
+            BondLaw::VoidGrowth.name(),
+            m.bond_law.name()
+        ),
+    )?;
     if let Some(rate) = m.calibration_rate_per_s.value() {
         c.rule("material.calibration_rate_per_s", rate, rate > 0.0 && rate.is_finite(), "must be > 0 (or \"auto\")")?;
     }

@@ -66,6 +66,11 @@ fn out_of_range_parameters_are_refused_with_their_rule() {
         ("rmin_mm=-0.1", ["material.rmin_mm", "must be > 0"]),
         ("porosity=1.0", ["material.porosity", "[0, 1)"]),
         ("alpha_a=0.8", ["material.alpha_a", "≥ 1"]),
+        ("bond_law=plastic", ["material.bond_law", "expected `soft` or `void_growth`"]),
+        (
+            "sb_dilatation_sensitivity=0.3",
+            ["material.sb_dilatation_sensitivity", "read only by bond_law = \"void_growth\""],
+        ),
     ] {
         let o = simulate(&d, &["--set", set]);
         assert_input_error(&o, &needles);

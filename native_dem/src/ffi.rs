@@ -31,9 +31,11 @@ pub unsafe extern "C" fn gepdem_soft_bond_update(
     distance: f64,
     shear_increment: f64,
     rotation_increment: f64,
+    local_dilatation: f64,
     response: *mut BondResponse,
 ) -> i32 {
-    match (*bond).update(&mut *history, distance, shear_increment, rotation_increment, &mut *response) {
+    match (*bond).update(&mut *history, distance, shear_increment, rotation_increment, local_dilatation, &mut *response)
+    {
         Some(state) => state as i32,
         None => -1,
     }

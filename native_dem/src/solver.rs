@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 
 use crate::dim::{self, Vect};
-use crate::laws::{BondHistory, BondResponse, BondState};
+use crate::laws::{void_growth_bond, BondHistory, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
 
@@ -126,11 +126,21 @@ pub struct Solver {
     /// Initial energy plus work done on the system by the prescribed particles (J).
     supplied_energy: f64,
     rebuilds: u64,
+    /// Each bond's rest vector (m), kept only when some bond's law reads the
+    /// dilatation around it, and each disc's dilatation J − 1 this step.
+    rest_vectors: Vec<Vect>,
+    dilatation: Vec<f64>,
 }
 
 impl Solver {
     pub fn new(particles: Particles, bonds: Bonds, settings: SolverSettings) -> Solver {
         let bond_incidence = Incidence::build(particles.len(), &bonds.pair);
+        let rest_vectors = if bonds.law.iter().any(|b| b.needs_dilatation()) {
+            let x = &particles.position;
+            bonds.pair.iter().map(|&[i, j]| x[j as usize] - x[i as usize]).collect()
+        } else {
+            Vec::new()
+        };
         let min_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let max_radius = particles.radius.iter().cloned().fold(0.0, f64::max);
         let mut solver = Solver {
@@ -154,6 +164,8 @@ impl Solver {
             events: Vec::new(),
             supplied_energy: 0.0,
             rebuilds: 0,
+            rest_vectors,
+            dilatation: Vec::new(),
         };
         solver.update_neighbours();
         solver.compute_forces(0.0);
@@ -344,8 +356,37 @@ impl Solver {
         self.gather();
     }
 
+    /// Each disc's dilatation J − 1 fitted to its intact bonds, for laws that
+    /// read it; empty when no bond does. Positions are this step's: no lag.
+    fn dilatation_from_bonds(&mut self) {
+        if self.rest_vectors.is_empty() {
+            return;
+        }
+        let Bonds { pair, history, .. } = &self.bonds;
+        let (incidence, rest, position) = (&self.bond_incidence, &self.rest_vectors, &self.particles.position);
+        let one = |i: usize, dilatation: &mut f64| {
+            let mut fit = void_growth_bond::StrainFit::default();
+            for &e in incidence.of(i) {
+                let k = (e >> 1) as usize;
+                if !history[k].state.is_broken() {
+                    let [a, b] = pair[k];
+                    fit.add(position[b as usize] - position[a as usize], rest[k]);
+                }
+            }
+            *dilatation = fit.dilatation();
+        };
+        self.dilatation.resize(position.len(), 0.0);
+        if position.len() < PARALLEL_MIN {
+            self.dilatation.iter_mut().enumerate().for_each(|(i, d)| one(i, d));
+        } else {
+            self.dilatation.par_iter_mut().enumerate().with_min_len(512).for_each(|(i, d)| one(i, d));
+        }
+    }
+
     fn bond_law(&mut self, dt: f64) {
+        self.dilatation_from_bonds();
         let p = &self.particles;
+        let dilatation = &self.dilatation;
         let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
         let one = |k: usize,
                    kick: &mut Kick,
@@ -361,7 +402,12 @@ impl Solver {
             let bond = &law[k];
             let PairKinematics { n, t, distance, lever_i, lever_j, relative, slip, spin } =
                 PairKinematics::of(p, pair[k], bond.lever_i);
-            *change = bond.update(hist, distance, slip * dt, spin * dt, resp);
+            let local_dilatation = if dilatation.is_empty() {
+                0.0
+            } else {
+                0.5 * (dilatation[pair[k][0] as usize] + dilatation[pair[k][1] as usize])
+            };
+            *change = bond.update(hist, distance, slip * dt, spin * dt, local_dilatation, resp);
             if hist.state.is_broken() {
                 *kick = Kick::default();
                 return;

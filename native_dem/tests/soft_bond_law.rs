@@ -20,7 +20,7 @@ fn stretch_to(b: &SoftBond, h: &mut BondHistory, from: f64, to: f64, n: usize) -
     let mut r = BondResponse::default();
     for k in 1..=n {
         let u = from + (to - from) * k as f64 / n as f64;
-        b.update(h, b.rest_length_m + u, 0.0, 0.0, &mut r);
+        b.update(h, b.rest_length_m + u, 0.0, 0.0, 0.0, &mut r);
     }
     r
 }
@@ -95,7 +95,7 @@ fn breaking_stretch(rule: BreakRule) -> (f64, f64) {
     let mut last_force = 0.0;
     while !h.state.is_broken() {
         u += du;
-        b.update(&mut h, b.rest_length_m + u, 0.0, 0.0, &mut r);
+        b.update(&mut h, b.rest_length_m + u, 0.0, 0.0, 0.0, &mut r);
         if !h.state.is_broken() {
             last_force = r.normal_force;
         }
@@ -144,7 +144,7 @@ fn shear_failure_stress(b: &SoftBond, sigma: f64) -> (f64, BondState) {
     let ds = b.cohesion / (b.ks * 2e5);
     let mut last_tau = 0.0;
     loop {
-        let change = b.update(&mut h, b.rest_length_m + u, ds, 0.0, &mut r);
+        let change = b.update(&mut h, b.rest_length_m + u, ds, 0.0, 0.0, &mut r);
         if h.state.is_broken() {
             return (last_tau, change.unwrap());
         }
@@ -170,7 +170,7 @@ fn shear_force_is_ks_a_times_shear_displacement() {
     let mut h = BondHistory::default();
     let mut r = BondResponse::default();
     let s = 1e-7;
-    b.update(&mut h, b.rest_length_m, s, 0.0, &mut r);
+    b.update(&mut h, b.rest_length_m, s, 0.0, 0.0, &mut r);
     assert!(close(r.shear_force, -b.ks * b.area * s, 1e-12));
     assert!(close(r.shear_stress, b.ks * s, 1e-12));
 }
@@ -182,13 +182,13 @@ fn moment_transfer_is_kn_i_theta_and_loads_the_edge() {
     let mut r = BondResponse::default();
     let theta = 0.2 * b.onset_stretch / b.rbar;
     for _ in 0..4 {
-        b.update(&mut h, b.rest_length_m, 0.0, 0.25 * theta, &mut r);
+        b.update(&mut h, b.rest_length_m, 0.0, 0.25 * theta, 0.0, &mut r);
     }
     assert!(close(r.moment, -b.kn * b.inertia * theta, 1e-12));
     assert!(close(r.edge_stress, b.kn * b.rbar * theta, 1e-12));
     assert_eq!(h.state, BondState::Intact);
     // Bending alone drives the edge past σ_t and starts softening.
-    b.update(&mut h, b.rest_length_m, 0.0, 5.0 * theta, &mut r);
+    b.update(&mut h, b.rest_length_m, 0.0, 5.0 * theta, 0.0, &mut r);
     assert_eq!(h.state, BondState::Softening);
     assert!(r.edge_stress < b.tensile_strength * (1.0 + 1e-12));
 }
@@ -199,7 +199,7 @@ fn stored_energy_matches_the_work_of_a_linear_spring() {
     let mut h = BondHistory::default();
     let mut r = BondResponse::default();
     let (u, s, th) = (0.3 * b.onset_stretch, 2e-8, 1e-3);
-    b.update(&mut h, b.rest_length_m + u, s, th, &mut r);
+    b.update(&mut h, b.rest_length_m + u, s, th, 0.0, &mut r);
     let expected = 0.5 * (b.kn * b.area * u * u + b.ks * b.area * s * s + b.kn * b.inertia * th * th);
     assert!(close(b.stored_energy(&h, &r), expected, 1e-12));
 }

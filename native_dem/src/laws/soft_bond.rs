@@ -7,6 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dim;
+use crate::laws::BondLaw;
 
 /// PFC's description leaves open which strength a softening bond breaks at;
 /// both readings of `sb_cut` (γ) are available.
@@ -54,6 +55,13 @@ pub struct SoftBondParams {
     #[serde(default, skip_serializing_if = "is_paper_tension_stiffening")]
     pub tension_stiffening: f64,
     pub break_rule: BreakRule,
+    /// Which law's strength envelope the bond follows (`bond_law.rs`).
+    #[serde(default)]
+    pub law: BondLaw,
+    /// α of the void-growth bond: the envelope is scaled by exp(−α·⟨J̄ − 1⟩).
+    /// Ignored by the soft bond.
+    #[serde(default)]
+    pub dilatation_sensitivity: f64,
 }
 
 fn paper_compression_ratio() -> f64 {
@@ -98,6 +106,12 @@ impl SoftBondParams {
             return Some(format!(
                 "soft bond tension_stiffening must be finite and ≥ 0, got {}",
                 self.tension_stiffening
+            ));
+        }
+        if !(self.dilatation_sensitivity >= 0.0 && self.dilatation_sensitivity.is_finite()) {
+            return Some(format!(
+                "bond dilatation_sensitivity must be finite and ≥ 0, got {}",
+                self.dilatation_sensitivity
             ));
         }
         None
@@ -161,6 +175,9 @@ pub struct SoftBond {
     pub compression_ratio: f64,
     /// h/d₀ (1/m): in tension the mean normal stress is multiplied by 1 + (h/d₀)·u_n.
     pub tension_stiffening_per_m: f64,
+    /// The law whose envelope the bond follows, and that law's α.
+    pub law: BondLaw,
+    pub dilatation_sensitivity: f64,
 }
 
 /// History carried by one bond between steps. Engines that migrate atoms must carry all four.
@@ -233,7 +250,14 @@ impl SoftBond {
             lever_i: ri / (ri + rj),
             compression_ratio: params.compression_ratio,
             tension_stiffening_per_m: params.tension_stiffening / distance,
+            law: params.law,
+            dilatation_sensitivity: params.dilatation_sensitivity,
         }
+    }
+
+    /// Whether this bond's strength depends on the dilatation around it.
+    pub fn needs_dilatation(&self) -> bool {
+        self.law.needs_dilatation() && self.dilatation_sensitivity != 0.0
     }
 
     /// Axial force stiffness of the paper's law, k_n·A (N/m): what an unbonded
@@ -308,7 +332,8 @@ impl SoftBond {
     ///
     /// `distance`: current centre distance (m). `shear_increment`: tangential
     /// displacement of j relative to i at the bond point over the step (m).
-    /// `rotation_increment`: (ω_j − ω_i)·Δt (rad).
+    /// `rotation_increment`: (ω_j − ω_i)·Δt (rad). `local_dilatation`: J̄ − 1
+    /// of the two discs, read only by laws that [`need it`](Self::needs_dilatation).
     /// Returns the new state if the bond changed state this step.
     #[inline(always)]
     pub fn update(
@@ -317,6 +342,7 @@ impl SoftBond {
         distance: f64,
         shear_increment: f64,
         rotation_increment: f64,
+        local_dilatation: f64,
         response: &mut BondResponse,
     ) -> Option<BondState> {
         if history.state.is_broken() {
@@ -326,7 +352,10 @@ impl SoftBond {
         history.shear_disp += shear_increment;
         history.rotation += rotation_increment;
         let stretch = distance - self.rest_length_m;
-        let edge_stretch = stretch + history.rotation.abs() * self.rbar;
+        // A law scales the envelope by s in stress and stretch: damage runs on
+        // the edge stretch over s (exactly the stretch when s = 1).
+        let scale = self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
+        let edge_stretch = (stretch + history.rotation.abs() * self.rbar) / scale;
         let previous = history.state;
         if edge_stretch > history.max_edge_stretch {
             history.max_edge_stretch = edge_stretch;
@@ -390,6 +419,8 @@ mod tests {
             compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
             tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
             break_rule: BreakRule::Gamma,
+            law: BondLaw::Soft,
+            dilatation_sensitivity: 0.0,
         }
     }
 
@@ -401,7 +432,7 @@ mod tests {
     fn one_step(b: &SoftBond, u: f64, s: f64, th: f64) -> (BondHistory, BondResponse, Option<BondState>) {
         let mut h = BondHistory::default();
         let mut r = BondResponse::default();
-        let changed = b.update(&mut h, b.rest_length_m + u, s, th, &mut r);
+        let changed = b.update(&mut h, b.rest_length_m + u, s, th, 0.0, &mut r);
         (h, r, changed)
     }
 
@@ -494,7 +525,7 @@ mod tests {
                 let mut r = BondResponse::default();
                 let n = 20_000;
                 for k in 1..=n {
-                    b.update(&mut hist, b.rest_length_m + target * k as f64 / n as f64, 0.0, 0.0, &mut r);
+                    b.update(&mut hist, b.rest_length_m + target * k as f64 / n as f64, 0.0, 0.0, 0.0, &mut r);
                 }
                 let stored = b.stored_energy(&hist, &r);
                 let mut probe = hist;
@@ -502,7 +533,7 @@ mod tests {
                 let mut previous = r.normal_force;
                 for k in (0..n).rev() {
                     let mut q = BondResponse::default();
-                    b.update(&mut probe, b.rest_length_m + target * k as f64 / n as f64, 0.0, 0.0, &mut q);
+                    b.update(&mut probe, b.rest_length_m + target * k as f64 / n as f64, 0.0, 0.0, 0.0, &mut q);
                     work += 0.5 * (previous + q.normal_force) * target / n as f64;
                     previous = q.normal_force;
                 }
@@ -525,13 +556,13 @@ mod tests {
                 let umax = top * m as f64 / 201.0;
                 let mut hist = BondHistory::default();
                 let mut r = BondResponse::default();
-                b.update(&mut hist, b.rest_length_m + umax, 0.0, 0.0, &mut r);
+                b.update(&mut hist, b.rest_length_m + umax, 0.0, 0.0, 0.0, &mut r);
                 for u in [-umax, -0.5 * umax, 0.25 * umax, 0.5 * umax, umax] {
                     let du = 1e-6 * umax;
                     let (mut h1, mut h2) = (hist, hist);
                     let (mut r1, mut r2) = (BondResponse::default(), BondResponse::default());
-                    b.update(&mut h1, b.rest_length_m + u - du, 0.0, 0.0, &mut r1);
-                    b.update(&mut h2, b.rest_length_m + u, 0.0, 0.0, &mut r2);
+                    b.update(&mut h1, b.rest_length_m + u - du, 0.0, 0.0, 0.0, &mut r1);
+                    b.update(&mut h2, b.rest_length_m + u, 0.0, 0.0, 0.0, &mut r2);
                     if !h2.state.is_broken() {
                         worst = worst.max((r2.normal_force - r1.normal_force) / du);
                     }
@@ -540,6 +571,37 @@ mod tests {
             assert!(worst <= k * (1.0 + 1e-5), "c = {c}, h = {h}: tangent {worst:e} above the bound {k:e}");
             assert!(worst >= 0.9 * k, "c = {c}, h = {h}: the bound {k:e} is loose ({worst:e})");
         }
+    }
+
+    #[test]
+    fn a_void_growth_bond_in_dilated_surroundings_softens_at_its_scaled_strength() {
+        let (alpha, dilatation): (f64, f64) = (0.4, 0.75);
+        let s = (-alpha * dilatation).exp();
+        let params = SoftBondParams { law: BondLaw::VoidGrowth, dilatation_sensitivity: alpha, ..table4() };
+        let b = SoftBond::new(&params, RI, RJ, RI + RJ);
+        let paper = SoftBond::new(&table4(), RI, RJ, RI + RJ);
+        // Pull both to 30 onset stretches in small steps; record the peak edge stress and where it was.
+        let peak = |bond: &SoftBond, around: f64| {
+            let (mut hist, mut r, mut best) = (BondHistory::default(), BondResponse::default(), (0.0f64, 0.0));
+            for k in 1..=30_000 {
+                let u = 30.0 * bond.onset_stretch * k as f64 / 30_000.0;
+                bond.update(&mut hist, bond.rest_length_m + u, 0.0, 0.0, around, &mut r);
+                if r.edge_stress > best.0 {
+                    best = (r.edge_stress, u);
+                }
+            }
+            (best, hist.state)
+        };
+        let ((strength, at), _) = peak(&b, dilatation);
+        assert!(close(strength, s * b.tensile_strength, 1e-3), "{strength} vs {}", s * b.tensile_strength);
+        assert!(close(at, s * b.onset_stretch, 2e-3), "peak at {at}, expected {}", s * b.onset_stretch);
+        // Compressed surroundings (J < 1) leave the envelope alone; so does the soft bond whatever it is told.
+        assert_eq!(peak(&b, -0.3), peak(&b, 0.0));
+        assert_eq!(peak(&paper, dilatation), peak(&paper, 0.0));
+        assert!(close(peak(&b, 0.0).0 .0, b.tensile_strength, 1e-9));
+        // The bond breaks once its scaled stretch reaches the break stretch: at s × the paper's.
+        let (_, state) = peak(&b, dilatation);
+        assert!(state.is_broken() && 30.0 * b.onset_stretch > s * b.break_stretch);
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The Table 4 soft bond (SI units), shared by the solver tests.
 
-use native_dem::laws::{BreakRule, SoftBondParams};
+use native_dem::laws::{BondLaw, BreakRule, SoftBondParams};
 
 pub fn table4(rule: BreakRule) -> SoftBondParams {
     SoftBondParams {
@@ -15,5 +15,7 @@ pub fn table4(rule: BreakRule) -> SoftBondParams {
         compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
         tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
         break_rule: rule,
+        law: BondLaw::Soft,
+        dilatation_sensitivity: 0.0,
     }
 }

@@ -9,12 +9,16 @@ struct GepdemSoftBondParams {
   double compression_ratio;     // κ: k_n in compression is κ·k_n; 1 is the paper's law (never leave it 0)
   double tension_stiffening;    // h: tension stress × (1 + h·u/d₀); 0 is the paper's law
   int break_rule;    // 0: breaks at γ·σ_t, 1: at (1−γ)·σ_t
+  int law;           // native_dem::laws::BondLaw: 0 soft, 1 void_growth
+  double dilatation_sensitivity;   // α of void_growth
 };
 
 struct GepdemSoftBond {
   double rest_length_m, kn, ks, rbar, area, inertia, tensile_strength, cohesion, tan_friction;
   double onset_stretch, break_stretch, break_strength, lever_i;
   double compression_ratio, tension_stiffening_per_m;
+  int law;
+  double dilatation_sensitivity;
 };
 
 enum { GEPDEM_INTACT = 0, GEPDEM_SOFTENING = 1, GEPDEM_BROKEN_TENSION = 2, GEPDEM_BROKEN_SHEAR = 3 };
@@ -39,7 +43,8 @@ struct GepdemContactResponse {
 void gepdem_soft_bond_new(const GepdemSoftBondParams *params, double ri, double rj, double distance,
                           GepdemSoftBond *out);
 int gepdem_soft_bond_update(const GepdemSoftBond *bond, GepdemBondHistory *history, double distance,
-                            double shear_increment, double rotation_increment, GepdemBondResponse *response);
+                            double shear_increment, double rotation_increment, double local_dilatation,
+                            GepdemBondResponse *response);
 double gepdem_soft_bond_stored_energy(const GepdemSoftBond *bond, const GepdemBondHistory *history,
                                       const GepdemBondResponse *response);
 void gepdem_linear_contact_update(const GepdemLinearContact *contact, double overlap, double *shear_disp,

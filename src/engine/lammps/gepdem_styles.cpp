@@ -31,8 +31,8 @@
 
 using namespace LAMMPS_NS;
 
-static_assert(sizeof(GepdemSoftBondParams) == 88, "SoftBondParams layout");
-static_assert(sizeof(GepdemSoftBond) == 120, "SoftBond layout");
+static_assert(sizeof(GepdemSoftBondParams) == 96, "SoftBondParams layout");
+static_assert(sizeof(GepdemSoftBond) == 136, "SoftBond layout");
 static_assert(sizeof(GepdemBondHistory) == 32, "BondHistory layout");
 static_assert(sizeof(GepdemBondResponse) == 48, "BondResponse layout");
 static_assert(sizeof(GepdemLinearContact) == 32, "LinearContact layout");
@@ -143,6 +143,8 @@ class BondGepdemSoft : public Bond {
     p.compression_ratio = std::atof(arg[9]);
     p.tension_stiffening = std::atof(arg[10]);
     p.break_rule = std::atoi(arg[11]);
+    p.law = 0;    // the soft bond: the engine refuses other laws before writing the input
+    p.dilatation_sensitivity = 0.0;
     if (!(p.compression_ratio > 0.0) || !(p.tension_stiffening >= 0.0))
       error->all(FLERR, std::string("gepdem/soft: compression_ratio must be > 0 and tension_stiffening >= 0"));
     setflag[type] = 1;
@@ -196,7 +198,7 @@ class BondGepdemSoft : public Bond {
         double fjx = 0.0, fjy = 0.0, ti = 0.0, tj = 0.0, e = 0.0, edge = 0.0;
         if (hist.state <= GEPDEM_SOFTENING) {
           GepdemBondResponse r;
-          gepdem_soft_bond_update(&bond, &hist, distance, slip * step_dt, (omega[j][2] - omega[i][2]) * step_dt, &r);
+          gepdem_soft_bond_update(&bond, &hist, distance, slip * step_dt, (omega[j][2] - omega[i][2]) * step_dt, 0.0, &r);
           if (hist.state <= GEPDEM_SOFTENING) {
             fjx = -nx * r.normal_force + tx * r.shear_force;
             fjy = -ny * r.normal_force + ty * r.shear_force;

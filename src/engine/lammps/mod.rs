@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{Control, Engine, EngineError, EngineOptions, Observer, Protocol, RunSummary};
 use crate::scene::Scene;
+use native_dem::laws::BondLaw;
 
 pub use worker::{run_script, run_worker};
 
@@ -88,6 +89,9 @@ impl Engine for LammpsEngine {
         protocol: &Protocol,
         observer: &mut dyn Observer,
     ) -> Result<RunSummary, EngineError> {
+        if let Some(error) = super::unsupported_bond_law(self.name(), scene, &[BondLaw::Soft]) {
+            return Err(error);
+        }
         let workdir = self.workdir.clone().unwrap_or_else(scratch_dir);
         std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;
         // The worker runs LAMMPS in this folder and LAMMPS opens the files it

@@ -281,6 +281,7 @@ impl Bonds {
                         distance,
                         slip * dt,
                         (spin(j) - spin(i)) * dt,
+                        0.0,
                         &mut self.response[k],
                     );
                     if let Some(state) = change {
