@@ -8,7 +8,7 @@ use common::small_systems::*;
 
 use gepdem::engine::{self, EngineOptions, Frame, GroupMotion, InitialStretch};
 use gepdem::scene::{Scene, SceneParticle};
-use native_dem::laws::SoftBondParams;
+use native_dem::laws::{BondLaw, SoftBondParams};
 
 #[test]
 fn two_and_ten_disc_systems_follow_the_same_trajectories_before_any_bond_breaks() {
@@ -52,6 +52,29 @@ fn compression_and_tension_stiffening_follow_the_same_trajectories_on_both_engin
         // A thousand times the agreement asked for below.
         assert!(effect > 1e-6, "{name}: the extensions changed the trajectory by only {effect:e} of a radius");
         assert!(worst < 1e-9, "{name}: positions differ by {worst:e} of a radius");
+    }
+}
+
+/// The void-growth law reads each disc's fitted deformation, which LAMMPS's
+/// bond style gathers as the native solver does.
+#[test]
+fn the_void_growth_law_follows_the_same_trajectory_on_both_engines() {
+    assert_the_void_growth_law_agrees_with_native("lammps");
+}
+
+/// Under MPI the bond style would fit a boundary atom from part of its bonds:
+/// the engine refuses before starting LAMMPS, and says what to do.
+#[test]
+fn the_void_growth_law_is_refused_on_several_mpi_ranks_with_the_reason() {
+    let law = SoftBondParams { law: BondLaw::VoidGrowth, dilatation_sensitivity: 3.0, ..table4() };
+    let s = Scene { bond_materials: vec![law], ..ten_disc_cluster() };
+    let p = protocol(&s, 2.0e-7, 10, vec![], None);
+    let dir = tempfile::tempdir().unwrap();
+    let options = EngineOptions { threads: None, workdir: Some(dir.path().join("engine")), mpi_ranks: Some(2) };
+    let error = engine::create("lammps", &options).unwrap().run(&s, &p, &mut Recorder::default()).unwrap_err();
+    let message = error.to_string();
+    for needle in ["--mpi 2", "void_growth", "without --mpi"] {
+        assert!(message.contains(needle), "`{needle}` missing from: {message}");
     }
 }
 

@@ -1,6 +1,7 @@
 //! The interlaminar models (normal and shear) on native and LAMMPS from the
 //! identical scene: fracture energies within 5 % (the joints issue), peak
-//! tractions within 3 %, for cohesive (aluminium) and adhesive (PPA) interfaces;
+//! tractions within 3 %, for cohesive (aluminium) and adhesive (PPA) interfaces
+//! and for every bond law;
 //! and the joints themselves (SLJ, ENF's elastic start, DCB past its peak),
 //! the SLJ and the DCB on LIGGGHTS too when it is built (`--features liggghts`).
 #![cfg(feature = "lammps")]
@@ -30,9 +31,20 @@ fn assert_close(what: &str, key: &str, native: &TestOutcome, other: &TestOutcome
     assert!(diff.abs() <= tolerance, "{what} on {engine}: {key} differs by {:.3} %", 100.0 * diff);
 }
 
+/// The closest-to-Table-5 set of the void-growth law (docs/interlaminar.md).
+const VOID_GROWTH: [&str; 4] =
+    ["bond_law=void_growth", "sb_dilatation_sensitivity=0.15", "sb_ref_str_mpa=2.6", "sb_soft=150"];
+
 #[test]
 fn interlaminar_fracture_energies_agree_between_native_and_lammps() {
-    for (test, set) in [("normal", vec![]), ("shear", vec![]), ("normal", vec!["adherend=ppa"])] {
+    let void_growth = VOID_GROWTH.to_vec();
+    for (test, set) in [
+        ("normal", vec![]),
+        ("shear", vec![]),
+        ("normal", vec!["adherend=ppa"]),
+        ("normal", void_growth.clone()),
+        ("shear", void_growth),
+    ] {
         let (native, lammps) = (run(test, "native", &set), run(test, "lammps", &set));
         assert_eq!(native.particles, lammps.particles);
         for (key, tolerance) in [("fracture_energy_n_per_mm", 0.05), ("peak_traction_mpa", 0.03)] {

@@ -19,6 +19,13 @@ fn positions_agree(name: &str, s: &Scene, p: &Protocol) -> f64 {
     worst
 }
 
+/// The void-growth law reads each disc's fitted deformation, which the
+/// LIGGGHTS callback gathers as the native solver does.
+#[test]
+fn the_void_growth_law_follows_the_same_trajectory_on_both_engines() {
+    assert_the_void_growth_law_agrees_with_native("liggghts");
+}
+
 #[test]
 fn two_and_ten_disc_systems_follow_the_same_trajectories_before_any_bond_breaks() {
     let pair = scene(&[([0.0, 0.0], 1.0e-4), ([1.6e-4, 1.5e-4], 1.3e-4)], &[[0, 1]], &[]);

@@ -2,6 +2,8 @@
 //! LIGGGHTS styles evaluate exactly this crate's code: one source of truth.
 //! The C declarations are in `src/engine/lammps/gepdem_law.h`.
 
+use crate::dim::Vect;
+use crate::laws::void_growth_bond::StrainFit;
 use crate::laws::{BondHistory, BondResponse, ContactResponse, LinearContact, SoftBond, SoftBondParams};
 
 /// Builds the constants of a bond between discs of radii `ri`, `rj` bonded at `distance`.
@@ -39,6 +41,26 @@ pub unsafe extern "C" fn gepdem_soft_bond_update(
         Some(state) => state as i32,
         None => -1,
     }
+}
+
+/// Adds one intact bond to a disc's deformation fit: `dx, dy` and `d0x, d0y`
+/// are the current and rest vectors between the bond's two discs (m), in
+/// either direction (the sign cancels).
+///
+/// # Safety
+/// `fit` must be valid.
+#[no_mangle]
+pub unsafe extern "C" fn gepdem_strain_fit_add(fit: *mut StrainFit, dx: f64, dy: f64, d0x: f64, d0y: f64) {
+    (*fit).add(Vect::new(dx, dy), Vect::new(d0x, d0y));
+}
+
+/// J − 1 of a disc's fitted deformation (0 where its bonds do not span the plane).
+///
+/// # Safety
+/// `fit` must be valid.
+#[no_mangle]
+pub unsafe extern "C" fn gepdem_strain_fit_dilatation(fit: *const StrainFit) -> f64 {
+    (*fit).dilatation()
 }
 
 /// Elastic energy stored in one bond after `gepdem_soft_bond_update` produced `response` (J).

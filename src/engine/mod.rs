@@ -16,7 +16,6 @@ pub use records::{BondCounts, Frame, RunSummary, Sample, WorkerMessage};
 use serde::{Deserialize, Serialize};
 
 use crate::scene::Scene;
-use native_dem::laws::BondLaw;
 
 /// Prescribed rigid motion of a group: constant velocity, spin held at zero.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -156,20 +155,6 @@ pub trait Engine {
     ) -> Result<RunSummary, EngineError>;
 }
 
-/// The error an engine gives for a scene whose bonds follow a law it does not
-/// run yet, naming the law and the engines that do.
-pub fn unsupported_bond_law(engine: &str, scene: &Scene, runs: &[BondLaw]) -> Option<EngineError> {
-    let law = scene.bond_materials.iter().map(|p| p.law).find(|law| !runs.contains(law))?;
-    Some(EngineError::Failed {
-        engine: engine.into(),
-        message: format!(
-            "material.bond_law = \"{}\" does not run on this engine yet (it runs {}); use --engine native",
-            law.name(),
-            runs.iter().map(|l| format!("\"{}\"", l.name())).collect::<Vec<_>>().join(", ")
-        ),
-    })
-}
-
 pub struct EngineOptions {
     pub threads: Option<usize>,
     /// Where an external engine keeps its input files and log (a temporary directory if `None`).
@@ -217,21 +202,4 @@ pub fn create(name: &str, options: &EngineOptions) -> anyhow::Result<Box<dyn Eng
         anyhow::bail!("--engine {name}: {hint}");
     }
     anyhow::bail!("--engine {name}: unknown engine; available: {}", names().join(", "))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn an_engine_names_the_bond_law_it_does_not_run_and_the_ones_it_does() {
-        let adhesive = crate::config::defaults().material.soft_bond();
-        let mut scene = Scene { bond_materials: vec![adhesive, adhesive], ..Scene::default() };
-        assert!(unsupported_bond_law("lammps", &scene, &[BondLaw::Soft]).is_none());
-        scene.bond_materials[1].law = BondLaw::VoidGrowth;
-        let message = unsupported_bond_law("lammps", &scene, &[BondLaw::Soft]).expect("refused").to_string();
-        for needle in ["lammps engine", "\"void_growth\"", "\"soft\"", "--engine native"] {
-            assert!(message.contains(needle), "`{needle}` missing from: {message}");
-        }
-    }
 }

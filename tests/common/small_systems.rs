@@ -8,7 +8,7 @@ use gepdem::engine::{
     self, Control, EngineOptions, Frame, GroupMotion, InitialStretch, Observer, Protocol, RunSummary, Sample,
 };
 use gepdem::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
-use native_dem::laws::SoftBondParams;
+use native_dem::laws::{BondLaw, SoftBondParams};
 
 /// The paper's Table 4 soft bond, as the embedded defaults carry it.
 pub fn table4() -> SoftBondParams {
@@ -235,4 +235,29 @@ pub fn assert_a_blow_up_is_caught_and_reported(engine: &str) {
     let err = e.run(&s, &p, &mut Recorder::default()).expect_err("the blow-up must be caught").to_string();
     println!("{err}");
     assert!(err.contains("numerical instability") && err.contains("critical timestep"), "{err}");
+}
+
+/// The void-growth law on a ringing, dilating ten-disc cluster whose bonds
+/// soften, on native and on `engine`: the law moves the trajectory, and the
+/// engines agree to 1e-9 of a radius with the same softening history.
+pub fn assert_the_void_growth_law_agrees_with_native(engine: &str) {
+    // Weak enough that the cluster's ringing (a few 1e-8 m) takes the bonds past onset.
+    let weak = SoftBondParams { ref_strength_pa: 4.0e2, ..table4() };
+    let void_growth = SoftBondParams { law: BondLaw::VoidGrowth, dilatation_sensitivity: 10.0, ..weak };
+    let soft = Scene { bond_materials: vec![weak], ..ten_disc_cluster() };
+    let s = Scene { bond_materials: vec![void_growth], ..soft.clone() };
+    let field = InitialStretch { origin_m: [0.0, 0.0], rate_1_s: [30.0, 30.0] };
+    let mut p = protocol(&s, 2.0e-7, 10_000, vec![], Some(field));
+    p.sample_every_steps = 100;
+    let (native, ns) = run("native", &s, &p);
+    let (other, _) = run(engine, &s, &p);
+    assert!(ns.first_softening_step.is_some(), "the bonds should soften, or the law is never exercised");
+    let (paper, _) = run("native", &soft, &p);
+    let effect = worst_position_difference(&native, &paper, 1.0e-4);
+    let worst = worst_position_difference(&native, &other, 1.0e-4);
+    println!("void_growth cluster on {engine}: worst position difference {worst:.2e} × r; the law moved it by {effect:.2e} × r");
+    assert!(effect > 1e-6, "the law changed the trajectory by only {effect:e} of a radius");
+    let softening = |r: &Recorder| r.samples.iter().map(|s| s.bonds.softening).collect::<Vec<_>>();
+    assert_eq!(softening(&native), softening(&other), "softening histories differ");
+    assert!(worst < 1e-9, "positions differ by {worst:e} of a radius");
 }

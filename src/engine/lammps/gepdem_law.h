@@ -32,6 +32,13 @@ struct GepdemBondResponse {
   double normal_force, shear_force, moment, edge_stress, shear_stress, stretch;
 };
 
+// A disc's running sums for its fitted deformation gradient (void_growth_bond.rs).
+struct GepdemStrainFit {
+  double a_xx, a_xy, a_yx, a_yy, b_xx, b_xy, b_yy;
+};
+
+enum { GEPDEM_LAW_SOFT = 0, GEPDEM_LAW_VOID_GROWTH = 1 };
+
 struct GepdemLinearContact {
   double normal_stiffness, shear_stiffness, friction, lever_i;
 };
@@ -47,6 +54,8 @@ int gepdem_soft_bond_update(const GepdemSoftBond *bond, GepdemBondHistory *histo
                             GepdemBondResponse *response);
 double gepdem_soft_bond_stored_energy(const GepdemSoftBond *bond, const GepdemBondHistory *history,
                                       const GepdemBondResponse *response);
+void gepdem_strain_fit_add(GepdemStrainFit *fit, double dx, double dy, double d0x, double d0y);
+double gepdem_strain_fit_dilatation(const GepdemStrainFit *fit);
 void gepdem_linear_contact_update(const GepdemLinearContact *contact, double overlap, double *shear_disp,
                                   double shear_increment, GepdemContactResponse *response);
 }

@@ -43,7 +43,7 @@ namespace {
 // owning atom across neighbour rebuilds and MPI migration. Slot m belongs to
 // the m-th bond in atom->bond_atom[i].
 const char *HISTORY = "gepdem_bond_history";    // HISTORY_COLUMNS per bond slot
-const char *REST = "gepdem_bond_rest";          // 1 column per bond slot; 0 = not yet bonded
+const char *REST = "gepdem_bond_rest";          // REST_COLUMNS per bond slot: length (0 = not yet bonded), dx, dy
 const char *INERTIA = "gepdem_inertia_scale";   // per-atom vector
 // Shear history of contacts between never-bonded pairs: per atom, a number of
 // slots of (partner tag, shear displacement, step last updated). A pair's
@@ -79,6 +79,7 @@ double *custom_vector(Atom *atom, Error *error, const char *name)
 }
 
 const int HISTORY_COLUMNS = 5;    // shear_disp, rotation, max_edge_stretch, state, edge_stress
+const int REST_COLUMNS = 3;       // rest length, and the rest vector from the owning atom to its partner
 
 double sign0(double x) { return (x > 0.0) - (x < 0.0); }
 
@@ -121,13 +122,13 @@ class BondGepdemSoft : public Bond {
   }
 
   // bond_coeff T emod_pa kratio rmul ref_strength_pa beta friction_angle_rad softening_factor cut
-  //            compression_ratio tension_stiffening break_rule
+  //            compression_ratio tension_stiffening break_rule law dilatation_sensitivity
   void coeff(int narg, char **arg) override
   {
-    if (narg != 12)
-      error->all(FLERR, std::string("bond_coeff for gepdem/soft expects a type and 11 soft-bond parameters: emod_pa kratio "
+    if (narg != 14)
+      error->all(FLERR, std::string("bond_coeff for gepdem/soft expects a type and 13 soft-bond parameters: emod_pa kratio "
                                     "rmul ref_strength_pa beta friction_angle_rad softening_factor cut compression_ratio "
-                                    "tension_stiffening break_rule"));
+                                    "tension_stiffening break_rule law dilatation_sensitivity"));
     if (!allocated) allocate();
     int type = std::atoi(arg[0]);
     if (type < 1 || type > atom->nbondtypes) error->all(FLERR, std::string("gepdem/soft: bond type out of range"));
@@ -143,10 +144,15 @@ class BondGepdemSoft : public Bond {
     p.compression_ratio = std::atof(arg[9]);
     p.tension_stiffening = std::atof(arg[10]);
     p.break_rule = std::atoi(arg[11]);
-    p.law = 0;    // the soft bond: the engine refuses other laws before writing the input
-    p.dilatation_sensitivity = 0.0;
+    p.law = std::atoi(arg[12]);
+    p.dilatation_sensitivity = std::atof(arg[13]);
     if (!(p.compression_ratio > 0.0) || !(p.tension_stiffening >= 0.0))
       error->all(FLERR, std::string("gepdem/soft: compression_ratio must be > 0 and tension_stiffening >= 0"));
+    if (p.law != GEPDEM_LAW_SOFT && p.law != GEPDEM_LAW_VOID_GROWTH)
+      error->all(FLERR, std::string("gepdem/soft: law must be 0 (soft) or 1 (void_growth)"));
+    if (p.law == GEPDEM_LAW_VOID_GROWTH && comm->nprocs > 1)
+      error->all(FLERR, std::string("gepdem/soft: the void_growth law fits each atom's deformation from all its bonds, "
+                                    "which this style gathers on one MPI rank only; run without mpirun"));
     setflag[type] = 1;
   }
 
@@ -167,12 +173,13 @@ class BondGepdemSoft : public Bond {
     ev_init(eflag, vflag);
     const int per_atom = atom->bond_per_atom;
     double **history = custom_array(atom, error, HISTORY, HISTORY_COLUMNS * per_atom);
-    double **rest = custom_array(atom, error, REST, per_atom);
+    double **rest = custom_array(atom, error, REST, REST_COLUMNS * per_atom);
     double **x = atom->x, **v = atom->v, **f = atom->f, **omega = atom->omega, **torque = atom->torque;
     double *radius = atom->radius;
     const double dt = update->dt;
     // On the setup pass the increments are zero, as in the native solver's first force evaluation.
     const double step_dt = update->setupflag ? 0.0 : dt;
+    const std::vector<double> &dilatation = dilatation_from_bonds(history, rest);
     for (int i = 0; i < atom->nlocal; i++) {
       for (int m = 0; m < atom->num_bond[i]; m++) {
         int type = atom->bond_type[i][m];
@@ -187,9 +194,15 @@ class BondGepdemSoft : public Bond {
         j = domain->closest_image(i, j);
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
         double distance = std::sqrt(dx * dx + dy * dy);
-        if (rest[i][m] == 0.0) rest[i][m] = distance;
+        double *r0 = &rest[i][REST_COLUMNS * m];
+        if (r0[0] == 0.0) {
+          r0[0] = distance;
+          r0[1] = dx;
+          r0[2] = dy;
+        }
         GepdemSoftBond bond;
-        gepdem_soft_bond_new(&params[type], radius[i], radius[j], rest[i][m], &bond);
+        gepdem_soft_bond_new(&params[type], radius[i], radius[j], r0[0], &bond);
+        const double around = dilatation.empty() ? 0.0 : 0.5 * (dilatation[i] + dilatation[j]);
         GepdemBondHistory hist{h[0], h[1], h[2], (int) h[3]};
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
         double lever_i = bond.lever_i * distance, lever_j = distance - lever_i;
@@ -198,7 +211,7 @@ class BondGepdemSoft : public Bond {
         double fjx = 0.0, fjy = 0.0, ti = 0.0, tj = 0.0, e = 0.0, edge = 0.0;
         if (hist.state <= GEPDEM_SOFTENING) {
           GepdemBondResponse r;
-          gepdem_soft_bond_update(&bond, &hist, distance, slip * step_dt, (omega[j][2] - omega[i][2]) * step_dt, 0.0, &r);
+          gepdem_soft_bond_update(&bond, &hist, distance, slip * step_dt, (omega[j][2] - omega[i][2]) * step_dt, around, &r);
           if (hist.state <= GEPDEM_SOFTENING) {
             fjx = -nx * r.normal_force + tx * r.shear_force;
             fjy = -ny * r.normal_force + ty * r.shear_force;
@@ -243,6 +256,41 @@ class BondGepdemSoft : public Bond {
   std::vector<GepdemSoftBondParams> params;
   GepdemSoftBondParams contact_params{};
   double friction = 0.0;
+  std::vector<GepdemStrainFit> fits;
+  std::vector<double> dilatation;
+
+  // Each atom's J − 1 fitted to its intact bonds at this step, as native's
+  // dilatation_from_bonds; empty when no bond type reads it. On the setup
+  // pass no rest vector is recorded yet, so every atom reads 0, as native
+  // does there (its current vectors equal the rest vectors).
+  const std::vector<double> &dilatation_from_bonds(double **history, double **rest)
+  {
+    dilatation.clear();
+    bool needed = false;
+    for (int t = 1; t < (int) params.size(); t++)
+      needed |= params[t].law == GEPDEM_LAW_VOID_GROWTH && params[t].dilatation_sensitivity != 0.0;
+    if (!needed) return dilatation;
+    const int n = atom->nlocal + atom->nghost;
+    fits.assign(n, GepdemStrainFit{});
+    double **x = atom->x;
+    for (int i = 0; i < atom->nlocal; i++) {
+      for (int m = 0; m < atom->num_bond[i]; m++) {
+        if (atom->bond_type[i][m] <= 0) continue;
+        const double *h = &history[i][HISTORY_COLUMNS * m];
+        const double *r0 = &rest[i][REST_COLUMNS * m];
+        if ((int) h[3] >= GEPDEM_BROKEN_TENSION || r0[0] == 0.0) continue;
+        int j = atom->map(atom->bond_atom[i][m]);
+        if (j < 0) continue;
+        j = domain->closest_image(i, j);
+        const double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
+        gepdem_strain_fit_add(&fits[i], dx, dy, r0[1], r0[2]);
+        gepdem_strain_fit_add(&fits[j], dx, dy, r0[1], r0[2]);
+      }
+    }
+    dilatation.resize(n);
+    for (int a = 0; a < n; a++) dilatation[a] = gepdem_strain_fit_dilatation(&fits[a]);
+    return dilatation;
+  }
 
   void allocate()
   {

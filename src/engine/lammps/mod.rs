@@ -89,8 +89,13 @@ impl Engine for LammpsEngine {
         protocol: &Protocol,
         observer: &mut dyn Observer,
     ) -> Result<RunSummary, EngineError> {
-        if let Some(error) = super::unsupported_bond_law(self.name(), scene, &[BondLaw::Soft]) {
-            return Err(error);
+        if self.mpi_ranks > 1 && scene.bond_materials.iter().any(|p| p.law.needs_dilatation()) {
+            return Err(failed(format!(
+                "--mpi {}: material.bond_law = \"{}\" fits each disc's deformation from all its bonds, which the \
+                 LAMMPS bond style gathers on one rank only; run it without --mpi",
+                self.mpi_ranks,
+                BondLaw::VoidGrowth.name()
+            )));
         }
         let workdir = self.workdir.clone().unwrap_or_else(scratch_dir);
         std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;

@@ -28,6 +28,8 @@ unsafe extern "C" {
 
 /// Columns per bond slot in d2_gepdem_bond_history (as in gepdem_styles.cpp).
 const HISTORY_COLUMNS: usize = 5;
+/// Columns per bond slot in d2_gepdem_bond_rest: rest length and rest vector.
+const REST_COLUMNS: usize = 3;
 /// Partner tag, shear displacement, step last updated: as in gepdem_styles.cpp.
 const CONTACT_COLUMNS: usize = 3;
 /// Every test that loads its specimen by prescribed group motions runs on the same template.
@@ -240,7 +242,7 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         .enumerate()
         .map(|(k, p)| {
             format!(
-                "bond_coeff      {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {}",
+                "bond_coeff      {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {} {} {:.17e}",
                 k + 1,
                 p.emod_pa,
                 p.kratio,
@@ -252,7 +254,9 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
                 p.cut,
                 p.compression_ratio,
                 p.tension_stiffening,
-                p.break_rule as i32
+                p.break_rule as i32,
+                p.law as i32,
+                p.dilatation_sensitivity
             )
         })
         .collect();
@@ -281,7 +285,7 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         ("test", protocol.test.clone()),
         ("comm_cutoff_m", format!("{:.6e}", 1.5 * longest)),
         ("history_columns", (HISTORY_COLUMNS * per_atom).to_string()),
-        ("bonds_per_atom", per_atom.to_string()),
+        ("rest_columns", (REST_COLUMNS * per_atom).to_string()),
         ("contact_history_columns", (CONTACT_COLUMNS * contact_slots(scene)).to_string()),
         ("data_file", data.file_name().unwrap().to_string_lossy().into_owned()),
         ("contact_cutoff_m", format!("{:.17e}", 2.0 * scene.particles.iter().map(|q| q.radius_m).fold(0.0, f64::max))),

@@ -21,7 +21,6 @@ use native_dem::dim::Vect;
 
 use super::{Engine, EngineError, EngineOptions, Observer, Protocol, RunSummary};
 use crate::scene::Scene;
-use native_dem::laws::BondLaw;
 
 pub mod wire;
 
@@ -356,9 +355,6 @@ impl Engine for LiggghtsEngine {
             return Err(failed(format!(
                 "the LIGGGHTS engine is serial-only, but this process is one of {size} MPI ranks; run it without mpirun"
             )));
-        }
-        if let Some(error) = super::unsupported_bond_law(self.name(), scene, &[BondLaw::Soft]) {
-            return Err(error);
         }
         let workdir = self.workdir.clone().unwrap_or_else(scratch_dir);
         std::fs::create_dir_all(&workdir).map_err(|e| failed(format!("cannot create {}: {e}", workdir.display())))?;

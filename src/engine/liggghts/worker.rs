@@ -15,6 +15,7 @@ use std::path::Path;
 
 use anyhow::{bail, Context};
 use native_dem::dim::{self, Vect};
+use native_dem::laws::void_growth_bond::StrainFit;
 use native_dem::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond};
 use native_dem::{locally_damped, ContactModel};
 
@@ -123,6 +124,9 @@ struct Bonds {
     contact: Vec<LinearContact>,
     history: Vec<BondHistory>,
     response: Vec<BondResponse>,
+    /// Each bond's rest vector, kept only when some bond's law reads the
+    /// dilatation around it (native's `rest_vectors`).
+    rest_vectors: Vec<Vect>,
     /// Shear displacement and stored energy of each broken bond's contact.
     contact_shear: Vec<f64>,
     contact_energy: Vec<f64>,
@@ -172,7 +176,14 @@ impl Bonds {
             contact.push(contact_model.between(pi.radius_m, pj.radius_m));
         }
         let m = job.bonds.len();
+        let rest_vectors = if law.iter().any(|b| b.needs_dilatation()) {
+            let x = |i: u32| Vect::from(job.particles[i as usize].position_m);
+            job.bonds.iter().map(|b| x(b.j) - x(b.i)).collect()
+        } else {
+            Vec::new()
+        };
         Ok(Bonds {
+            rest_vectors,
             law,
             contact,
             history: vec![BondHistory::default(); m],
@@ -194,6 +205,23 @@ impl Bonds {
             error: None,
             job,
         })
+    }
+
+    /// Each scene particle's J − 1 fitted to its intact bonds, summed in bond
+    /// order as native's incidence lists do; empty when no bond reads it.
+    fn dilatation(&self, position: impl Fn(usize) -> Vect) -> Vec<f64> {
+        if self.rest_vectors.is_empty() {
+            return Vec::new();
+        }
+        let mut fits = vec![StrainFit::default(); self.job.particles.len()];
+        for (k, b) in self.job.bonds.iter().enumerate() {
+            if !self.history[k].state.is_broken() {
+                let d = position(b.j as usize) - position(b.i as usize);
+                fits[b.i as usize].add(d, self.rest_vectors[k]);
+                fits[b.j as usize].add(d, self.rest_vectors[k]);
+            }
+        }
+        fits.iter().map(StrainFit::dilatation).collect()
     }
 
     /// The callback body. `a` is valid for the duration of the call (LIGGGHTS's arrays).
@@ -252,6 +280,7 @@ impl Bonds {
             let r = row(p, self.local[k]);
             Vect::new(*r, *r.add(1))
         };
+        let dilatation = self.dilatation(|k| vec2(a.x, k));
         let mut force = vec![Vect::zeros(); n];
         let mut torque = vec![0.0; n];
         let mut energy = 0.0;
@@ -281,7 +310,7 @@ impl Bonds {
                         distance,
                         slip * dt,
                         (spin(j) - spin(i)) * dt,
-                        0.0,
+                        if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) },
                         &mut self.response[k],
                     );
                     if let Some(state) = change {
