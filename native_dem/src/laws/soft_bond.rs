@@ -353,9 +353,12 @@ impl SoftBond {
         history.rotation += rotation_increment;
         let stretch = distance - self.rest_length_m;
         // A law scales the envelope by s in stress and stretch: damage runs on
-        // the edge stretch over s (exactly the stretch when s = 1).
-        let scale = self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
-        let edge_stretch = (stretch + history.rotation.abs() * self.rbar) / scale;
+        // the edge stretch over s. The soft bond skips the division (s = 1):
+        // it sits on the hot path of every bond and every step.
+        let mut edge_stretch = stretch + history.rotation.abs() * self.rbar;
+        if self.law != BondLaw::Soft {
+            edge_stretch /= self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
+        }
         let previous = history.state;
         if edge_stretch > history.max_edge_stretch {
             history.max_edge_stretch = edge_stretch;
