@@ -173,7 +173,7 @@ struct SimulateArgs {
     /// Packing seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Worker threads for the native engine (default: all cores).
+    /// Worker threads for the native engine (default: one below 16 000 particles, where a second one slows a run down; all cores above).
     #[arg(long)]
     threads: Option<usize>,
     /// MPI ranks for the LAMMPS engine: runs its worker under `mpirun -np N`.

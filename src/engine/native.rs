@@ -8,15 +8,35 @@ use super::{BondCounts, Control, Engine, EngineError, EngineOptions, Frame, Obse
 use crate::scene::Scene;
 
 pub struct NativeEngine {
-    pool: rayon::ThreadPool,
+    /// Threads `--threads` asked for; `None` picks by the scene's size.
+    threads: Option<usize>,
+    /// Pools by thread count (0: all cores), built when first needed.
+    pools: Vec<(usize, rayon::ThreadPool)>,
 }
 
+/// Below this many particles a second thread makes a run slower, not faster,
+/// on the 2-core machine this was measured on (docs/performance.md): the
+/// stages' fork/join costs more than it saves. A default run uses one thread
+/// there; results do not depend on the thread count either way.
+pub const THREADS_PAY_FROM_PARTICLES: usize = 16_000;
+
 pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = options.threads {
-        builder = builder.num_threads(n);
+    Ok(Box::new(NativeEngine { threads: options.threads, pools: Vec::new() }))
+}
+
+impl NativeEngine {
+    /// The pool for a run on `scene`: the asked-for thread count, else all
+    /// cores where threads pay and one thread below that.
+    fn pool_for(&mut self, scene: &Scene) -> Result<&rayon::ThreadPool, EngineError> {
+        let threads = self.threads.unwrap_or(if scene.particles.len() < THREADS_PAY_FROM_PARTICLES { 1 } else { 0 });
+        if !self.pools.iter().any(|(n, _)| *n == threads) {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| {
+                EngineError::Failed { engine: "native".into(), message: format!("cannot start {threads} threads: {e}") }
+            })?;
+            self.pools.push((threads, pool));
+        }
+        Ok(&self.pools.iter().find(|(n, _)| *n == threads).expect("just built").1)
     }
-    Ok(Box::new(NativeEngine { pool: builder.build()? }))
 }
 
 const ENERGY_CHECK_EVERY_STEPS: u64 = 50;
@@ -172,7 +192,7 @@ impl Engine for NativeEngine {
     ) -> Result<RunSummary, EngineError> {
         // The whole loop runs on a pool thread: a caller outside the pool would
         // pay two context switches per parallel stage.
-        self.pool.install(|| {
+        self.pool_for(scene)?.install(|| {
             let mut solver = build_solver(scene, protocol)?;
             let mut summary = RunSummary::default();
             if protocol.frame_every_steps.is_some() {
