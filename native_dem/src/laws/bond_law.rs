@@ -24,17 +24,11 @@ pub enum BondLaw {
 }
 
 impl BondLaw {
-    pub const ALL: [BondLaw; 2] = [BondLaw::Soft, BondLaw::VoidGrowth];
-
     pub fn name(self) -> &'static str {
         match self {
             BondLaw::Soft => "soft",
             BondLaw::VoidGrowth => "void_growth",
         }
-    }
-
-    pub fn from_name(name: &str) -> Option<BondLaw> {
-        Self::ALL.into_iter().find(|law| law.name() == name)
     }
 
     /// Whether the law reads the dilatation around the bond: engines fit the
