@@ -1,6 +1,7 @@
 //! Native-engine throughput on the Table 4 UT specimen (a benchmark that prints
 //! figures, not a timed test):
-//!   * particle-steps per second over a fixed window of steps, 1 thread and all threads;
+//!   * particle-steps per second over a fixed window of steps, 1 thread and all threads,
+//!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal);
 //!   * wall time of one UT run to failure, packing included.
 //!
 //!     cargo bench --bench ut_throughput
@@ -16,6 +17,8 @@ use gepdem::virtual_tests::{self, ut};
 const WINDOW_STEPS: u64 = 5000;
 const GOAL_PER_CORE: f64 = 2.0e7;
 const GOAL_RUN_S: f64 = 10.0;
+const GOAL_OVER_LAMMPS: f64 = 3.0;
+const GOAL_EFFICIENCY: f64 = 0.8;
 
 fn main() {
     let parameters = config::defaults();
@@ -28,29 +31,36 @@ fn main() {
     println!("UT specimen (Table 4): {n} particles, {} bonds, packing {packing_s:.2} s", scene.bonds.len());
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     for threads in [1, cores] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        let rate = pool.install(|| {
-            let mut solver = native::build_solver(&scene, &protocol).expect("solver");
-            // Warm up past the first neighbour rebuilds, then time a window.
-            for _ in 0..500 {
-                solver.step().unwrap();
-            }
-            let t = Instant::now();
-            for _ in 0..WINDOW_STEPS {
-                solver.step().unwrap();
-            }
-            (n as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64()
-        });
+        let rate = window_rate(&scene, &protocol, threads);
         println!(
             "  {threads} thread(s): {rate:.3e} particle-steps/s ({:.3e} per core; goal {GOAL_PER_CORE:.0e} per core: {:.0}%)",
             rate / threads as f64,
             100.0 * rate / threads as f64 / GOAL_PER_CORE
         );
     }
+    // The large specimen the thread goal is set on: four times the area.
+    let mut large = parameters.clone();
+    large.ut.length_mm *= 2.0;
+    large.ut.width_mm *= 2.0;
+    large.ut.gauge_length_mm *= 2.0;
+    let large_scene = ut::build_scene(&large, 1).expect("large scene");
+    let large_stepping = timestep::choose(&large_scene, &large.solver, large.ut.grip_speed_m_s);
+    let large_protocol = ut::protocol(&large, &large_scene, &large_stepping, None);
+    let (one, all) = (window_rate(&large_scene, &large_protocol, 1), window_rate(&large_scene, &large_protocol, cores));
+    println!(
+        "  large UT ({} particles): 1 thread {one:.3e}, {cores} threads {all:.3e} particle-steps/s: \
+         {cores}-thread efficiency {:.0}% (goal ≥ {:.0}%)",
+        large_scene.particles.len(),
+        100.0 * all / (cores as f64 * one),
+        100.0 * GOAL_EFFICIENCY
+    );
     let (wall, steps) = ut_run("native", None, &parameters);
     println!(
-        "  one UT run to failure ({cores} threads): {wall:.2} s, {steps} steps, {:.3e} particle-steps/s overall \
+        "  one UT run to failure (default threads: {} below {} particles): {wall:.2} s, {steps} steps, \
+         {:.3e} particle-steps/s overall \
          (goal ≤ {GOAL_RUN_S} s: {})",
+        if n < native::THREADS_PAY_FROM_PARTICLES { "one" } else { "all cores" },
+        native::THREADS_PAY_FROM_PARTICLES,
         n as f64 * steps as f64 / wall,
         if wall <= GOAL_RUN_S { "met" } else { "not met" }
     );
@@ -61,7 +71,7 @@ fn main() {
         let (lammps_2, _) = ut_run_mpi(2, &parameters);
         println!(
             "  same UT run on LAMMPS (serial, gepdem styles): {lammps:.2} s, {:.3e} particle-steps/s; \
-             native on 1 thread {native_1:.2} s: native/LAMMPS = {:.2}× (goal ≥ 1.5×)",
+             native on 1 thread {native_1:.2} s: native/LAMMPS = {:.2}× (goal ≥ {GOAL_OVER_LAMMPS}×)",
             n as f64 * steps as f64 / lammps,
             lammps / native_1
         );
@@ -78,6 +88,23 @@ fn main() {
         rates.push(format!("{engine} {:.3e} ({wall:.2} s)", n as f64 * steps as f64 / wall));
     }
     println!("  particle-steps/s on one core, same scene and run: {}", rates.join(", "));
+}
+
+/// Native particle-steps per second over a window of steps on `threads`
+/// threads, after warming up past the first neighbour rebuilds.
+fn window_rate(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, threads: usize) -> f64 {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut solver = native::build_solver(scene, protocol).expect("solver");
+        for _ in 0..500 {
+            solver.step().unwrap();
+        }
+        let t = Instant::now();
+        for _ in 0..WINDOW_STEPS {
+            solver.step().unwrap();
+        }
+        (scene.particles.len() as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64()
+    })
 }
 
 /// Wall time and steps of one UT run to failure on `engine_name`.
