@@ -196,11 +196,12 @@ impl<'a> Recalibrating<'a> {
         let (base, j) = self.jacobian()?;
         let ones = vec![1.0; self.levers.len()];
         let with = self.properties(effects, &ones)?;
-        let factors = if with.iter().any(|v| !v.is_finite()) {
+        let r: Vec<f64> = with.iter().zip(&base).zip(&self.targets).map(|((v, b), t)| (v - t.experiment) / b).collect();
+        // A failed run, or a property the calibrated model does not show (0),
+        // leaves nothing to step on: keep the calibration as it is.
+        let factors = if r.iter().any(|v| !v.is_finite()) {
             ones
         } else {
-            let r: Vec<f64> =
-                with.iter().zip(&base).zip(&self.targets).map(|((v, b), t)| (v - t.experiment) / b).collect();
             let r = DVector::from_vec(r);
             let mut step = DVector::zeros(self.levers.len());
             for (rows, columns) in &self.stages {
