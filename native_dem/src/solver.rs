@@ -109,6 +109,13 @@ pub struct Solver {
     contact_incidence: Incidence,
     bond_kicks: Vec<Kick>,
     bond_changes: Vec<Option<BondState>>,
+    /// The bonds not yet broken, in bond order: the only ones the bond stage
+    /// visits, so its loops carry no state test.
+    intact_bonds: Vec<u32>,
+    /// Each intact bond's kinematics this step, computed in a loop of its own:
+    /// the square root and division of one bond then overlap the next bond's,
+    /// instead of stalling the law that waits for them.
+    bond_kinematics: Vec<PairKinematics>,
     contact_kicks: Vec<Kick>,
     positions_at_rebuild: Vec<Vect>,
     rebuild_due: bool,
@@ -146,6 +153,8 @@ impl Solver {
         let mut solver = Solver {
             bond_kicks: vec![Kick::default(); bonds.len()],
             bond_changes: vec![None; bonds.len()],
+            intact_bonds: intact_bonds(&bonds),
+            bond_kinematics: Vec::new(),
             particles,
             bonds,
             contacts: Contacts::default(),
@@ -215,6 +224,7 @@ impl Solver {
     fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
         let p = &mut self.particles;
         let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
+        let limit_sq = limit * limit;
         let half_skin_sq = 0.25 * self.settings.skin_m * self.settings.skin_m;
         let mut rebuild = false;
         for i in 0..p.position.len() {
@@ -226,7 +236,10 @@ impl Solver {
             }
             let step = p.velocity[i] * dt;
             p.position[i] += step;
-            if !p.prescribed[i] {
+            // Squared lengths: a square root per particle and step only to report a blow-up.
+            if !p.prescribed[i]
+                && !(step.norm_squared() <= limit_sq && p.spin[i].abs() * dt <= MAX_ROTATION_PER_STEP_RAD)
+            {
                 let moved = step.norm();
                 if !(moved.is_finite() && p.spin[i].is_finite()) {
                     return Err(StepError::NonFinite { step: self.step, particle: i });
@@ -350,10 +363,87 @@ impl Solver {
         self.grid = Some(grid);
     }
 
+    /// On one thread each interaction adds its kick straight onto its two
+    /// particles, in interaction order: the same sums, in the same order, as
+    /// the gather the threaded path needs, so results do not depend on the path.
     fn compute_forces(&mut self, dt: f64) {
-        self.bond_law(dt);
-        self.contact_law(dt);
-        self.gather();
+        if rayon::current_num_threads() == 1 || self.particles.len() < PARALLEL_MIN {
+            self.particles.force.iter_mut().for_each(|f| *f = Vect::zeros());
+            self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
+            self.dilatation_from_bonds();
+            self.bond_law_scattered(dt);
+            self.contact_law_scattered(dt);
+        } else {
+            self.bond_law(dt);
+            self.contact_law(dt);
+            self.gather();
+        }
+    }
+
+    /// The bond stage on one thread: kinematics of every intact bond, then
+    /// each bond's law and its kick onto the two discs.
+    fn bond_law_scattered(&mut self, dt: f64) {
+        let Particles { position, velocity, spin, force, torque, .. } = &mut self.particles;
+        let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
+        let kinematics = &mut self.bond_kinematics;
+        kinematics.clear();
+        kinematics.extend(
+            self.intact_bonds
+                .iter()
+                .map(|&k| PairKinematics::between(position, velocity, spin, pair[k as usize], law[k as usize].lever_i)),
+        );
+        let dilatation = &self.dilatation;
+        let mut broke = false;
+        for (&k, kin) in self.intact_bonds.iter().zip(kinematics.iter()) {
+            let k = k as usize;
+            let (hist, resp) = (&mut history[k], &mut response[k]);
+            let [i, j] = pair[k];
+            let (i, j) = (i as usize, j as usize);
+            let local_dilatation = if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) };
+            let change = law[k].update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
+            if let Some(state) = change {
+                broke |= state.is_broken();
+                // Labelled with the step being completed: the state holds from its end on.
+                self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: k, state });
+                if state.is_broken() {
+                    continue;
+                }
+            }
+            let normal = resp.normal_force + dashpot[k] * kin.normal_velocity;
+            let shear = resp.shear_force;
+            let on_j = -kin.n * normal + dim::perp(kin.n) * shear;
+            force[i] -= on_j;
+            torque[i] += -kin.lever_i * shear - resp.moment;
+            force[j] += on_j;
+            torque[j] += -kin.lever_j * shear + resp.moment;
+        }
+        if broke {
+            self.rebuild_due = true;
+            self.intact_bonds = intact_bonds(&self.bonds);
+        }
+    }
+
+    /// The contact stage on one thread, kicks added straight onto the discs.
+    /// A pair out of touch adds nothing: its kick would be zero.
+    fn contact_law_scattered(&mut self, dt: f64) {
+        let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
+        let Contacts { pair, law, shear_disp, stored_energy } = &mut self.contacts;
+        for k in 0..pair.len() {
+            let law = &law[k];
+            let [i, j] = pair[k];
+            let (i, j) = (i as usize, j as usize);
+            let kin = PairKinematics::between(position, velocity, spin, pair[k], law.lever_i);
+            let r = law.update(radius[i] + radius[j] - kin.distance, &mut shear_disp[k], kin.slip * dt);
+            stored_energy[k] = r.stored_energy;
+            if r.overlap <= 0.0 {
+                continue;
+            }
+            let on_j = kin.n * r.normal_force + dim::perp(kin.n) * r.shear_force;
+            force[i] -= on_j;
+            torque[i] += -kin.lever_i * r.shear_force;
+            force[j] += on_j;
+            torque[j] += -kin.lever_j * r.shear_force;
+        }
     }
 
     /// Each disc's dilatation J − 1 fitted to its intact bonds, for laws that
@@ -400,8 +490,9 @@ impl Solver {
                 return;
             }
             let bond = &law[k];
-            let PairKinematics { n, t, distance, lever_i, lever_j, relative, slip, spin } =
+            let PairKinematics { n, distance, lever_i, lever_j, normal_velocity, slip, spin } =
                 PairKinematics::of(p, pair[k], bond.lever_i);
+            let t = dim::perp(n);
             let local_dilatation = if dilatation.is_empty() {
                 0.0
             } else {
@@ -412,7 +503,7 @@ impl Solver {
                 *kick = Kick::default();
                 return;
             }
-            let normal = resp.normal_force + dashpot[k] * relative.dot(&n);
+            let normal = resp.normal_force + dashpot[k] * normal_velocity;
             let shear = resp.shear_force;
             *kick = Kick {
                 on_j: -n * normal + t * shear,
@@ -440,14 +531,19 @@ impl Solver {
                 .with_min_len(512)
                 .for_each(|(k, (((kick, hist), resp), change))| one(k, kick, hist, resp, change));
         }
+        let mut broke = false;
         for (k, change) in self.bond_changes.iter_mut().enumerate() {
             if let Some(state) = change.take() {
                 if state.is_broken() {
                     self.rebuild_due = true;
+                    broke = true;
                 }
                 // Labelled with the step being completed: the state holds from its end on.
                 self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: k, state });
             }
+        }
+        if broke {
+            self.intact_bonds = intact_bonds(&self.bonds);
         }
     }
 
@@ -457,8 +553,9 @@ impl Solver {
         let one = |k: usize, ((kick, s), e): ((&mut Kick, &mut f64), &mut f64)| {
             let law = &law[k];
             let [i, j] = pair[k];
-            let PairKinematics { n, t, distance, lever_i, lever_j, slip, .. } =
+            let PairKinematics { n, distance, lever_i, lever_j, slip, .. } =
                 PairKinematics::of(p, pair[k], law.lever_i);
+            let t = dim::perp(n);
             let r = law.update(p.radius[i as usize] + p.radius[j as usize] - distance, s, slip * dt);
             *e = r.stored_energy;
             *kick = Kick {
@@ -558,14 +655,15 @@ impl Solver {
 
 /// Relative motion of a pair (j relative to i) at the point dividing the
 /// centre distance in the fraction `lever_fraction` from i.
+#[derive(Clone, Copy, Debug)]
 struct PairKinematics {
-    /// Unit normal from i to j and its tangent.
+    /// Unit normal from i to j; the tangent is its quarter turn.
     n: Vect,
-    t: Vect,
     distance: f64,
     lever_i: f64,
     lever_j: f64,
-    relative: Vect,
+    /// Normal component of v_j − v_i (m/s), for the bond dashpot.
+    normal_velocity: f64,
     /// Tangential velocity at the contact point (m/s).
     slip: f64,
     /// ω_j − ω_i (rad/s).
@@ -574,18 +672,54 @@ struct PairKinematics {
 
 impl PairKinematics {
     #[inline(always)]
-    fn of(p: &Particles, [i, j]: [u32; 2], lever_fraction: f64) -> PairKinematics {
-        let (i, j) = (i as usize, j as usize);
-        let d = p.position[j] - p.position[i];
+    fn of(p: &Particles, pair: [u32; 2], lever_fraction: f64) -> PairKinematics {
+        Self::between(&p.position, &p.velocity, &p.spin, pair, lever_fraction)
+    }
+
+    #[inline(always)]
+    fn between(
+        position: &[Vect],
+        velocity: &[Vect],
+        spin: &[f64],
+        [i, j]: [u32; 2],
+        lever_fraction: f64,
+    ) -> PairKinematics {
+        let d = position[j as usize] - position[i as usize];
         let distance = d.norm();
-        let n = d / distance;
+        Self::from_geometry(d / distance, distance, velocity, spin, [i, j], lever_fraction)
+    }
+
+    /// The kinematics of a pair whose unit normal `n` and centre distance are known.
+    #[inline(always)]
+    fn from_geometry(
+        n: Vect,
+        distance: f64,
+        velocity: &[Vect],
+        spin: &[f64],
+        [i, j]: [u32; 2],
+        lever_fraction: f64,
+    ) -> PairKinematics {
+        let (i, j) = (i as usize, j as usize);
         let t = dim::perp(n);
         let lever_i = lever_fraction * distance;
         let lever_j = distance - lever_i;
-        let relative = p.velocity[j] - p.velocity[i];
-        let slip = relative.dot(&t) - (p.spin[i] * lever_i + p.spin[j] * lever_j);
-        PairKinematics { n, t, distance, lever_i, lever_j, relative, slip, spin: p.spin[j] - p.spin[i] }
+        let relative = velocity[j] - velocity[i];
+        let slip = relative.dot(&t) - (spin[i] * lever_i + spin[j] * lever_j);
+        PairKinematics {
+            n,
+            distance,
+            lever_i,
+            lever_j,
+            normal_velocity: relative.dot(&n),
+            slip,
+            spin: spin[j] - spin[i],
+        }
     }
+}
+
+/// Indices of the bonds not yet broken, in bond order.
+fn intact_bonds(bonds: &Bonds) -> Vec<u32> {
+    (0..bonds.len() as u32).filter(|&k| !bonds.history[k as usize].state.is_broken()).collect()
 }
 
 /// Cundall's local damping of one force (or torque) component: reduced by

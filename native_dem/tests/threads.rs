@@ -1,0 +1,108 @@
+//! The solver gives the same trajectory, bit for bit, whatever the thread
+//! count. One thread adds each interaction's kick straight onto its discs;
+//! several threads write the kicks and gather them per disc. The block here
+//! is large enough that every stage takes its threaded path on two threads.
+
+mod common;
+
+use native_dem::dim::{self, Vect};
+use native_dem::laws::{BondHistory, BondResponse, BondState, BreakRule, SoftBond, SoftBondParams};
+use native_dem::{BondEvent, Bonds, ContactModel, Particles, Solver, SolverSettings};
+
+const COLUMNS: usize = 60;
+const ROWS: usize = 50;
+
+/// A quickly softening bond, so that the pull breaks some within the run.
+fn params() -> SoftBondParams {
+    SoftBondParams { softening_factor: 2.0, ..common::table4(BreakRule::Gamma) }
+}
+
+/// A hexagonal block of discs of two sizes, bonded to most of their touching
+/// neighbours, its bottom row held and its top row pulled up and sideways.
+fn pulled_block() -> Solver {
+    let r = 1.0e-4;
+    let mut p = Particles::default();
+    for row in 0..ROWS {
+        for column in 0..COLUMNS {
+            // Sites 1.98 r apart: the neighbours left unbonded press on each other.
+            let x = (2 * column + row % 2) as f64 * 0.99 * r;
+            let y = row as f64 * 3f64.sqrt() * 0.99 * r;
+            // Slightly smaller discs on every third site: unequal levers, and gaps for contacts.
+            let radius = if (row + column) % 3 == 0 { 0.9 * r } else { r };
+            p.push(Vect::new(x, y), radius, dim::particle_mass(1400.0, radius));
+        }
+    }
+    let mut bonds = Bonds::default();
+    let mut neighbours = 0;
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let distance = (p.position[j] - p.position[i]).norm();
+            if distance >= 2.01 * r {
+                continue;
+            }
+            neighbours += 1;
+            if neighbours % 7 != 3 {
+                bonds.pair.push([i as u32, j as u32]);
+                bonds.law.push(SoftBond::new(&params(), p.radius[i], p.radius[j], distance));
+                bonds.history.push(BondHistory::default());
+                bonds.response.push(BondResponse::default());
+                bonds.dashpot.push(0.0);
+            }
+        }
+    }
+    for column in 0..COLUMNS {
+        let (bottom, top) = (column, (ROWS - 1) * COLUMNS + column);
+        p.prescribed[bottom] = true;
+        p.prescribed[top] = true;
+        p.velocity[top] = Vect::new(3.0, 15.0);
+    }
+    let settings = SolverSettings {
+        timestep_s: 2.0e-7,
+        local_damping: 0.1,
+        // Reaches the second neighbours: thousands of contact candidates.
+        skin_m: 1.6 * r,
+        contact: ContactModel { bond: params(), friction: 0.5 },
+        max_step_fraction_of_radius: 1.0,
+        energy_check_every: 100,
+    };
+    Solver::new(p, bonds, settings)
+}
+
+fn run_on(threads: usize, steps: usize) -> (Vec<Vect>, Vec<f64>, Vec<BondEvent>, usize, usize) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    pool.install(|| {
+        let mut solver = pulled_block();
+        let mut events = Vec::new();
+        let (mut most_contacts, mut most_touching) = (0, 0);
+        for _ in 0..steps {
+            solver.step().expect("stable step");
+            events.extend(solver.take_events());
+            most_contacts = most_contacts.max(solver.contacts.pair.len());
+            most_touching = most_touching.max(solver.contacts.stored_energy.iter().filter(|&&e| e > 0.0).count());
+        }
+        (solver.particles.position.clone(), solver.particles.spin.clone(), events, most_contacts, most_touching)
+    })
+}
+
+#[test]
+fn a_pulled_block_follows_the_same_trajectory_on_one_and_two_threads() {
+    let steps = 3000;
+    let (x1, w1, e1, contacts, touching) = run_on(1, steps);
+    let (x2, w2, e2, ..) = run_on(2, steps);
+    let broken = e1.iter().filter(|e| e.state.is_broken()).count();
+    let softened = e1.iter().filter(|e| e.state == BondState::Softening).count();
+    assert!(
+        x1.len() > 2048 && contacts > 2048,
+        "too small for the threaded path: {} discs, {contacts} contacts",
+        x1.len()
+    );
+    assert!(touching > 0, "no contact ever touched");
+    assert!(
+        broken > 0 && softened > broken,
+        "the pull should soften and break bonds: {softened} softened, {broken} broken"
+    );
+    assert_eq!(e1, e2, "bond events differ between one and two threads");
+    let differ =
+        x1.iter().zip(&x2).filter(|(a, b)| a != b).count() + w1.iter().zip(&w2).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} positions or spins differ between one and two threads");
+}
