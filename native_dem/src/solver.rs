@@ -202,8 +202,7 @@ impl Solver {
         self.kick_and_drift(dt)?;
         self.update_neighbours();
         self.compute_forces(dt);
-        self.apply_local_damping();
-        self.kick(dt);
+        self.damp_and_kick(dt);
         self.account_external_work(dt);
         self.step += 1;
         if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0 {
@@ -222,49 +221,71 @@ impl Solver {
     /// First half of velocity Verlet: v(t+½Δt) and x(t+Δt). Also the cheapest
     /// place to notice a blow-up and a need to rebuild the neighbour list.
     fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
-        let p = &mut self.particles;
+        let threaded = self.threaded();
+        let Particles {
+            position,
+            velocity,
+            spin,
+            drive_force,
+            drive_torque,
+            mass,
+            inertia,
+            prescribed,
+            turns_freely,
+            ..
+        } = &mut self.particles;
         let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
-        let limit_sq = limit * limit;
-        let half_skin_sq = 0.25 * self.settings.skin_m * self.settings.skin_m;
-        let mut rebuild = false;
-        for i in 0..p.position.len() {
-            if !p.prescribed[i] {
-                p.velocity[i] += p.drive_force[i] * (0.5 * dt / p.mass[i]);
+        let drift = Drift {
+            drive_force,
+            drive_torque,
+            mass,
+            inertia,
+            prescribed,
+            turns_freely,
+            at_rebuild: &self.positions_at_rebuild,
+            is_free_flying: &self.is_free_flying,
+            dt,
+            limit_sq: limit * limit,
+            half_skin_sq: 0.25 * self.settings.skin_m * self.settings.skin_m,
+        };
+        let step_number = self.step;
+        let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
+        let rebuild = if threaded {
+            let (rebuild, error) = (position.par_iter_mut(), velocity.par_iter_mut(), spin.par_iter_mut())
+                .into_par_iter()
+                .enumerate()
+                .with_min_len(1024)
+                .map(|(i, (x, v, w))| {
+                    let (rebuild, suspect) = drift.one(i, x, v, w);
+                    (rebuild, if suspect { check(i, v, *w) } else { None })
+                })
+                // In index order: the particle reported is the lowest, as on one thread.
+                .reduce(|| (false, None), |(ra, ea), (rb, eb)| (ra | rb, ea.or(eb)));
+            if let Some(error) = error {
+                return Err(error);
             }
-            if !p.prescribed[i] || p.turns_freely[i] {
-                p.spin[i] += p.drive_torque[i] * (0.5 * dt / p.inertia[i]);
-            }
-            let step = p.velocity[i] * dt;
-            p.position[i] += step;
-            // Squared lengths: a square root per particle and step only to report a blow-up.
-            if !p.prescribed[i]
-                && !(step.norm_squared() <= limit_sq && p.spin[i].abs() * dt <= MAX_ROTATION_PER_STEP_RAD)
-            {
-                let moved = step.norm();
-                if !(moved.is_finite() && p.spin[i].is_finite()) {
-                    return Err(StepError::NonFinite { step: self.step, particle: i });
-                }
-                if p.spin[i].abs() * dt > MAX_ROTATION_PER_STEP_RAD {
-                    return Err(StepError::Spinning {
-                        step: self.step,
-                        particle: i,
-                        rotation_rad: p.spin[i].abs() * dt,
-                    });
-                }
-                if moved > limit {
-                    return Err(StepError::Unstable {
-                        step: self.step,
-                        particle: i,
-                        step_displacement_m: moved,
-                        limit_m: limit,
-                    });
+            rebuild
+        } else {
+            let mut rebuild = false;
+            for (i, ((x, v), w)) in position.iter_mut().zip(velocity.iter_mut()).zip(spin.iter_mut()).enumerate() {
+                let (r, suspect) = drift.one(i, x, v, w);
+                rebuild |= r;
+                if suspect {
+                    if let Some(error) = check(i, v, *w) {
+                        return Err(error);
+                    }
                 }
             }
-            rebuild |=
-                !self.is_free_flying[i] && (p.position[i] - self.positions_at_rebuild[i]).norm_squared() > half_skin_sq;
-        }
+            rebuild
+        };
         self.rebuild_due |= rebuild || self.free_flyer_within_reach();
         Ok(())
+    }
+
+    /// Whether the stages run on several threads: only when there are
+    /// several and the scene is large enough to repay their fork and join.
+    fn threaded(&self) -> bool {
+        rayon::current_num_threads() > 1 && self.particles.len() >= PARALLEL_MIN
     }
 
     /// A prescribed particle is held on its path against the interaction force,
@@ -298,18 +319,6 @@ impl Solver {
             grid.near(p.position[f]).any(|j| !self.is_free_flying[j] && within(f, j))
                 || self.free_flying[k + 1..].iter().any(|&g| within(f, g as usize))
         })
-    }
-
-    fn kick(&mut self, dt: f64) {
-        let p = &mut self.particles;
-        for i in 0..p.position.len() {
-            if !p.prescribed[i] {
-                p.velocity[i] += p.drive_force[i] * (0.5 * dt / p.mass[i]);
-            }
-            if !p.prescribed[i] || p.turns_freely[i] {
-                p.spin[i] += p.drive_torque[i] * (0.5 * dt / p.inertia[i]);
-            }
-        }
     }
 
     fn update_neighbours(&mut self) {
@@ -346,7 +355,8 @@ impl Solver {
             contacts.shear_disp.push(carried);
         }
         let n = contacts.pair.len();
-        contacts.stored_energy = vec![0.0; n];
+        contacts.overlap = vec![0.0; n];
+        contacts.shear_force = vec![0.0; n];
         self.contact_incidence = Incidence::build(p.len(), &contacts.pair);
         self.contact_kicks = vec![Kick::default(); n];
         self.contacts = contacts;
@@ -367,7 +377,7 @@ impl Solver {
     /// particles, in interaction order: the same sums, in the same order, as
     /// the gather the threaded path needs, so results do not depend on the path.
     fn compute_forces(&mut self, dt: f64) {
-        if rayon::current_num_threads() == 1 || self.particles.len() < PARALLEL_MIN {
+        if !self.threaded() {
             self.particles.force.iter_mut().for_each(|f| *f = Vect::zeros());
             self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
             self.dilatation_from_bonds();
@@ -427,14 +437,25 @@ impl Solver {
     /// A pair out of touch adds nothing: its kick would be zero.
     fn contact_law_scattered(&mut self, dt: f64) {
         let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
-        let Contacts { pair, law, shear_disp, stored_energy } = &mut self.contacts;
+        let Contacts { pair, law, shear_disp, overlap, shear_force } = &mut self.contacts;
         for k in 0..pair.len() {
             let law = &law[k];
             let [i, j] = pair[k];
             let (i, j) = (i as usize, j as usize);
+            let touching_distance = radius[i] + radius[j];
+            // Most candidates are apart: a margin far above rounding settles
+            // that from the squared distance, without the square root and the
+            // division. Only pairs near touching take the exact test below.
+            let apart_sq = touching_distance * touching_distance * (1.0 + 1e-9);
+            if (position[j] - position[i]).norm_squared() > apart_sq {
+                shear_disp[k] = 0.0;
+                overlap[k] = 0.0;
+                shear_force[k] = 0.0;
+                continue;
+            }
             let kin = PairKinematics::between(position, velocity, spin, pair[k], law.lever_i);
-            let r = law.update(radius[i] + radius[j] - kin.distance, &mut shear_disp[k], kin.slip * dt);
-            stored_energy[k] = r.stored_energy;
+            let r = law.update(touching_distance - kin.distance, &mut shear_disp[k], kin.slip * dt);
+            (overlap[k], shear_force[k]) = (r.overlap, r.shear_force);
             if r.overlap <= 0.0 {
                 continue;
             }
@@ -483,10 +504,8 @@ impl Solver {
                    hist: &mut BondHistory,
                    resp: &mut BondResponse,
                    change: &mut Option<BondState>| {
-            // A broken bond stays broken: skip its kinematics (a square root and a division).
+            // A broken bond stays broken, its kick and response zero since it broke.
             if hist.state.is_broken() {
-                *kick = Kick::default();
-                *resp = BondResponse::default();
                 return;
             }
             let bond = &law[k];
@@ -549,35 +568,29 @@ impl Solver {
 
     fn contact_law(&mut self, dt: f64) {
         let p = &self.particles;
-        let Contacts { pair, law, shear_disp, stored_energy } = &mut self.contacts;
-        let one = |k: usize, ((kick, s), e): ((&mut Kick, &mut f64), &mut f64)| {
+        let Contacts { pair, law, shear_disp, overlap, shear_force } = &mut self.contacts;
+        let one = |k: usize, (((kick, s), o), f): (((&mut Kick, &mut f64), &mut f64), &mut f64)| {
             let law = &law[k];
             let [i, j] = pair[k];
             let PairKinematics { n, distance, lever_i, lever_j, slip, .. } =
                 PairKinematics::of(p, pair[k], law.lever_i);
             let t = dim::perp(n);
             let r = law.update(p.radius[i as usize] + p.radius[j as usize] - distance, s, slip * dt);
-            *e = r.stored_energy;
+            (*o, *f) = (r.overlap, r.shear_force);
             *kick = Kick {
                 on_j: n * r.normal_force + t * r.shear_force,
                 torque_i: -lever_i * r.shear_force,
                 torque_j: -lever_j * r.shear_force,
             };
         };
-        if pair.len() < PARALLEL_MIN {
-            let work = self.contact_kicks.iter_mut().zip(shear_disp.iter_mut()).zip(stored_energy.iter_mut());
-            for (k, item) in work.enumerate() {
-                one(k, item);
-            }
-        } else {
-            self.contact_kicks
-                .par_iter_mut()
-                .zip(shear_disp.par_iter_mut())
-                .zip(stored_energy.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(k, item)| one(k, item));
-        }
+        self.contact_kicks
+            .par_iter_mut()
+            .zip(shear_disp.par_iter_mut())
+            .zip(overlap.par_iter_mut())
+            .zip(shear_force.par_iter_mut())
+            .enumerate()
+            .with_min_len(512)
+            .for_each(|(k, item)| one(k, item));
     }
 
     /// Sums every interaction's kick onto its two particles, in incidence order.
@@ -621,13 +634,43 @@ impl Solver {
 
     /// Cundall's local damping: each force component is reduced by α|F| against the motion.
     fn apply_local_damping(&mut self) {
+        self.damp_and_maybe_kick(None);
+    }
+
+    /// Local damping, then the second half kick of velocity Verlet: v(t+Δt).
+    fn damp_and_kick(&mut self, dt: f64) {
+        self.damp_and_maybe_kick(Some(dt));
+    }
+
+    fn damp_and_maybe_kick(&mut self, kick_dt: Option<f64>) {
         let alpha = self.settings.local_damping;
-        let p = &mut self.particles;
-        for i in 0..p.len() {
-            let f = p.force[i];
-            let v = p.velocity[i];
-            p.drive_force[i] = Vect::from_fn(|d, _| locally_damped(f[d], alpha, v[d]));
-            p.drive_torque[i] = locally_damped(p.torque[i], alpha, p.spin[i]);
+        let threaded = self.threaded();
+        let Particles {
+            velocity,
+            spin,
+            force,
+            torque,
+            drive_force,
+            drive_torque,
+            mass,
+            inertia,
+            prescribed,
+            turns_freely,
+            ..
+        } = &mut self.particles;
+        let kick = Kick2 { force, torque, mass, inertia, prescribed, turns_freely, alpha, kick_dt };
+        if threaded {
+            (velocity.par_iter_mut(), spin.par_iter_mut(), drive_force.par_iter_mut(), drive_torque.par_iter_mut())
+                .into_par_iter()
+                .enumerate()
+                .with_min_len(1024)
+                .for_each(|(i, (v, w, d, dt))| kick.one(i, v, w, d, dt));
+        } else {
+            let work =
+                velocity.iter_mut().zip(spin.iter_mut()).zip(drive_force.iter_mut()).zip(drive_torque.iter_mut());
+            for (i, (((v, w), d), dt)) in work.enumerate() {
+                kick.one(i, v, w, d, dt);
+            }
         }
     }
 
@@ -649,7 +692,10 @@ impl Solver {
         let b = &self.bonds;
         let bonds: f64 =
             b.law.iter().zip(&b.history).zip(&b.response).map(|((law, h), r)| law.stored_energy(h, r)).sum();
-        bonds + self.contacts.stored_energy.iter().sum::<f64>()
+        let c = &self.contacts;
+        let contacts: f64 =
+            c.law.iter().zip(&c.overlap).zip(&c.shear_force).map(|((law, &o), &f)| law.stored_energy(o, f)).sum();
+        bonds + contacts
     }
 }
 
@@ -715,6 +761,90 @@ impl PairKinematics {
             spin: spin[j] - spin[i],
         }
     }
+}
+
+/// What the first half kick and the drift read, shared by every particle.
+struct Drift<'a> {
+    drive_force: &'a [Vect],
+    drive_torque: &'a [f64],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    prescribed: &'a [bool],
+    turns_freely: &'a [bool],
+    at_rebuild: &'a [Vect],
+    is_free_flying: &'a [bool],
+    dt: f64,
+    limit_sq: f64,
+    half_skin_sq: f64,
+}
+
+impl Drift<'_> {
+    /// Kicks and drifts particle i. Returns whether it has moved far enough
+    /// to call for a rebuild, and whether its step needs the exact blow-up
+    /// check: squared lengths settle every ordinary step without a square root.
+    #[inline(always)]
+    fn one(&self, i: usize, x: &mut Vect, v: &mut Vect, w: &mut f64) -> (bool, bool) {
+        let dt = self.dt;
+        if !self.prescribed[i] {
+            *v += self.drive_force[i] * (0.5 * dt / self.mass[i]);
+        }
+        if !self.prescribed[i] || self.turns_freely[i] {
+            *w += self.drive_torque[i] * (0.5 * dt / self.inertia[i]);
+        }
+        let step = *v * dt;
+        *x += step;
+        let suspect =
+            !self.prescribed[i] && !(step.norm_squared() <= self.limit_sq && w.abs() * dt <= MAX_ROTATION_PER_STEP_RAD);
+        let rebuild = !self.is_free_flying[i] && (*x - self.at_rebuild[i]).norm_squared() > self.half_skin_sq;
+        (rebuild, suspect)
+    }
+}
+
+/// What local damping and the second half kick read, shared by every particle.
+struct Kick2<'a> {
+    force: &'a [Vect],
+    torque: &'a [f64],
+    mass: &'a [f64],
+    inertia: &'a [f64],
+    prescribed: &'a [bool],
+    turns_freely: &'a [bool],
+    alpha: f64,
+    /// None: damping only (the set-up, before the first step).
+    kick_dt: Option<f64>,
+}
+
+impl Kick2<'_> {
+    #[inline(always)]
+    fn one(&self, i: usize, v: &mut Vect, w: &mut f64, drive: &mut Vect, drive_torque: &mut f64) {
+        let f = self.force[i];
+        *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
+        *drive_torque = locally_damped(self.torque[i], self.alpha, *w);
+        let Some(dt) = self.kick_dt else { return };
+        if !self.prescribed[i] {
+            *v += *drive * (0.5 * dt / self.mass[i]);
+        }
+        if !self.prescribed[i] || self.turns_freely[i] {
+            *w += *drive_torque * (0.5 * dt / self.inertia[i]);
+        }
+    }
+}
+
+/// The blow-up a free particle's step of `step` and turn of `rotation` shows, if any.
+#[cold]
+fn blow_up(step_number: u64, particle: usize, step: Vect, rotation: f64, limit: f64) -> Option<StepError> {
+    let moved = step.norm();
+    if !(moved.is_finite() && rotation.is_finite()) {
+        return Some(StepError::NonFinite { step: step_number, particle });
+    }
+    if rotation.abs() > MAX_ROTATION_PER_STEP_RAD {
+        return Some(StepError::Spinning { step: step_number, particle, rotation_rad: rotation.abs() });
+    }
+    (moved > limit).then_some(StepError::Unstable {
+        step: step_number,
+        particle,
+        step_displacement_m: moved,
+        limit_m: limit,
+    })
 }
 
 /// Indices of the bonds not yet broken, in bond order.

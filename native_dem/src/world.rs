@@ -98,7 +98,10 @@ pub struct Contacts {
     pub pair: Vec<[u32; 2]>,
     pub law: Vec<LinearContact>,
     pub shear_disp: Vec<f64>,
-    pub stored_energy: Vec<f64>,
+    /// Each contact's overlap (m, ≤ 0 apart) and shear force (N) at the last
+    /// step: what its stored energy is computed from.
+    pub overlap: Vec<f64>,
+    pub shear_force: Vec<f64>,
 }
 
 /// Force and torques one interaction applies: `on_j` on j, its opposite on i.

@@ -78,7 +78,7 @@ fn run_on(threads: usize, steps: usize) -> (Vec<Vect>, Vec<f64>, Vec<BondEvent>,
             solver.step().expect("stable step");
             events.extend(solver.take_events());
             most_contacts = most_contacts.max(solver.contacts.pair.len());
-            most_touching = most_touching.max(solver.contacts.stored_energy.iter().filter(|&&e| e > 0.0).count());
+            most_touching = most_touching.max(solver.contacts.overlap.iter().filter(|&&o| o > 0.0).count());
         }
         (solver.particles.position.clone(), solver.particles.spin.clone(), events, most_contacts, most_touching)
     })

@@ -20,7 +20,6 @@ pub struct ContactResponse {
     pub normal_force: f64,
     /// Shear force acting on j along the tangent (N).
     pub shear_force: f64,
-    pub stored_energy: f64,
     pub overlap: f64,
 }
 
@@ -40,11 +39,16 @@ impl LinearContact {
             shear_force = limit.copysign(shear_force);
             *shear_disp = -shear_force / self.shear_stiffness;
         }
-        ContactResponse {
-            normal_force,
-            shear_force,
-            stored_energy: 0.5 * (normal_force * overlap + shear_force * shear_force / self.shear_stiffness),
-            overlap,
+        ContactResponse { normal_force, shear_force, overlap }
+    }
+
+    /// Elastic energy held by a contact that `update` left at `overlap` with
+    /// `shear_force` (J). Asked for only when energy is checked, so the
+    /// division stays off the per-step path.
+    pub fn stored_energy(&self, overlap: f64, shear_force: f64) -> f64 {
+        if overlap <= 0.0 {
+            return 0.0;
         }
+        0.5 * (self.normal_stiffness * overlap * overlap + shear_force * shear_force / self.shear_stiffness)
     }
 }

@@ -340,7 +340,7 @@ impl Bonds {
                     }
                     let overlap = particles[i].radius_m + particles[j].radius_m - distance;
                     let r = self.contact[k].update(overlap, &mut self.contact_shear[k], slip * dt);
-                    self.contact_energy[k] = r.stored_energy;
+                    self.contact_energy[k] = self.contact[k].stored_energy(r.overlap, r.shear_force);
                     (nrm * r.normal_force + t * r.shear_force, -lever_i * r.shear_force, -lever_j * r.shear_force)
                 };
                 force[j] += on_j;
