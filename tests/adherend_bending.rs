@@ -90,7 +90,7 @@ fn three_point_bending_of_the_aluminium_lattice_matches_timoshenko_within_3_perc
     };
     let initial: Vec<[f64; 2]> = scene.particles.iter().map(|p| [0.0, -speed * shape(p.position_m[0])]).collect();
     let protocol = Protocol {
-        test: "bending".into(),
+        label: "bending".into(),
         timestep_s: dt,
         mass_scale: 1.0,
         inertia_scale: vec![1.0; scene.particles.len()],

@@ -36,13 +36,13 @@ impl Protocol {
     /// A protocol with the stepping and solver settings every test shares,
     /// no motions, probes or initial velocities yet, and `max_steps` 0.
     pub fn with_stepping(
-        test: &str,
+        label: &str,
         solver: &crate::config::SolverConfig,
         scene: &Scene,
         stepping: &crate::timestep::Stepping,
     ) -> Protocol {
         Protocol {
-            test: test.into(),
+            label: label.into(),
             timestep_s: stepping.timestep_s,
             mass_scale: stepping.mass_scale,
             inertia_scale: stepping.inertia_scale.clone(),
@@ -84,8 +84,10 @@ impl InitialStretch {
 /// How to run a scene: identical numbers for every engine.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Protocol {
-    /// The virtual test this protocol belongs to (selects the LAMMPS input template).
-    pub test: String,
+    /// A name for the run's input files and their header comment (the virtual
+    /// test's). No engine reads behaviour from it: the scene and the motions
+    /// say everything about the run.
+    pub label: String,
     pub timestep_s: f64,
     /// Mass multiplier (density scaling) for quasi-static runs.
     pub mass_scale: f64,

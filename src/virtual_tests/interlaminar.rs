@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 
 use super::traction_separation::{self, Direction};
 use super::{Curve, PlotSeries, PlotSpec, TestContext, TestError, TestOutcome, VirtualTest};
+use crate::config::Parameters;
 use crate::engine::Engine;
+use crate::scene::Scene;
 
 pub struct Interlaminar;
 
@@ -30,6 +32,10 @@ impl VirtualTest for Interlaminar {
 
     fn property_names(&self) -> &'static [&'static str] {
         &PROPERTIES
+    }
+
+    fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
+        traction_separation::build_scene(parameters, seed)
     }
 
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {

@@ -164,6 +164,8 @@ pub trait VirtualTest {
     fn name(&self) -> &'static str;
     /// The keys of `TestOutcome::properties`, units in their names (data-set columns).
     fn property_names(&self) -> &'static [&'static str];
+    /// The specimen the test runs, before unmodelled effects.
+    fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError>;
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError>;
 }
 
@@ -194,16 +196,8 @@ pub fn create(name: &str) -> anyhow::Result<Box<dyn VirtualTest>> {
 
 /// The named particle groups of the scene `test` builds (without effects),
 /// e.g. to name the fixture nearest a place in a frame.
-pub fn scene_groups(test: &str, parameters: &Parameters, seed: u64) -> Result<BTreeMap<String, Vec<u32>>, TestError> {
-    let scene = match test {
-        "ut" => ut::build_scene(parameters, seed)?,
-        "dcb" => dcb::build_scene(parameters, seed)?,
-        "enf" => enf::build_scene(parameters, seed)?,
-        "slj" => slj::build_scene(parameters, seed)?,
-        "normal" | "shear" | "interlaminar" => traction_separation::build_scene(parameters, seed)?,
-        other => return Err(TestError::Setup(format!("no scene is known for test `{other}`"))),
-    };
-    Ok(scene.groups)
+pub fn scene_groups(test: &str, parameters: &Parameters, seed: u64) -> anyhow::Result<BTreeMap<String, Vec<u32>>> {
+    Ok(create(test)?.build_scene(parameters, seed)?.groups)
 }
 
 /// Runs `test` on a new `engine` without frames or progress: what campaigns,

@@ -2,7 +2,9 @@
 
 use super::traction_separation::{self, Direction, PROPERTY_NAMES};
 use super::{TestContext, TestError, TestOutcome, VirtualTest};
+use crate::config::Parameters;
 use crate::engine::Engine;
+use crate::scene::Scene;
 
 pub struct NormalInterlaminar;
 
@@ -17,6 +19,10 @@ impl VirtualTest for NormalInterlaminar {
 
     fn property_names(&self) -> &'static [&'static str] {
         &PROPERTY_NAMES
+    }
+
+    fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
+        traction_separation::build_scene(parameters, seed)
     }
 
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {

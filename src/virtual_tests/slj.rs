@@ -177,6 +177,10 @@ impl VirtualTest for SingleLapJoint {
         &PROPERTIES
     }
 
+    fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
+        build_scene(parameters, seed)
+    }
+
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
         let l = parameters.slj.clone();

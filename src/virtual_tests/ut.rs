@@ -217,6 +217,10 @@ impl VirtualTest for UniaxialTension {
         ]
     }
 
+    fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
+        build_scene(parameters, seed)
+    }
+
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
         let mut scene = build_scene(&parameters, ctx.seed)?;

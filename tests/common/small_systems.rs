@@ -77,7 +77,7 @@ pub fn protocol(
     stretch: Option<InitialStretch>,
 ) -> Protocol {
     Protocol {
-        test: "ut".into(),
+        label: "ut".into(),
         timestep_s,
         mass_scale: 1.0,
         inertia_scale: vec![1.0; scene.particles.len()],

@@ -32,16 +32,9 @@ const HISTORY_COLUMNS: usize = 5;
 const REST_COLUMNS: usize = 3;
 /// Partner tag, shear displacement, step last updated: as in gepdem_styles.cpp.
 const CONTACT_COLUMNS: usize = 3;
-/// Every test that loads its specimen by prescribed group motions runs on the same template.
+/// Every virtual test loads its specimen by prescribed group motions, so one
+/// template runs them all: a new test needs no input file of its own.
 const BONDED_SPECIMEN: &str = include_str!("../../../lammps_inputs/bonded_specimen.in");
-const TEMPLATES: &[(&str, &str)] = &[
-    ("ut", BONDED_SPECIMEN),
-    ("normal", BONDED_SPECIMEN),
-    ("shear", BONDED_SPECIMEN),
-    ("dcb", BONDED_SPECIMEN),
-    ("slj", BONDED_SPECIMEN),
-    ("enf", BONDED_SPECIMEN),
-];
 
 /// An open LAMMPS instance with gepdem's styles registered. LAMMPS errors exit the process.
 pub struct Lammps {
@@ -217,11 +210,7 @@ fn fill(template: &str, values: &BTreeMap<&str, String>) -> anyhow::Result<Strin
 
 fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
     let (scene, protocol) = (&job.scene, &job.protocol);
-    let template = TEMPLATES
-        .iter()
-        .find(|(name, _)| *name == protocol.test)
-        .map(|(_, t)| *t)
-        .with_context(|| format!("no LAMMPS input template for test `{}` in lammps_inputs/", protocol.test))?;
+    let template = BONDED_SPECIMEN;
     let contact = scene.contact.context("the scene has no contact material")?;
     let (_, per_atom) = bond_slots(scene);
     if let Some(message) = scene.bond_materials.iter().find_map(|p| p.extensions_error()) {
@@ -282,7 +271,7 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         })
         .collect();
     let values = BTreeMap::from([
-        ("test", protocol.test.clone()),
+        ("test", protocol.label.clone()),
         ("comm_cutoff_m", format!("{:.6e}", 1.5 * longest)),
         ("history_columns", (HISTORY_COLUMNS * per_atom).to_string()),
         ("rest_columns", (REST_COLUMNS * per_atom).to_string()),
@@ -422,7 +411,7 @@ pub fn open_job(job: &Job) -> anyhow::Result<Lammps> {
     let (scene, protocol) = (&job.scene, &job.protocol);
     std::fs::create_dir_all(&job.workdir)?;
     let data = job.workdir.join("scene.data");
-    let input = job.workdir.join(format!("{}.in", protocol.test));
+    let input = job.workdir.join(format!("{}.in", protocol.label));
     // LAMMPS reads its input and data files on rank 0 only, so rank 0 alone writes them.
     if super::mpi_rank() == 0 {
         std::fs::write(&data, data_file(scene, protocol))?;

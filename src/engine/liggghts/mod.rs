@@ -26,16 +26,9 @@ pub mod wire;
 
 use wire::Job;
 
+/// Every virtual test loads its specimen by prescribed group motions, so one
+/// template runs them all: a new test needs no input file of its own.
 const BONDED_SPECIMEN: &str = include_str!("../../../lammps_inputs/liggghts/bonded_specimen.in");
-/// Every virtual test loads its specimen by prescribed group motions: one template serves all.
-const TEMPLATES: &[(&str, &str)] = &[
-    ("ut", BONDED_SPECIMEN),
-    ("normal", BONDED_SPECIMEN),
-    ("shear", BONDED_SPECIMEN),
-    ("dcb", BONDED_SPECIMEN),
-    ("slj", BONDED_SPECIMEN),
-    ("enf", BONDED_SPECIMEN),
-];
 const BOND_FIX: &str = "bonds";
 const WORKER: &str = "gepdem-liggghts-worker";
 
@@ -203,9 +196,7 @@ fn contact_stiffness(scene: &Scene) -> anyhow::Result<(f64, f64, f64)> {
 
 fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::Result<String> {
     let ntypes = typing.ntypes;
-    let template = TEMPLATES.iter().find(|(name, _)| *name == protocol.test).map(|(_, t)| *t).with_context(|| {
-        format!("no LIGGGHTS input template for test `{}` in lammps_inputs/liggghts/", protocol.test)
-    })?;
+    let template = BONDED_SPECIMEN;
     let (kn, kt, friction) = contact_stiffness(scene)?;
     let matrix = |v: f64| vec![format!("{v:.17e}"); ntypes * ntypes].join(" ");
     let groups: Vec<String> = std::iter::once(Typing::group_line("free", typing.free_type))
@@ -222,7 +213,7 @@ fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::
         })
         .collect();
     let values = BTreeMap::from([
-        ("test", protocol.test.clone()),
+        ("test", protocol.label.clone()),
         ("data_file", "scene.data".to_string()),
         ("ntypes", ntypes.to_string()),
         ("kn", matrix(kn)),
@@ -331,7 +322,7 @@ fn write_files(scene: &Scene, protocol: &Protocol, workdir: &Path) -> anyhow::Re
         }
     }
     let typing = Typing::of(scene, protocol);
-    let input = format!("{}.in", protocol.test);
+    let input = format!("{}.in", protocol.label);
     std::fs::write(workdir.join("scene.data"), data_file(scene, &typing))?;
     std::fs::write(workdir.join(&input), input_script(scene, protocol, &typing)?)?;
     let job = job(scene, protocol, &typing, workdir, &input)?;
