@@ -85,6 +85,8 @@ impl CellGrid {
     ) -> Vec<[u32; 2]> {
         let mut out = Vec::new();
         for (i, p) in position.iter().enumerate() {
+            // Each particle's partners sorted on their own: i ascends, so the whole list is sorted.
+            let first = out.len();
             let (ix, iy) = self.coords(*p);
             for cy in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
                 for cx in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
@@ -101,8 +103,8 @@ impl CellGrid {
                     }
                 }
             }
+            out[first..].sort_unstable();
         }
-        out.sort_unstable();
         out
     }
 }

@@ -348,11 +348,17 @@ impl Solver {
             while o < old.pair.len() && old.pair[o] < pair {
                 o += 1;
             }
-            let carried = if o < old.pair.len() && old.pair[o] == pair { old.shear_disp[o] } else { 0.0 };
-            let (i, j) = (pair[0] as usize, pair[1] as usize);
-            contacts.law.push(self.settings.contact.between(p.radius[i], p.radius[j]));
+            // A pair still in reach keeps its shear history, and its law: the
+            // same radii give the same law, without building it again.
+            if o < old.pair.len() && old.pair[o] == pair {
+                contacts.law.push(old.law[o]);
+                contacts.shear_disp.push(old.shear_disp[o]);
+            } else {
+                let (i, j) = (pair[0] as usize, pair[1] as usize);
+                contacts.law.push(self.settings.contact.between(p.radius[i], p.radius[j]));
+                contacts.shear_disp.push(0.0);
+            }
             contacts.pair.push(pair);
-            contacts.shear_disp.push(carried);
         }
         let n = contacts.pair.len();
         contacts.overlap = vec![0.0; n];
