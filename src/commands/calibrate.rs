@@ -15,7 +15,7 @@ use gepdem::models::{self, SavedModel};
 use gepdem::{config, output, sensitivity, virtual_tests};
 
 use crate::commands::sensitivity::input_ranges;
-use crate::Failure;
+use crate::commands::Failure;
 
 /// The paper's order (§3.3): secant modulus first, then strength, then peak strain.
 const PAPER_ORDER: [&str; 3] = ["secant_modulus_mpa", "tensile_strength_mpa", "peak_strain"];

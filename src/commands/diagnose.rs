@@ -18,7 +18,7 @@ use gepdem::experiments::{self, Experiments};
 use gepdem::output::{self, plot};
 use gepdem::virtual_tests::{self, TestContext};
 
-use crate::Failure;
+use crate::commands::Failure;
 
 #[derive(clap::Args)]
 pub struct DiagnoseArgs {

@@ -2,7 +2,7 @@
 
 use std::io::Write;
 
-use crate::Failure;
+use crate::commands::Failure;
 use gepdem::effects::REGISTRY;
 
 pub fn list(json: bool) -> Result<(), Failure> {

@@ -7,7 +7,7 @@ use anyhow::Context;
 use clap::{Args, Subcommand};
 use serde_json::json;
 
-use crate::Failure;
+use crate::commands::Failure;
 use gepdem::experiments::{self, Experiments, Quantity};
 use gepdem::output::{self, plot};
 use gepdem::reduction::lab::{self, TestReduction};

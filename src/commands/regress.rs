@@ -12,7 +12,7 @@ use gepdem::gep::{self, symbols::Function, FitProgress, Settings};
 use gepdem::models::{self, SavedModel};
 use gepdem::output::{self, plot};
 
-use crate::Failure;
+use crate::commands::Failure;
 
 #[derive(clap::Args)]
 pub struct RegressArgs {

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use gepdem::engine::{self, EngineOptions};
 use gepdem::reproduce::{self, plan, report, runner};
 
-use crate::Failure;
+use crate::commands::Failure;
 
 #[derive(clap::Args)]
 pub struct ReproduceArgs {

@@ -10,7 +10,7 @@ use gepdem::models::{self, SavedModel};
 use gepdem::output::{self, plot};
 use gepdem::{config, sensitivity};
 
-use crate::Failure;
+use crate::commands::Failure;
 
 /// Values along each one-at-a-time sweep.
 const SWEEP_POINTS: usize = 41;

@@ -14,7 +14,7 @@ use gepdem::output::{self, plot};
 use gepdem::study::{self, SljPoint, ThicknessPoint};
 use gepdem::{config, virtual_tests};
 
-use crate::Failure;
+use crate::commands::Failure;
 
 #[derive(clap::Subcommand)]
 pub enum Study {

@@ -17,7 +17,7 @@ use gepdem::engine::EngineOptions;
 use gepdem::output;
 use gepdem::{config, virtual_tests};
 
-use crate::Failure;
+use crate::commands::Failure;
 
 #[derive(clap::Args)]
 pub struct TwinArgs {
