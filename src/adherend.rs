@@ -54,11 +54,19 @@ pub fn material(name: &str) -> Result<AdherendMaterial, AdherendError> {
     })
 }
 
+/// What a joint's parameters may change in its adherends' catalogue values.
+/// The joint configuration implements it: the config module looks adherend
+/// names up here to check them, so this module must not depend on it back.
+pub trait AdherendOverrides {
+    /// A Young's modulus in GPa that replaces both adherends' own.
+    fn modulus_override_gpa(&self) -> Option<f64>;
+}
+
 /// The adherend `name` of a joint, with the joint's modulus override applied
 /// (`joint.adherend_modulus_gpa`, the thickness study's adherend stiffness).
-pub fn joint_material(joint: &crate::config::JointConfig, name: &str) -> Result<AdherendMaterial, AdherendError> {
+pub fn joint_material(joint: &impl AdherendOverrides, name: &str) -> Result<AdherendMaterial, AdherendError> {
     let mut m = material(name)?;
-    if let Some(e) = joint.adherend_modulus_gpa.value() {
+    if let Some(e) = joint.modulus_override_gpa() {
         m.youngs_modulus_gpa = e;
     }
     Ok(m)

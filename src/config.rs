@@ -187,6 +187,12 @@ impl JointConfig {
     }
 }
 
+impl crate::adherend::AdherendOverrides for JointConfig {
+    fn modulus_override_gpa(&self) -> Option<f64> {
+        self.adherend_modulus_gpa.value()
+    }
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct DcbConfig {

@@ -27,8 +27,8 @@ use std::sync::Mutex;
 
 use nalgebra::{DMatrix, DVector};
 
+use super::case::{run_case, Case, ModelCurve, Runner};
 use super::phases::Phase;
-use super::{Case, ModelCurve, Runner};
 use crate::config;
 use crate::effects::EffectSet;
 use crate::engine::Frame;
@@ -139,7 +139,7 @@ impl<'a> Recalibrating<'a> {
         let mut curves: HashMap<usize, ModelCurve> = HashMap::new();
         for k in self.calibration_cases() {
             let case = self.scaled(&self.cases[k], factors)?;
-            curves.insert(k, super::run_case(self.inner, &case, effects, self.seed)?);
+            curves.insert(k, run_case(self.inner, &case, effects, self.seed)?);
         }
         Ok(self
             .targets

@@ -7,16 +7,16 @@ use native_dem::packing::{self, ExpansiveSpec};
 use crate::adherend::{self, AdherendMaterial};
 use crate::config::Parameters;
 use crate::scene::{Scene, SceneBond, SceneParticle};
+// The bond indices are the specimens' convention (see `BondRole`); joint
+// scenes are where they are used, so they are reachable from here too.
 use crate::specimen::bond_packing;
+pub use crate::specimen::{
+    ADHEREND_BOTTOM_BOND, ADHEREND_TOP_BOND, ADHESIVE_BOND, INTERFACE_BOTTOM_BOND, INTERFACE_TOP_BOND,
+};
 
 pub const ADHEREND_BOTTOM: &str = "adherend_bottom";
 pub const ADHEREND_TOP: &str = "adherend_top";
 pub const ADHESIVE: &str = "adhesive";
-
-/// Bond materials of a joint scene, by index.
-pub const ADHESIVE_BOND: u16 = 0;
-pub const INTERFACE_BOTTOM_BOND: u16 = 1;
-pub const INTERFACE_TOP_BOND: u16 = 2;
 
 /// Below this the layer would take millions of particles: the geometry is wrong, not the resolution.
 const MIN_RMIN_MM: f64 = 0.002;
@@ -162,10 +162,6 @@ pub struct JointGeometry {
     /// Rows of discs through each adherend's thickness.
     pub adherend_rows: usize,
 }
-
-/// Bond materials of a bonded joint beyond the adhesive and its two interfaces.
-pub const ADHEREND_BOTTOM_BOND: u16 = 3;
-pub const ADHEREND_TOP_BOND: u16 = 4;
 
 /// Disc radius for an adherend of `rows` hexagonal rows whose elastic
 /// thickness is `thickness`: each row carries a strip √3·r thick (the

@@ -18,12 +18,20 @@ pub enum BondRole {
     Fixture,
 }
 
+/// Bond materials of a joint scene, by index.
+pub const ADHESIVE_BOND: u16 = 0;
+pub const INTERFACE_BOTTOM_BOND: u16 = 1;
+pub const INTERFACE_TOP_BOND: u16 = 2;
+/// Bond materials of a bonded joint beyond the adhesive and its two interfaces.
+pub const ADHEREND_BOTTOM_BOND: u16 = 3;
+pub const ADHEREND_TOP_BOND: u16 = 4;
+
 impl BondRole {
     pub fn of(material: usize) -> BondRole {
         match material as u16 {
             0 => BondRole::Adhesive,
-            joint::INTERFACE_BOTTOM_BOND | joint::INTERFACE_TOP_BOND => BondRole::Interface,
-            joint::ADHEREND_BOTTOM_BOND | joint::ADHEREND_TOP_BOND => BondRole::Adherend,
+            INTERFACE_BOTTOM_BOND | INTERFACE_TOP_BOND => BondRole::Interface,
+            ADHEREND_BOTTOM_BOND | ADHEREND_TOP_BOND => BondRole::Adherend,
             _ => BondRole::Fixture,
         }
     }
