@@ -183,7 +183,6 @@ fn calibration_table(c: &Value) -> Vec<Vec<String>> {
         .collect()
 }
 
-/// The report's sections, built from the run's files.
 /// The summary's account of where this run departs from the paper, every
 /// number in it read from this run's files.
 fn why_ours_differ(
@@ -374,26 +373,94 @@ fn lab_tests(out: &Path, dir: &Path, model_ut: &Value, diagnosis: &Value) -> Sec
     s
 }
 
+/// What the stages wrote that more than one section reads.
+struct Outputs {
+    bulk_campaign: Option<Csv>,
+    bulk_calibration: Value,
+    interlaminar_calibration: Value,
+    thickness: Value,
+    diagnosis: Value,
+    /// The final parameter file, the interlaminar calibration's.
+    calibrated_parameters: Option<toml::Value>,
+}
+
+impl Outputs {
+    fn read(out: &Path) -> Outputs {
+        Outputs {
+            bulk_campaign: Csv::read(&out.join(plan::BULK_CAMPAIGN).join("campaign").join("dataset.csv")),
+            bulk_calibration: json(out, &[plan::BULK_CALIBRATION, "calibration", "calibration.json"])
+                .unwrap_or(Value::Null),
+            interlaminar_calibration: json(out, &[plan::INTERLAMINAR_CALIBRATION, "calibration", "calibration.json"])
+                .unwrap_or(Value::Null),
+            thickness: json(out, &[plan::THICKNESS, "study", "thickness.json"]).unwrap_or(Value::Null),
+            diagnosis: json(out, &[plan::DIAGNOSIS, "diagnosis", "diagnosis.json"]).unwrap_or(Value::Null),
+            calibrated_parameters: text(out, &[plan::INTERLAMINAR_CALIBRATION, "calibration", "params.toml"])
+                .and_then(|t| toml::from_str::<toml::Value>(&t).ok()),
+        }
+    }
+
+    /// The range of a column of the bulk campaign's data set.
+    fn bulk_range(&self, k: &str) -> Option<(f64, f64)> {
+        self.bulk_campaign.as_ref().and_then(|c| c.column(k)).and_then(|v| range_of(&v))
+    }
+
+    /// A parameter of the final calibrated set, whichever section of the file holds it.
+    fn param(&self, key: &str) -> Option<f64> {
+        let p = self.calibrated_parameters.as_ref()?;
+        p.as_table()?.values().find_map(|section| section.get(key)).and_then(|v| v.as_float())
+    }
+
+    /// The thickness study's points, thinnest first.
+    fn thickness_points(&self) -> Vec<Value> {
+        self.thickness["points"].as_array().cloned().unwrap_or_default()
+    }
+}
+
+/// The result.json of validation run `run`.
+fn validation_run(out: &Path, run: &str) -> Value {
+    json(out, &[plan::VALIDATION, run, "result.json"]).unwrap_or(Value::Null)
+}
+
+/// The report's sections, built from the run's files.
 pub fn build(out: &Path, settings: &Settings) -> Document {
     let budget = Budget::of(settings);
-    let mut sections = Vec::new();
-    let bulk = Csv::read(&out.join(plan::BULK_CAMPAIGN).join("campaign").join("dataset.csv"));
-    let bulk_range = |k: &str| bulk.as_ref().and_then(|c| c.column(k)).and_then(|v| range_of(&v));
-    let bulk_cal = json(out, &[plan::BULK_CALIBRATION, "calibration", "calibration.json"]).unwrap_or(Value::Null);
-    let inter_cal =
-        json(out, &[plan::INTERLAMINAR_CALIBRATION, "calibration", "calibration.json"]).unwrap_or(Value::Null);
-    let thickness = json(out, &[plan::THICKNESS, "study", "thickness.json"]).unwrap_or(Value::Null);
-    let slj_thickness = json(out, &[plan::THICKNESS, "study", "slj_thickness.json"]).unwrap_or(Value::Null);
-    let diagnosis = json(out, &[plan::DIAGNOSIS, "diagnosis", "diagnosis.json"]).unwrap_or(Value::Null);
-    let validation = |run: &str| json(out, &[plan::VALIDATION, run, "result.json"]).unwrap_or(Value::Null);
-    let calibrated_params = text(out, &[plan::INTERLAMINAR_CALIBRATION, "calibration", "params.toml"])
-        .and_then(|t| toml::from_str::<toml::Value>(&t).ok());
-    let param = |key: &str| -> Option<f64> {
-        let p = calibrated_params.as_ref()?;
-        p.as_table()?.values().find_map(|section| section.get(key)).and_then(|v| v.as_float())
-    };
+    let o = Outputs::read(out);
+    let mut sections = vec![
+        summary(out, settings, &budget, &o),
+        bulk_campaign(out, settings, &o),
+        bulk_models(out, &budget),
+        sensitivity(out),
+        bulk_calibration(out, &o),
+        interlaminar(out, &o),
+        validation(out, &budget),
+        thickness(out, &budget, &o),
+    ];
+    if let Some(dir) = &settings.experiments {
+        sections.push(lab_tests(out, dir, &validation_run(out, "ut"), &o.diagnosis));
+    }
+    sections.push(diagnosis(out, settings, &budget, &o.diagnosis));
+    sections.push(how_to_reproduce(out, settings));
 
-    // ------------------------------------------------------------ summary
+    Document {
+        title: match &settings.experiments {
+            Some(dir) => {
+                format!("gepdem: DE–GEP calibration to the lab curves in {} (the method of Wang et al.)", dir.display())
+            }
+            None => "gepdem: DE–GEP calibration of Teroson MS 9399 (Wang et al.)".into(),
+        },
+        subtitle: format!("engine {} · {} · gepdem {}", settings.engine, budget.label, env!("CARGO_PKG_VERSION")),
+        sections,
+    }
+}
+
+/// The paper's numbers beside ours, why they differ, the verdict and the stages' times.
+fn summary(out: &Path, settings: &Settings, budget: &Budget, o: &Outputs) -> Section {
+    let (bulk_cal, inter_cal, thickness, diagnosis) =
+        (&o.bulk_calibration, &o.interlaminar_calibration, &o.thickness, &o.diagnosis);
+    let slj_thickness = json(out, &[plan::THICKNESS, "study", "slj_thickness.json"]).unwrap_or(Value::Null);
+    let param = |key: &str| o.param(key);
+    let bulk_range = |k: &str| o.bulk_range(k);
+    let validation = |run: &str| validation_run(out, run);
     let mut summary = Section::new("summary", "Paper against gepdem");
     summary.paragraph(format!(
         "Engine: {}. Budget: {}. {}",
@@ -465,7 +532,7 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         let ours = inter_cal["achieved"][key].as_f64();
         rows.push(vec![label.into(), format!("{value}"), num(ours, 3), diff(ours, value)]);
     }
-    let points = thickness["points"].as_array().cloned().unwrap_or_default();
+    let points = o.thickness_points();
     let g_at = |t: f64, k: &str| {
         points
             .iter()
@@ -537,9 +604,12 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         &["stage", "folder", "wall time (s)", "notes"],
         stage_times(out),
     );
-    sections.push(summary);
+    summary
+}
 
-    // ------------------------------------------------------------ bulk campaign
+/// Stage 1: the bulk campaign's box and its stress–strain cloud.
+fn bulk_campaign(out: &Path, settings: &Settings, o: &Outputs) -> Section {
+    let bulk = &o.bulk_campaign;
     let mut s = Section::new("bulk-campaign", "1. Bulk campaign (Fig. 6)");
     s.paragraph(format!(
         "{} Latin-hypercube samples, UT at the base model's geometry. The box: {}.",
@@ -550,9 +620,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         svg(out, &[plan::REPORT, "stress_strain_cloud.svg"]),
         "Fig. 6: engineering stress–strain curves of the campaign",
     );
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ bulk models
+/// Stage 2: the GEP models of the bulk properties and their fit.
+fn bulk_models(out: &Path, budget: &Budget) -> Section {
     let mut s = Section::new("bulk-models", "2. GEP models of f_t, ε_p and E_s (Fig. 7)");
     let first = json(out, &[plan::BULK_MODELS, plan::BULK_PROPERTIES[0], "model.json"]);
     s.paragraph(format!(
@@ -577,9 +649,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             &format!("Fig. 7: {target}, validation rows"),
         );
     }
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ sensitivity
+/// Stage 3: the bulk models' Sobol indices and one-at-a-time sweeps.
+fn sensitivity(out: &Path) -> Section {
     let mut s = Section::new("sensitivity", "3. Sensitivity (Fig. 8)");
     let sens = json(out, &[plan::SENSITIVITY, "sensitivity", "sensitivity.json"]).unwrap_or(Value::Null);
     let mut rows = Vec::new();
@@ -609,9 +683,13 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             &format!("Fig. 8: {target}"),
         );
     }
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ bulk calibration
+/// Stage 4: the bulk calibration's targets and parameters against Table 4.
+fn bulk_calibration(out: &Path, o: &Outputs) -> Section {
+    let bulk_cal = &o.bulk_calibration;
+    let param = |key: &str| o.param(key);
     let mut s = Section::new("bulk-calibration", "4. Bulk calibration (Table 4, Fig. 9)");
     s.table(
         "Targets, SR prediction and the verifying DE run",
@@ -638,9 +716,12 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         rows,
     );
     s.figure(svg(out, &[plan::VALIDATION, "ut", "stress_strain.svg"]), "Fig. 9: UT at the calibrated parameters");
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ interlaminar
+/// Stages 5–7: the interlaminar campaign, its models and the calibration on them.
+fn interlaminar(out: &Path, o: &Outputs) -> Section {
+    let inter_cal = &o.interlaminar_calibration;
     let mut s = Section::new("interlaminar", "5. Interlaminar calibration (Table 5, Figs. 11–12)");
     let inter = Csv::read(&out.join(plan::INTERLAMINAR_CAMPAIGN).join("campaign").join("dataset.csv"));
     let inter_range = |k: &str| inter.as_ref().and_then(|c| c.column(k)).and_then(|v| range_of(&v));
@@ -690,9 +771,12 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             &format!("Fig. 12: {target}, validation rows"),
         );
     }
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ validation
+/// Stage 8: the validation runs at the calibrated parameters.
+fn validation(out: &Path, budget: &Budget) -> Section {
+    let validation = |run: &str| validation_run(out, run);
     let mut s = Section::new("validation", "6. Validation (Figs. 14, 15, 17)");
     s.paragraph(format!(
         "Joint geometry overrides: {}.",
@@ -730,9 +814,12 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         };
         s.figure(svg(out, &[plan::VALIDATION, run, file]), label);
     }
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ thickness
+/// Stage 9: the adhesive-thickness study.
+fn thickness(out: &Path, budget: &Budget, o: &Outputs) -> Section {
+    let points = o.thickness_points();
     let mut s = Section::new("thickness", "7. Adhesive-thickness study (Figs. 18–19)");
     let rows = points
         .iter()
@@ -759,14 +846,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             &format!("Fig. 19: SLJ load–displacement, adherend E = {e} GPa"),
         );
     }
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ lab tests
-    if let Some(dir) = &settings.experiments {
-        sections.push(lab_tests(out, dir, &validation("ut"), &diagnosis));
-    }
-
-    // ------------------------------------------------------------ diagnosis
+/// Stage 10: the gap diagnosis, its verdict and candidate effects.
+fn diagnosis(out: &Path, settings: &Settings, budget: &Budget, diagnosis: &Value) -> Section {
     let mut s = Section::new("diagnosis", "8. Gap diagnosis");
     if settings.experiments.is_none() {
         s.callout(format!(
@@ -880,9 +964,11 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
             &format!("{t}: experiment band, base model and the model with the effect"),
         );
     }
-    sections.push(s);
+    s
+}
 
-    // ------------------------------------------------------------ reproduce
+/// The command line that made this report, and where its outputs are.
+fn how_to_reproduce(out: &Path, settings: &Settings) -> Section {
     let mut s = Section::new("reproduce", "9. How to reproduce");
     let mut command = String::from("gepdem reproduce");
     if settings.quick {
@@ -904,18 +990,7 @@ pub fn build(out: &Path, settings: &Settings) -> Document {
         "Every stage folder holds the commands' logs (logs/) and outputs; rerunning the command resumes at the \
          first unfinished stage. The calibrated parameter file is 07_interlaminar_calibration/calibration/params.toml.",
     );
-    sections.push(s);
-
-    Document {
-        title: match &settings.experiments {
-            Some(dir) => {
-                format!("gepdem: DE–GEP calibration to the lab curves in {} (the method of Wang et al.)", dir.display())
-            }
-            None => "gepdem: DE–GEP calibration of Teroson MS 9399 (Wang et al.)".into(),
-        },
-        subtitle: format!("engine {} · {} · gepdem {}", settings.engine, budget.label, env!("CARGO_PKG_VERSION")),
-        sections,
-    }
+    s
 }
 
 /// Draws the missing figures, builds the report and writes OUT/report.html.
