@@ -7,8 +7,9 @@ use serde::Serialize;
 
 use crate::virtual_tests::TestOutcome;
 
-/// Default relative tolerances: the UT ones of issue 3, peak tractions like
-/// strengths, fracture energies at the joints issue's 5 %.
+/// Default relative tolerances. The UT properties have their own, the moduli
+/// tightest; a peak traction is a strength and takes f_t's; fracture energies
+/// and joint loads fall under [`OTHER_TOLERANCE`].
 pub const DEFAULT_TOLERANCES: [(&str, f64); 6] = [
     ("initial_modulus_mpa", 0.01),
     ("secant_modulus_mpa", 0.01),

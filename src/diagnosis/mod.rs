@@ -192,9 +192,9 @@ pub fn pair_preferred(pair: &RankedEffect, single: &RankedEffect) -> bool {
 /// Runs `jobs` (case index, effects, seed) in parallel; results in job order.
 ///
 /// The jobs go longest first (by the runner's [`Runner::cost_hint`]), each
-/// to the next free worker: left to the end, the long runs of a stage (the
-/// DCBs of the case study, 36 s each against 4 s for a UT) ran one after
-/// the other beside an idle core. The order of execution changes no result.
+/// to the next free worker, so that a stage's long runs (a DCB of the case
+/// study takes 36 s against 4 s for a UT) do not end up last, one at a
+/// time, with the other workers idle. The order of execution changes no result.
 /// After a failure no further job starts; finished runs stay in the runner's cache.
 fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
     let mut prepared: Vec<String> = vec![];

@@ -1,5 +1,5 @@
-//! The UT crosscheck of an external engine against native: the issue-3
-//! points and tolerances, shared by the LAMMPS and LIGGGHTS tests.
+//! The UT crosscheck of an external engine against native: the points and
+//! tolerances shared by the LAMMPS and LIGGGHTS tests.
 #![allow(dead_code)]
 
 use gepdem::config;
@@ -25,7 +25,7 @@ pub const POINTS: [(u64, [f64; 7]); 5] = [
     (8, [3.937516, 2.391014, 1.453316, 3.114170, 0.176584, 1.131809, 0.230504]),
 ];
 
-/// Property, relative tolerance (issue 3).
+/// Property, relative tolerance (the same as `gepdem crosscheck`'s defaults).
 pub const TOLERANCES: [(&str, f64); 4] = [
     ("initial_modulus_mpa", 0.01),
     ("secant_modulus_mpa", 0.01),
