@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use crate::dim::{self, Vect};
 use crate::laws::{void_growth_bond, BondHistory, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
-use crate::world::{Bonds, ContactModel, Contacts, Kick, Particles};
+use crate::world::{Bonds, ContactModel, Contacts, Inertia, Kick, Motion, Particles};
 
 /// Below this many interactions a stage runs on the calling thread: rayon's
 /// fork/join costs more than the work.
@@ -222,26 +222,13 @@ impl Solver {
     /// place to notice a blow-up and a need to rebuild the neighbour list.
     fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
         let threaded = self.threaded();
-        let Particles {
-            position,
-            velocity,
-            spin,
-            drive_force,
-            drive_torque,
-            mass,
-            inertia,
-            prescribed,
-            turns_freely,
-            ..
-        } = &mut self.particles;
+        let (Motion { position, velocity, spin, drive_force, drive_torque, .. }, inertia) =
+            self.particles.motion_and_inertia();
         let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
         let drift = Drift {
+            inertia,
             drive_force,
             drive_torque,
-            mass,
-            inertia,
-            prescribed,
-            turns_freely,
             at_rebuild: &self.positions_at_rebuild,
             is_free_flying: &self.is_free_flying,
             dt,
@@ -651,20 +638,9 @@ impl Solver {
     fn damp_and_maybe_kick(&mut self, kick_dt: Option<f64>) {
         let alpha = self.settings.local_damping;
         let threaded = self.threaded();
-        let Particles {
-            velocity,
-            spin,
-            force,
-            torque,
-            drive_force,
-            drive_torque,
-            mass,
-            inertia,
-            prescribed,
-            turns_freely,
-            ..
-        } = &mut self.particles;
-        let kick = Kick2 { force, torque, mass, inertia, prescribed, turns_freely, alpha, kick_dt };
+        let (Motion { velocity, spin, force, torque, drive_force, drive_torque, .. }, inertia) =
+            self.particles.motion_and_inertia();
+        let kick = DampAndKick { inertia, force, torque, alpha, kick_dt };
         if threaded {
             (velocity.par_iter_mut(), spin.par_iter_mut(), drive_force.par_iter_mut(), drive_torque.par_iter_mut())
                 .into_par_iter()
@@ -771,12 +747,9 @@ impl PairKinematics {
 
 /// What the first half kick and the drift read, shared by every particle.
 struct Drift<'a> {
+    inertia: Inertia<'a>,
     drive_force: &'a [Vect],
     drive_torque: &'a [f64],
-    mass: &'a [f64],
-    inertia: &'a [f64],
-    prescribed: &'a [bool],
-    turns_freely: &'a [bool],
     at_rebuild: &'a [Vect],
     is_free_flying: &'a [bool],
     dt: f64,
@@ -791,46 +764,34 @@ impl Drift<'_> {
     #[inline(always)]
     fn one(&self, i: usize, x: &mut Vect, v: &mut Vect, w: &mut f64) -> (bool, bool) {
         let dt = self.dt;
-        if !self.prescribed[i] {
-            *v += self.drive_force[i] * (0.5 * dt / self.mass[i]);
-        }
-        if !self.prescribed[i] || self.turns_freely[i] {
-            *w += self.drive_torque[i] * (0.5 * dt / self.inertia[i]);
-        }
+        self.inertia.half_kick(i, v, w, self.drive_force[i], self.drive_torque[i], dt);
         let step = *v * dt;
         *x += step;
-        let suspect =
-            !self.prescribed[i] && !(step.norm_squared() <= self.limit_sq && w.abs() * dt <= MAX_ROTATION_PER_STEP_RAD);
+        let suspect = !self.inertia.prescribed[i]
+            && !(step.norm_squared() <= self.limit_sq && w.abs() * dt <= MAX_ROTATION_PER_STEP_RAD);
         let rebuild = !self.is_free_flying[i] && (*x - self.at_rebuild[i]).norm_squared() > self.half_skin_sq;
         (rebuild, suspect)
     }
 }
 
 /// What local damping and the second half kick read, shared by every particle.
-struct Kick2<'a> {
+struct DampAndKick<'a> {
+    inertia: Inertia<'a>,
     force: &'a [Vect],
     torque: &'a [f64],
-    mass: &'a [f64],
-    inertia: &'a [f64],
-    prescribed: &'a [bool],
-    turns_freely: &'a [bool],
     alpha: f64,
     /// None: damping only (the set-up, before the first step).
     kick_dt: Option<f64>,
 }
 
-impl Kick2<'_> {
+impl DampAndKick<'_> {
     #[inline(always)]
     fn one(&self, i: usize, v: &mut Vect, w: &mut f64, drive: &mut Vect, drive_torque: &mut f64) {
         let f = self.force[i];
         *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
         *drive_torque = locally_damped(self.torque[i], self.alpha, *w);
-        let Some(dt) = self.kick_dt else { return };
-        if !self.prescribed[i] {
-            *v += *drive * (0.5 * dt / self.mass[i]);
-        }
-        if !self.prescribed[i] || self.turns_freely[i] {
-            *w += *drive_torque * (0.5 * dt / self.inertia[i]);
+        if let Some(dt) = self.kick_dt {
+            self.inertia.half_kick(i, v, w, *drive, *drive_torque, dt);
         }
     }
 }

@@ -50,6 +50,62 @@ impl Particles {
     }
 }
 
+/// How each particle answers a force: its mass and inertia, and whether it
+/// is prescribed (held on its path) or a pin that still turns freely.
+pub(crate) struct Inertia<'a> {
+    pub mass: &'a [f64],
+    pub inertia: &'a [f64],
+    pub prescribed: &'a [bool],
+    pub turns_freely: &'a [bool],
+}
+
+impl Inertia<'_> {
+    /// Half a velocity-Verlet kick of particle i under `force` and `torque`.
+    #[inline(always)]
+    pub fn half_kick(&self, i: usize, v: &mut Vect, w: &mut f64, force: Vect, torque: f64, dt: f64) {
+        if !self.prescribed[i] {
+            *v += force * (0.5 * dt / self.mass[i]);
+        }
+        if !self.prescribed[i] || self.turns_freely[i] {
+            *w += torque * (0.5 * dt / self.inertia[i]);
+        }
+    }
+}
+
+/// The particles' state a step changes, borrowed apart from their [`Inertia`].
+pub(crate) struct Motion<'a> {
+    pub position: &'a mut [Vect],
+    pub velocity: &'a mut [Vect],
+    pub spin: &'a mut [Spin],
+    pub force: &'a [Vect],
+    pub torque: &'a [Spin],
+    pub drive_force: &'a mut [Vect],
+    pub drive_torque: &'a mut [Spin],
+}
+
+impl Particles {
+    /// The state a step changes and the constants it reads, borrowed at once.
+    pub(crate) fn motion_and_inertia(&mut self) -> (Motion<'_>, Inertia<'_>) {
+        (
+            Motion {
+                position: &mut self.position,
+                velocity: &mut self.velocity,
+                spin: &mut self.spin,
+                force: &self.force,
+                torque: &self.torque,
+                drive_force: &mut self.drive_force,
+                drive_torque: &mut self.drive_torque,
+            },
+            Inertia {
+                mass: &self.mass,
+                inertia: &self.inertia,
+                prescribed: &self.prescribed,
+                turns_freely: &self.turns_freely,
+            },
+        )
+    }
+}
+
 /// Bonds with their constants, history and last response.
 #[derive(Clone, Debug, Default)]
 pub struct Bonds {
