@@ -405,333 +405,439 @@ fn list(values: &[f64]) -> String {
 
 /// The eleven stages for these settings.
 pub fn stages(settings: &Settings, targets: &UserTargets) -> Vec<Stage> {
-    let mut budget = Budget::of(settings);
-    if let Some(rate) = targets.calibration_strain_rate_per_s {
-        budget.model.push(format!("material.calibration_rate_per_s={rate}"));
+    let plan = Plan::new(settings, targets);
+    vec![
+        plan.bulk_campaign(),
+        plan.bulk_models(),
+        plan.sensitivity(),
+        plan.bulk_calibration(),
+        plan.interlaminar_campaign(),
+        plan.interlaminar_models(),
+        plan.interlaminar_calibration(),
+        plan.validation(),
+        plan.thickness(),
+        plan.diagnosis(),
+        report_stage(),
+    ]
+}
+
+/// The bulk calibration's parameter file, which the interlaminar stages start from.
+fn bulk_params() -> String {
+    path(&[BULK_CALIBRATION, "calibration", "params.toml"])
+}
+
+/// The calibrated model every later stage runs.
+fn calibrated() -> String {
+    path(&[INTERLAMINAR_CALIBRATION, "calibration", "params.toml"])
+}
+
+/// The base model's own UT (a run in the bulk campaign's folder): with lab
+/// targets and no box of the user's, the campaign boxes are derived from it.
+fn base_ut() -> String {
+    path(&[BULK_CAMPAIGN, "base_ut"])
+}
+
+/// What every stage is built from.
+struct Plan<'a> {
+    settings: &'a Settings,
+    targets: &'a UserTargets,
+    budget: Budget,
+    /// Every run that does not start from a calibrated file starts from the base model.
+    base: Vec<String>,
+}
+
+impl<'a> Plan<'a> {
+    fn new(settings: &'a Settings, targets: &'a UserTargets) -> Plan<'a> {
+        let mut budget = Budget::of(settings);
+        if let Some(rate) = targets.calibration_strain_rate_per_s {
+            budget.model.push(format!("material.calibration_rate_per_s={rate}"));
+        }
+        let base = match &settings.params {
+            Some(p) => vec!["--params".into(), p.to_string_lossy().into_owned()],
+            None => Vec::new(),
+        };
+        Plan { settings, targets, budget, base }
     }
-    let engine = settings.engine.as_str();
-    let bulk_params = path(&[BULK_CALIBRATION, "calibration", "params.toml"]);
-    let calibrated = path(&[INTERLAMINAR_CALIBRATION, "calibration", "params.toml"]);
-    let campaign = |design: &str, samples: usize, folder: &str, extra: Vec<String>| {
+
+    fn campaign(&self, design: &str, samples: usize, folder: &str, extra: Vec<String>) -> Invocation {
         let out = path(&[folder, "campaign"]);
         let mut args = strings(&["campaign", "--design", design, "--samples", &samples.to_string()]);
-        args.extend(strings(&["--seed", "2026", "--engine", engine, "--out", &out]));
+        args.extend(strings(&["--seed", "2026", "--engine", &self.settings.engine, "--out", &out]));
         args.extend(extra);
         Invocation::new(args).resuming(&path(&[folder, "campaign", "campaign.json"]), "--resume")
-    };
-
-    // Every run that does not start from a calibrated file starts from the base model.
-    let base: Vec<String> = match &settings.params {
-        Some(p) => vec!["--params".into(), p.to_string_lossy().into_owned()],
-        None => Vec::new(),
-    };
-    let user_design =
-        |name: &str| settings.design_file.as_ref().filter(|_| targets.designs_in_file.iter().any(|d| d == name));
-    // With lab targets and no box of the user's, the boxes are derived from
-    // the base model's own UT (a run in the bulk campaign's folder).
-    let base_ut = path(&[BULK_CAMPAIGN, "base_ut"]);
-    let derive_from = targets.bulk.as_ref().filter(|_| settings.experiments.is_some());
-    let design_file = path(&[BULK_CAMPAIGN, "designs.toml"]);
-    let mut bulk_steps = Vec::new();
-    let bulk_design_file = match (user_design("bulk"), derive_from) {
-        (Some(file), _) => file.to_string_lossy().into_owned(),
-        (None, Some(lab)) => {
-            let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &base_ut]);
-            args.extend(base.iter().cloned());
-            bulk_steps.push(Step::Run(Invocation::new(with_overrides(args, &budget.model))));
-            bulk_steps.push(Step::DesignFromRun {
-                result: path(&[&base_ut, "result.json"]).into(),
-                design: "bulk",
-                targets: lab.clone(),
-                rmin_range_mm: budget.bulk_rmin_range_mm,
-                path: design_file.clone().into(),
-            });
-            design_file.clone()
-        }
-        (None, None) => {
-            bulk_steps.push(Step::Write { path: design_file.clone().into(), text: bulk_design(&budget) });
-            design_file.clone()
-        }
-    };
-    let mut campaign_args = strings(&["--design-file", &bulk_design_file]);
-    campaign_args.extend(base.iter().cloned());
-    bulk_steps.push(Step::Run(campaign(
-        "bulk",
-        budget.bulk_samples,
-        BULK_CAMPAIGN,
-        with_overrides(campaign_args, &budget.model),
-    )));
-    let bulk_campaign = Stage {
-        folder: BULK_CAMPAIGN,
-        title: "bulk campaign (UT, Latin hypercube over the bulk box)",
-        steps: bulk_steps,
-        outputs: vec![path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]).into()],
-        nominal_s: if settings.quick { 8.0 } else { 520.0 },
-    };
-
-    let bulk_data = path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]);
-    let bulk_models = Stage {
-        folder: BULK_MODELS,
-        title: "GEP models of f_t, ε_p and E_s",
-        steps: vec![Step::Parallel(
-            BULK_PROPERTIES.iter().map(|t| regress(&bulk_data, t, &budget, BULK_MODELS)).collect(),
-        )],
-        outputs: BULK_PROPERTIES.iter().map(|t| path(&[BULK_MODELS, t, "model.json"]).into()).collect(),
-        nominal_s: if settings.quick { 8.0 } else { 25.0 },
-    };
-
-    let sensitivity = Stage {
-        folder: SENSITIVITY,
-        title: "sensitivity (Fig. 8 sweeps, Sobol indices)",
-        steps: vec![Step::Run(Invocation::new(strings(&[
-            "sensitivity",
-            "--models",
-            BULK_MODELS,
-            "--out",
-            &path(&[SENSITIVITY, "sensitivity"]),
-        ])))],
-        outputs: vec![path(&[SENSITIVITY, "sensitivity", "sensitivity.json"]).into()],
-        nominal_s: 3.0,
-    };
-
-    let bulk_targets_file = path(&[BULK_CALIBRATION, "targets.toml"]);
-    let table4_run = path(&[BULK_CALIBRATION, "table4_ut"]);
-    let mut bulk_steps = Vec::new();
-    match &targets.bulk {
-        Some(t) => bulk_steps.push(Step::Write {
-            path: bulk_targets_file.clone().into(),
-            text: targets_toml("bulk targets from the experiments' UT curves", None, t),
-        }),
-        None => {
-            let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &table4_run]);
-            args.extend(base.iter().cloned());
-            args = with_overrides(args, &budget.model);
-            bulk_steps.push(Step::Run(Invocation::new(args)));
-            bulk_steps.push(Step::TargetsFromRun {
-                result: path(&[&table4_run, "result.json"]).into(),
-                properties: strings(&BULK_PROPERTIES),
-                comment: "bulk targets: what the paper's calibrated Table 4 set produces in this model \
-                          (the paper's UT data are confidential)"
-                    .into(),
-                path: bulk_targets_file.clone().into(),
-            });
-        }
     }
-    let calibrate = |targets_file: &str, models: &str, out: &str, start: Option<&str>| {
+
+    /// The user's design file, if it holds the box `name`.
+    fn user_design(&self, name: &str) -> Option<&PathBuf> {
+        self.settings.design_file.as_ref().filter(|_| self.targets.designs_in_file.iter().any(|d| d == name))
+    }
+
+    /// The lab's bulk targets, when the boxes are to be derived from them.
+    fn derive_from(&self) -> Option<&Vec<(String, f64)>> {
+        self.targets.bulk.as_ref().filter(|_| self.settings.experiments.is_some())
+    }
+
+    fn calibrate(&self, targets_file: &str, models: &str, out: &str, start: Option<&str>) -> Invocation {
         let mut args = strings(&["calibrate", "--targets", targets_file, "--models", models, "--verify"]);
-        args.extend(strings(&["--engine", engine, "--out", out]));
+        args.extend(strings(&["--engine", &self.settings.engine, "--out", out]));
         match start {
             Some(b) => args.extend(strings(&["--params", b])),
-            None => args.extend(base.iter().cloned()),
+            None => args.extend(self.base.iter().cloned()),
         }
-        Invocation::new(with_overrides(args, &budget.model))
-    };
-    let bulk_out = path(&[BULK_CALIBRATION, "calibration"]);
-    bulk_steps.push(Step::FirstOf {
-        alternatives: vec![(
-            calibrate(&bulk_targets_file, BULK_MODELS, &bulk_out, None),
-            "f_t, ε_p and E_s together".into(),
-        )],
-        output: bulk_params.clone().into(),
-    });
-    let bulk_calibration = Stage {
-        folder: BULK_CALIBRATION,
-        title: "bulk calibration (verified by the DE model)",
-        steps: bulk_steps,
-        outputs: vec![bulk_params.clone().into(), path(&[&bulk_out, "calibration.json"]).into()],
-        nominal_s: if settings.quick { 6.0 } else { 45.0 },
-    };
-
-    let mut inter_campaign_args = strings(&["--params", &bulk_params]);
-    let mut inter_campaign_steps = Vec::new();
-    match (user_design("interlaminar"), derive_from) {
-        (Some(file), _) => inter_campaign_args.extend(strings(&["--design-file", &file.to_string_lossy()])),
-        (None, Some(lab)) => {
-            let derived = path(&[INTERLAMINAR_CAMPAIGN, "designs.toml"]);
-            inter_campaign_steps.push(Step::DesignFromRun {
-                result: path(&[&base_ut, "result.json"]).into(),
-                design: "interlaminar",
-                targets: lab.clone(),
-                rmin_range_mm: budget.bulk_rmin_range_mm,
-                path: derived.clone().into(),
-            });
-            inter_campaign_args.extend(strings(&["--design-file", &derived]));
-        }
-        (None, None) => {}
+        Invocation::new(with_overrides(args, &self.budget.model))
     }
-    inter_campaign_steps.push(Step::Run(campaign(
-        "interlaminar",
-        budget.interlaminar_samples,
-        INTERLAMINAR_CAMPAIGN,
-        with_overrides(inter_campaign_args, &budget.model),
-    )));
-    let interlaminar_campaign = Stage {
-        folder: INTERLAMINAR_CAMPAIGN,
-        title: "interlaminar campaign (K, f_r, β; E_m and m from the bulk calibration)",
-        steps: inter_campaign_steps,
-        outputs: vec![path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]).into()],
-        nominal_s: if settings.quick { 8.0 } else { 60.0 },
-    };
 
-    let inter_data = path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]);
-    let interlaminar_models = Stage {
-        folder: INTERLAMINAR_MODELS,
-        title: "GEP models of G_IC and G_IIC",
-        steps: vec![Step::Parallel(
-            FRACTURE_PROPERTIES.iter().map(|t| regress(&inter_data, t, &budget, INTERLAMINAR_MODELS)).collect(),
-        )],
-        outputs: FRACTURE_PROPERTIES.iter().map(|t| path(&[INTERLAMINAR_MODELS, t, "model.json"]).into()).collect(),
-        nominal_s: if settings.quick { 6.0 } else { 20.0 },
-    };
+    /// The Latin-hypercube UT campaign over the bulk box (the user's, the lab-derived or the paper's).
+    fn bulk_campaign(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let engine = self.settings.engine.as_str();
+        let base = &self.base;
+        let base_ut = base_ut();
+        let derive_from = self.derive_from();
+        let design_file = path(&[BULK_CAMPAIGN, "designs.toml"]);
+        let mut bulk_steps = Vec::new();
+        let bulk_design_file = match (self.user_design("bulk"), derive_from) {
+            (Some(file), _) => file.to_string_lossy().into_owned(),
+            (None, Some(lab)) => {
+                let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &base_ut]);
+                args.extend(base.iter().cloned());
+                bulk_steps.push(Step::Run(Invocation::new(with_overrides(args, &budget.model))));
+                bulk_steps.push(Step::DesignFromRun {
+                    result: path(&[&base_ut, "result.json"]).into(),
+                    design: "bulk",
+                    targets: lab.clone(),
+                    rmin_range_mm: budget.bulk_rmin_range_mm,
+                    path: design_file.clone().into(),
+                });
+                design_file.clone()
+            }
+            (None, None) => {
+                bulk_steps.push(Step::Write { path: design_file.clone().into(), text: bulk_design(&budget) });
+                design_file.clone()
+            }
+        };
+        let mut campaign_args = strings(&["--design-file", &bulk_design_file]);
+        campaign_args.extend(base.iter().cloned());
+        bulk_steps.push(Step::Run(self.campaign(
+            "bulk",
+            budget.bulk_samples,
+            BULK_CAMPAIGN,
+            with_overrides(campaign_args, &budget.model),
+        )));
+        Stage {
+            folder: BULK_CAMPAIGN,
+            title: "bulk campaign (UT, Latin hypercube over the bulk box)",
+            steps: bulk_steps,
+            outputs: vec![path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]).into()],
+            nominal_s: if settings.quick { 8.0 } else { 520.0 },
+        }
+    }
 
-    let fracture_targets: Vec<(String, f64)> = if targets.fracture.is_empty() {
-        vec![
-            (FRACTURE_PROPERTIES[0].into(), paper::TABLE5_AL_MODE_I_N_PER_MM),
-            (FRACTURE_PROPERTIES[1].into(), paper::TABLE5_AL_MODE_II_N_PER_MM),
-        ]
-    } else {
-        targets.fracture.clone()
-    };
-    let source = if targets.fracture.is_empty() {
-        "Table 5, AL–AL (measured)"
-    } else {
-        "the experiments' traction–separation curves"
-    };
-    let both = path(&[INTERLAMINAR_CALIBRATION, "targets.toml"]);
-    let mut inter_steps = vec![Step::Write {
-        path: both.clone().into(),
-        text: targets_toml(&format!("fracture-energy targets: {source}"), Some("interlaminar"), &fracture_targets),
-    }];
-    let inter_out = path(&[INTERLAMINAR_CALIBRATION, "calibration"]);
-    let mut alternatives =
-        vec![(calibrate(&both, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)), "G_IC and G_IIC together".into())];
-    if fracture_targets.len() > 1 {
-        // The models may not reach both at once (they did not with the paper's
-        // ranges: docs/interlaminar.md); mode I, the DCB's, is then kept.
-        let mode_i = path(&[INTERLAMINAR_CALIBRATION, "targets_mode_i.toml"]);
-        inter_steps.push(Step::Write {
-            path: mode_i.clone().into(),
-            text: targets_toml(&format!("G_IC alone: {source}"), Some("interlaminar"), &fracture_targets[..1]),
+    /// GEP models of the three bulk properties, from that campaign.
+    fn bulk_models(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let bulk_data = path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]);
+        Stage {
+            folder: BULK_MODELS,
+            title: "GEP models of f_t, ε_p and E_s",
+            steps: vec![Step::Parallel(
+                BULK_PROPERTIES.iter().map(|t| regress(&bulk_data, t, &budget, BULK_MODELS)).collect(),
+            )],
+            outputs: BULK_PROPERTIES.iter().map(|t| path(&[BULK_MODELS, t, "model.json"]).into()).collect(),
+            nominal_s: if settings.quick { 8.0 } else { 25.0 },
+        }
+    }
+
+    /// The Fig. 8 sweeps and Sobol indices of the bulk models.
+    fn sensitivity(&self) -> Stage {
+        Stage {
+            folder: SENSITIVITY,
+            title: "sensitivity (Fig. 8 sweeps, Sobol indices)",
+            steps: vec![Step::Run(Invocation::new(strings(&[
+                "sensitivity",
+                "--models",
+                BULK_MODELS,
+                "--out",
+                &path(&[SENSITIVITY, "sensitivity"]),
+            ])))],
+            outputs: vec![path(&[SENSITIVITY, "sensitivity", "sensitivity.json"]).into()],
+            nominal_s: 3.0,
+        }
+    }
+
+    /// The bulk calibration to the lab's UT, or to what Table 4 produces, verified by the DE model.
+    fn bulk_calibration(&self) -> Stage {
+        let settings = self.settings;
+        let targets = self.targets;
+        let budget = &self.budget;
+        let engine = self.settings.engine.as_str();
+        let base = &self.base;
+        let bulk_params = bulk_params();
+        let bulk_targets_file = path(&[BULK_CALIBRATION, "targets.toml"]);
+        let table4_run = path(&[BULK_CALIBRATION, "table4_ut"]);
+        let mut bulk_steps = Vec::new();
+        match &targets.bulk {
+            Some(t) => bulk_steps.push(Step::Write {
+                path: bulk_targets_file.clone().into(),
+                text: targets_toml("bulk targets from the experiments' UT curves", None, t),
+            }),
+            None => {
+                let mut args = strings(&["simulate", "--test", "ut", "--engine", engine, "--out", &table4_run]);
+                args.extend(base.iter().cloned());
+                args = with_overrides(args, &budget.model);
+                bulk_steps.push(Step::Run(Invocation::new(args)));
+                bulk_steps.push(Step::TargetsFromRun {
+                    result: path(&[&table4_run, "result.json"]).into(),
+                    properties: strings(&BULK_PROPERTIES),
+                    comment: "bulk targets: what the paper's calibrated Table 4 set produces in this model \
+                              (the paper's UT data are confidential)"
+                        .into(),
+                    path: bulk_targets_file.clone().into(),
+                });
+            }
+        }
+        let bulk_out = path(&[BULK_CALIBRATION, "calibration"]);
+        bulk_steps.push(Step::FirstOf {
+            alternatives: vec![(
+                self.calibrate(&bulk_targets_file, BULK_MODELS, &bulk_out, None),
+                "f_t, ε_p and E_s together".into(),
+            )],
+            output: bulk_params.clone().into(),
         });
-        alternatives
-            .push((calibrate(&mode_i, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)), "G_IC alone".into()));
-    }
-    inter_steps.push(Step::FirstOf { alternatives, output: calibrated.clone().into() });
-    let mut inter_outputs = vec![calibrated.clone().into(), path(&[&inter_out, "calibration.json"]).into()];
-    // Lab curves with no fracture test to calibrate on: the bulk calibration is the model.
-    // Table 5 belongs to Teroson MS 9399, not to the user's adhesive.
-    if settings.experiments.is_some() && targets.fracture.is_empty() {
-        inter_steps = vec![Step::Copy { from: bulk_params.clone().into(), to: calibrated.clone().into() }];
-        inter_outputs.truncate(1);
-    }
-    let interlaminar_calibration = Stage {
-        folder: INTERLAMINAR_CALIBRATION,
-        title: "interlaminar calibration (verified by the DE model)",
-        steps: inter_steps,
-        outputs: inter_outputs,
-        nominal_s: if settings.quick { 6.0 } else { 20.0 },
-    };
-
-    let validation = Stage {
-        folder: VALIDATION,
-        title: "validation runs: UT, DCB, ENF, SLJ AL–AL, AL–PPA, PPA–PPA",
-        steps: vec![Step::Parallel(
-            VALIDATION_RUNS
-                .iter()
-                .map(|(folder, test, extra, _)| {
-                    let mut args = strings(&["simulate", "--test", test, "--engine", engine, "--threads", "1"]);
-                    args.extend(strings(&["--params", &calibrated, "--out", &path(&[VALIDATION, folder])]));
-                    let mut overrides = budget.joints.clone();
-                    if !extra.is_empty() {
-                        overrides.push(extra.to_string());
-                    }
-                    if extra.contains("ppa") {
-                        overrides.extend(budget.brittle_joints.iter().cloned());
-                    }
-                    Invocation::new(with_overrides(args, &overrides))
-                })
-                .collect(),
-        )],
-        outputs: VALIDATION_RUNS.iter().map(|(f, ..)| path(&[VALIDATION, f, "result.json"]).into()).collect(),
-        nominal_s: if settings.quick { 45.0 } else { 330.0 },
-    };
-
-    let thickness_out = path(&[THICKNESS, "study"]);
-    let mut thickness_args = strings(&["study", "thickness", "--engine", engine, "--params", &calibrated]);
-    thickness_args.extend(strings(&[
-        "--fracture-thicknesses-mm",
-        &list(&budget.fracture_thicknesses_mm),
-        "--slj-thicknesses-mm",
-        &list(&budget.slj_thicknesses_mm),
-        "--slj-moduli-gpa",
-        &list(&budget.slj_moduli_gpa),
-        "--out",
-        &thickness_out,
-    ]));
-    let thickness = Stage {
-        folder: THICKNESS,
-        title: "adhesive-thickness study (Figs. 18–19)",
-        steps: vec![Step::Run(Invocation::new(with_overrides(thickness_args, &budget.thickness_slj)))],
-        outputs: vec![
-            path(&[&thickness_out, "thickness.json"]).into(),
-            path(&[&thickness_out, "slj_thickness.json"]).into(),
-        ],
-        nominal_s: if settings.quick { 20.0 } else { 260.0 },
-    };
-
-    let diagnosis_out = path(&[DIAGNOSIS, "diagnosis"]);
-    let mut diagnosis_steps = Vec::new();
-    let experiments = match &settings.experiments {
-        Some(dir) => dir.to_string_lossy().into_owned(),
-        None => {
-            let twin = path(&[DIAGNOSIS, "experiments"]);
-            let mut args = strings(&["twin", "--effects", budget.withheld_effect, "--tests", budget.twin_tests]);
-            args.extend(strings(&["--validation", budget.twin_validation, "--held-out", budget.twin_held_out]));
-            args.push("--specimens".into());
-            args.extend(strings(&[&budget.twin_specimens.to_string(), "--noise", "0.01", "--seed", "5"]));
-            args.extend(strings(&["--engine", engine, "--params", &calibrated, "--out", &twin]));
-            let mut model = budget.joints.clone();
-            model.extend(budget.diagnosis_model.iter().cloned());
-            diagnosis_steps.push(Step::Run(Invocation::new(with_overrides(args, &model))));
-            twin
+        Stage {
+            folder: BULK_CALIBRATION,
+            title: "bulk calibration (verified by the DE model)",
+            steps: bulk_steps,
+            outputs: vec![bulk_params.clone().into(), path(&[&bulk_out, "calibration.json"]).into()],
+            nominal_s: if settings.quick { 6.0 } else { 45.0 },
         }
-    };
-    let model = match &settings.experiments {
-        Some(_) => calibrated.clone(),
-        None => path(&[&experiments, "model.toml"]),
-    };
-    let mut args = strings(&["diagnose", "--experiments", &experiments, "--model", &model, "--engine", engine]);
-    args.extend(strings(&["--seeds", budget.diagnosis_seeds, "--out", &diagnosis_out]));
-    diagnosis_steps.push(Step::Run(Invocation::new(args)));
-    let diagnosis = Stage {
-        folder: DIAGNOSIS,
-        title: "gap diagnosis",
-        steps: diagnosis_steps,
-        outputs: vec![path(&[&diagnosis_out, "diagnosis.json"]).into()],
-        nominal_s: if settings.quick { 35.0 } else { 650.0 },
-    };
+    }
 
-    let report = Stage {
+    /// The interlaminar campaign, E_m and m fixed at the bulk calibration.
+    fn interlaminar_campaign(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let bulk_params = bulk_params();
+        let base_ut = base_ut();
+        let derive_from = self.derive_from();
+        let mut inter_campaign_args = strings(&["--params", &bulk_params]);
+        let mut inter_campaign_steps = Vec::new();
+        match (self.user_design("interlaminar"), derive_from) {
+            (Some(file), _) => inter_campaign_args.extend(strings(&["--design-file", &file.to_string_lossy()])),
+            (None, Some(lab)) => {
+                let derived = path(&[INTERLAMINAR_CAMPAIGN, "designs.toml"]);
+                inter_campaign_steps.push(Step::DesignFromRun {
+                    result: path(&[&base_ut, "result.json"]).into(),
+                    design: "interlaminar",
+                    targets: lab.clone(),
+                    rmin_range_mm: budget.bulk_rmin_range_mm,
+                    path: derived.clone().into(),
+                });
+                inter_campaign_args.extend(strings(&["--design-file", &derived]));
+            }
+            (None, None) => {}
+        }
+        inter_campaign_steps.push(Step::Run(self.campaign(
+            "interlaminar",
+            budget.interlaminar_samples,
+            INTERLAMINAR_CAMPAIGN,
+            with_overrides(inter_campaign_args, &budget.model),
+        )));
+        Stage {
+            folder: INTERLAMINAR_CAMPAIGN,
+            title: "interlaminar campaign (K, f_r, β; E_m and m from the bulk calibration)",
+            steps: inter_campaign_steps,
+            outputs: vec![path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]).into()],
+            nominal_s: if settings.quick { 8.0 } else { 60.0 },
+        }
+    }
+
+    /// GEP models of the two fracture energies.
+    fn interlaminar_models(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let inter_data = path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]);
+        Stage {
+            folder: INTERLAMINAR_MODELS,
+            title: "GEP models of G_IC and G_IIC",
+            steps: vec![Step::Parallel(
+                FRACTURE_PROPERTIES.iter().map(|t| regress(&inter_data, t, &budget, INTERLAMINAR_MODELS)).collect(),
+            )],
+            outputs: FRACTURE_PROPERTIES.iter().map(|t| path(&[INTERLAMINAR_MODELS, t, "model.json"]).into()).collect(),
+            nominal_s: if settings.quick { 6.0 } else { 20.0 },
+        }
+    }
+
+    /// The fracture-energy calibration (both energies, else mode I alone), verified by the DE model.
+    fn interlaminar_calibration(&self) -> Stage {
+        let settings = self.settings;
+        let targets = self.targets;
+        let bulk_params = bulk_params();
+        let calibrated = calibrated();
+        let fracture_targets: Vec<(String, f64)> = if targets.fracture.is_empty() {
+            vec![
+                (FRACTURE_PROPERTIES[0].into(), paper::TABLE5_AL_MODE_I_N_PER_MM),
+                (FRACTURE_PROPERTIES[1].into(), paper::TABLE5_AL_MODE_II_N_PER_MM),
+            ]
+        } else {
+            targets.fracture.clone()
+        };
+        let source = if targets.fracture.is_empty() {
+            "Table 5, AL–AL (measured)"
+        } else {
+            "the experiments' traction–separation curves"
+        };
+        let both = path(&[INTERLAMINAR_CALIBRATION, "targets.toml"]);
+        let mut inter_steps = vec![Step::Write {
+            path: both.clone().into(),
+            text: targets_toml(&format!("fracture-energy targets: {source}"), Some("interlaminar"), &fracture_targets),
+        }];
+        let inter_out = path(&[INTERLAMINAR_CALIBRATION, "calibration"]);
+        let mut alternatives = vec![(
+            self.calibrate(&both, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)),
+            "G_IC and G_IIC together".into(),
+        )];
+        if fracture_targets.len() > 1 {
+            // The models may not reach both at once (they did not with the paper's
+            // ranges: docs/interlaminar.md); mode I, the DCB's, is then kept.
+            let mode_i = path(&[INTERLAMINAR_CALIBRATION, "targets_mode_i.toml"]);
+            inter_steps.push(Step::Write {
+                path: mode_i.clone().into(),
+                text: targets_toml(&format!("G_IC alone: {source}"), Some("interlaminar"), &fracture_targets[..1]),
+            });
+            alternatives.push((
+                self.calibrate(&mode_i, INTERLAMINAR_MODELS, &inter_out, Some(&bulk_params)),
+                "G_IC alone".into(),
+            ));
+        }
+        inter_steps.push(Step::FirstOf { alternatives, output: calibrated.clone().into() });
+        let mut inter_outputs = vec![calibrated.clone().into(), path(&[&inter_out, "calibration.json"]).into()];
+        // Lab curves with no fracture test to calibrate on: the bulk calibration is the model.
+        // Table 5 belongs to Teroson MS 9399, not to the user's adhesive.
+        if settings.experiments.is_some() && targets.fracture.is_empty() {
+            inter_steps = vec![Step::Copy { from: bulk_params.clone().into(), to: calibrated.clone().into() }];
+            inter_outputs.truncate(1);
+        }
+        Stage {
+            folder: INTERLAMINAR_CALIBRATION,
+            title: "interlaminar calibration (verified by the DE model)",
+            steps: inter_steps,
+            outputs: inter_outputs,
+            nominal_s: if settings.quick { 6.0 } else { 20.0 },
+        }
+    }
+
+    /// The validation runs of the calibrated model.
+    fn validation(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let engine = self.settings.engine.as_str();
+        let calibrated = calibrated();
+        Stage {
+            folder: VALIDATION,
+            title: "validation runs: UT, DCB, ENF, SLJ AL–AL, AL–PPA, PPA–PPA",
+            steps: vec![Step::Parallel(
+                VALIDATION_RUNS
+                    .iter()
+                    .map(|(folder, test, extra, _)| {
+                        let mut args = strings(&["simulate", "--test", test, "--engine", engine, "--threads", "1"]);
+                        args.extend(strings(&["--params", &calibrated, "--out", &path(&[VALIDATION, folder])]));
+                        let mut overrides = budget.joints.clone();
+                        if !extra.is_empty() {
+                            overrides.push(extra.to_string());
+                        }
+                        if extra.contains("ppa") {
+                            overrides.extend(budget.brittle_joints.iter().cloned());
+                        }
+                        Invocation::new(with_overrides(args, &overrides))
+                    })
+                    .collect(),
+            )],
+            outputs: VALIDATION_RUNS.iter().map(|(f, ..)| path(&[VALIDATION, f, "result.json"]).into()).collect(),
+            nominal_s: if settings.quick { 45.0 } else { 330.0 },
+        }
+    }
+
+    /// The adhesive-thickness study.
+    fn thickness(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let engine = self.settings.engine.as_str();
+        let calibrated = calibrated();
+        let thickness_out = path(&[THICKNESS, "study"]);
+        let mut thickness_args = strings(&["study", "thickness", "--engine", engine, "--params", &calibrated]);
+        thickness_args.extend(strings(&[
+            "--fracture-thicknesses-mm",
+            &list(&budget.fracture_thicknesses_mm),
+            "--slj-thicknesses-mm",
+            &list(&budget.slj_thicknesses_mm),
+            "--slj-moduli-gpa",
+            &list(&budget.slj_moduli_gpa),
+            "--out",
+            &thickness_out,
+        ]));
+        Stage {
+            folder: THICKNESS,
+            title: "adhesive-thickness study (Figs. 18–19)",
+            steps: vec![Step::Run(Invocation::new(with_overrides(thickness_args, &budget.thickness_slj)))],
+            outputs: vec![
+                path(&[&thickness_out, "thickness.json"]).into(),
+                path(&[&thickness_out, "slj_thickness.json"]).into(),
+            ],
+            nominal_s: if settings.quick { 20.0 } else { 260.0 },
+        }
+    }
+
+    /// The gap diagnosis, on the lab's curves or on a twin of the calibrated model.
+    fn diagnosis(&self) -> Stage {
+        let settings = self.settings;
+        let budget = &self.budget;
+        let engine = self.settings.engine.as_str();
+        let calibrated = calibrated();
+        let diagnosis_out = path(&[DIAGNOSIS, "diagnosis"]);
+        let mut diagnosis_steps = Vec::new();
+        let experiments = match &settings.experiments {
+            Some(dir) => dir.to_string_lossy().into_owned(),
+            None => {
+                let twin = path(&[DIAGNOSIS, "experiments"]);
+                let mut args = strings(&["twin", "--effects", budget.withheld_effect, "--tests", budget.twin_tests]);
+                args.extend(strings(&["--validation", budget.twin_validation, "--held-out", budget.twin_held_out]));
+                args.push("--specimens".into());
+                args.extend(strings(&[&budget.twin_specimens.to_string(), "--noise", "0.01", "--seed", "5"]));
+                args.extend(strings(&["--engine", engine, "--params", &calibrated, "--out", &twin]));
+                let mut model = budget.joints.clone();
+                model.extend(budget.diagnosis_model.iter().cloned());
+                diagnosis_steps.push(Step::Run(Invocation::new(with_overrides(args, &model))));
+                twin
+            }
+        };
+        let model = match &settings.experiments {
+            Some(_) => calibrated.clone(),
+            None => path(&[&experiments, "model.toml"]),
+        };
+        let mut args = strings(&["diagnose", "--experiments", &experiments, "--model", &model, "--engine", engine]);
+        args.extend(strings(&["--seeds", budget.diagnosis_seeds, "--out", &diagnosis_out]));
+        diagnosis_steps.push(Step::Run(Invocation::new(args)));
+        Stage {
+            folder: DIAGNOSIS,
+            title: "gap diagnosis",
+            steps: diagnosis_steps,
+            outputs: vec![path(&[&diagnosis_out, "diagnosis.json"]).into()],
+            nominal_s: if settings.quick { 35.0 } else { 650.0 },
+        }
+    }
+}
+
+fn report_stage() -> Stage {
+    Stage {
         folder: REPORT,
         title: "report",
         steps: vec![Step::Report],
         outputs: vec![PathBuf::from("report.html")],
         nominal_s: 1.0,
-    };
-
-    vec![
-        bulk_campaign,
-        bulk_models,
-        sensitivity,
-        bulk_calibration,
-        interlaminar_campaign,
-        interlaminar_models,
-        interlaminar_calibration,
-        validation,
-        thickness,
-        diagnosis,
-        report,
-    ]
+    }
 }
 
 /// The stage folder a relative output path belongs to.
