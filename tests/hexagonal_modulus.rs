@@ -53,7 +53,7 @@ fn hexagonal_packing_modulus_matches_the_lattice_formula_within_3_percent() {
     }
 }
 
-/// The adherend lattices (issue: within 3 %): bond parameters inverted from
+/// The adherend lattices, within 3 %: bond parameters inverted from
 /// each material's E and ν give those back in a virtual tensile test.
 #[test]
 fn adherend_lattices_reproduce_their_materials_youngs_modulus_and_poisson_ratio() {

@@ -1,5 +1,5 @@
 //! Native against LAMMPS on small bonded systems, before and through bond
-//! failure (issue 3). Built only with `--features lammps`.
+//! failure. Built only with `--features lammps`.
 #![cfg(feature = "lammps")]
 
 mod common;

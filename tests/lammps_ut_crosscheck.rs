@@ -1,6 +1,7 @@
 //! The UT virtual experiment on native and LAMMPS: Table 4 and five points of
 //! the bulk Latin hypercube (docs/bulk_ranges.csv, samples 1, 2, 4, 6, 8),
-//! within the issue-3 tolerances.
+//! within 1 % on the initial and secant moduli, 3 % on the tensile strength
+//! and 5 % on the peak strain (`tests/common/ut_crosscheck.rs`).
 #![cfg(feature = "lammps")]
 
 mod common;

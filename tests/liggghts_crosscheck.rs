@@ -1,5 +1,5 @@
 //! Native against LIGGGHTS on small bonded systems, before and through bond
-//! failure (issue 8). Built only with `--features liggghts`.
+//! failure. Built only with `--features liggghts`.
 #![cfg(feature = "liggghts")]
 
 mod common;

@@ -1,6 +1,7 @@
 //! The UT virtual experiment on native and LIGGGHTS: Table 4 and five points
 //! of the bulk Latin hypercube (docs/bulk_ranges.csv, samples 1, 2, 4, 6, 8,
-//! as in tests/lammps_ut_crosscheck.rs), within the issue-3 tolerances.
+//! as in tests/lammps_ut_crosscheck.rs), within the same tolerances
+//! (`tests/common/ut_crosscheck.rs`).
 #![cfg(feature = "liggghts")]
 
 mod common;
