@@ -370,10 +370,10 @@ impl Solver {
     /// particles, in interaction order: the same sums, in the same order, as
     /// the gather the threaded path needs, so results do not depend on the path.
     fn compute_forces(&mut self, dt: f64) {
+        self.dilatation_from_bonds();
         if !self.threaded() {
             self.particles.force.iter_mut().for_each(|f| *f = Vect::zeros());
             self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
-            self.dilatation_from_bonds();
             self.bond_law_scattered(dt);
             self.contact_law_scattered(dt);
         } else {
@@ -488,7 +488,6 @@ impl Solver {
     }
 
     fn bond_law(&mut self, dt: f64) {
-        self.dilatation_from_bonds();
         let p = &self.particles;
         let dilatation = &self.dilatation;
         let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
@@ -712,22 +711,10 @@ impl PairKinematics {
         [i, j]: [u32; 2],
         lever_fraction: f64,
     ) -> PairKinematics {
-        let d = position[j as usize] - position[i as usize];
-        let distance = d.norm();
-        Self::from_geometry(d / distance, distance, velocity, spin, [i, j], lever_fraction)
-    }
-
-    /// The kinematics of a pair whose unit normal `n` and centre distance are known.
-    #[inline(always)]
-    fn from_geometry(
-        n: Vect,
-        distance: f64,
-        velocity: &[Vect],
-        spin: &[f64],
-        [i, j]: [u32; 2],
-        lever_fraction: f64,
-    ) -> PairKinematics {
         let (i, j) = (i as usize, j as usize);
+        let d = position[j] - position[i];
+        let distance = d.norm();
+        let n = d / distance;
         let t = dim::perp(n);
         let lever_i = lever_fraction * distance;
         let lever_j = distance - lever_i;
