@@ -7,7 +7,7 @@
 //! is the bonds' edge stress, close to, not equal to, the continuum yield
 //! stress. The top of the range means elastic: the effect is then off.
 
-use super::{materials_in, Effect, EffectParameter, EffectSite};
+use super::effect::{materials_in, Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
 use crate::specimen::BondRole;
 

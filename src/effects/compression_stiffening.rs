@@ -7,7 +7,7 @@
 //! For scale: an isotropic solid's bulk-to-Young's modulus ratio is
 //! 1/(3(1−2ν)), 8.3 at ν = 0.48 and 17 at ν = 0.49.
 
-use super::{adhesive_materials, Effect, EffectParameter, EffectSite};
+use super::effect::{adhesive_materials, Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
 
 pub struct CompressionStiffening;

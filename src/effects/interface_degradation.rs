@@ -4,7 +4,7 @@
 //! the factor (β, their ratio, is kept), on both faces, for cohesive and
 //! adhesive interfaces alike; stiffness is unchanged.
 
-use super::{materials_in, Effect, EffectParameter, EffectSite};
+use super::effect::{materials_in, Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
 use crate::specimen::BondRole;
 

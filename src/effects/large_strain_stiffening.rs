@@ -5,7 +5,7 @@
 //! k_n·u·(1 + h·u/L₀). The bonds' softening onset stays at the same stretch,
 //! so they are stronger as well as stiffer at large strain.
 
-use super::{adhesive_materials, Effect, EffectParameter, EffectSite};
+use super::effect::{adhesive_materials, Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
 
 pub struct LargeStrainStiffening;

@@ -10,7 +10,7 @@
 //! is therefore stiffer too, so a tension series at several rates can be
 //! diagnosed; at the calibration's own rate the factor is 1.
 
-use super::{adhesive_materials, Effect, EffectParameter, EffectSite};
+use super::effect::{adhesive_materials, Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
 
 pub struct StrainRate;

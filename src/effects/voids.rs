@@ -9,7 +9,7 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Effect, EffectParameter, EffectSite};
+use super::effect::{Effect, EffectParameter, EffectSite};
 use crate::scene::Scene;
 use crate::specimen::joint::ADHESIVE;
 

@@ -4,7 +4,8 @@ use native_dem::dim::{self, Vect};
 use native_dem::laws::{BondHistory, BondResponse, BondState, SoftBond};
 use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
 
-use super::{BondCounts, Control, Engine, EngineError, EngineOptions, Frame, Observer, Protocol, RunSummary, Sample};
+use super::interface::{Control, Engine, EngineError, EngineOptions, Observer, Protocol};
+use super::records::{BondCounts, Frame, RunSummary, Sample};
 use crate::scene::Scene;
 
 pub struct NativeEngine {

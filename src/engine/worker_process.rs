@@ -7,7 +7,8 @@ use std::io::{BufRead, BufReader, Write};
 use std::path::Path;
 use std::process::Child;
 
-use super::{Control, EngineError, Observer, RunSummary, WorkerMessage};
+use super::interface::{Control, EngineError, Observer};
+use super::records::{RunSummary, WorkerMessage};
 
 /// The world size when this very process was started by `mpirun -np N`
 /// (N > 1): LAMMPS then runs in it directly, and LIGGGHTS refuses.

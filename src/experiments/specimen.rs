@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use super::{Curve, Quantity};
+use super::curve::{Curve, Quantity};
 
 /// One dimension a test's specimen may give.
 pub struct Key {

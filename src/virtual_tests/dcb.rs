@@ -18,9 +18,9 @@
 
 use std::collections::BTreeMap;
 
+use super::interface::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use super::load_curve::LoadCurve;
 use super::traction_separation::{self, Direction};
-use super::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::adherend;
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
@@ -240,7 +240,7 @@ impl VirtualTest for DoubleCantileverBeam {
         let window_mm = (START_UP_FRACTION * compliance * elastic_load * 1e3, compliance * elastic_load * 1e3);
 
         let mut scene = build_scene(&parameters, ctx.seed)?;
-        ctx.apply_effects(&mut scene, "dcb", super::joint_strain_rate(&parameters));
+        ctx.apply_effects(&mut scene, "dcb", super::interface::joint_strain_rate(&parameters));
         let mut solver = parameters.solver.clone();
         if solver.density_scale.value().is_none() {
             solver.density_scale = crate::config::AutoOr::Value(density_scale(

@@ -52,9 +52,9 @@ use std::collections::BTreeMap;
 
 use native_dem::laws::SoftBondParams;
 
+use super::interface::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use super::load_curve::LoadCurve;
 use super::traction_separation::{self, Direction};
-use super::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::adherend::{self, AdherendMaterial};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
@@ -379,7 +379,7 @@ impl VirtualTest for EndNotchedFlexure {
         let (k_s, k_n) = (stiffness(&shear, "shear")?, stiffness(&normal, "normal")?);
 
         let mut scene = build_scene(&parameters, ctx.seed)?;
-        ctx.apply_effects(&mut scene, "enf", super::joint_strain_rate(&parameters));
+        ctx.apply_effects(&mut scene, "enf", super::interface::joint_strain_rate(&parameters));
         let model = interface_model(&parameters, &scene, k_s, k_n)?;
         let solution = crate::joint_theory::enf_compliance_on_interface(&model)
             .ok_or_else(|| TestError::Setup("the ENF beam model is singular".into()))?;

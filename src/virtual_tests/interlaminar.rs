@@ -4,8 +4,8 @@
 
 use std::collections::BTreeMap;
 
+use super::interface::{Curve, PlotSeries, PlotSpec, TestContext, TestError, TestOutcome, VirtualTest};
 use super::traction_separation::{self, Direction};
-use super::{Curve, PlotSeries, PlotSpec, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::config::Parameters;
 use crate::engine::Engine;
 use crate::scene::Scene;

@@ -3,8 +3,8 @@
 //! and the stop rule. Each test only says how a sample becomes its
 //! displacement and load.
 
+use super::interface::{Curve, TestContext};
 use super::traction_separation::PeakWatch;
-use super::{Curve, TestContext};
 use crate::engine::{Control, Sample};
 
 pub(super) struct LoadCurve {

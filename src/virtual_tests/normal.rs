@@ -1,7 +1,7 @@
 //! `--test normal`: the mode I interlaminar model (paper Fig. 10(a)).
 
+use super::interface::{TestContext, TestError, TestOutcome, VirtualTest};
 use super::traction_separation::{self, Direction, PROPERTY_NAMES};
-use super::{TestContext, TestError, TestOutcome, VirtualTest};
 use crate::config::Parameters;
 use crate::engine::Engine;
 use crate::scene::Scene;

@@ -1,7 +1,7 @@
 //! `--test shear`: the mode II interlaminar model (paper Fig. 10(b)).
 
+use super::interface::{TestContext, TestError, TestOutcome, VirtualTest};
 use super::traction_separation::{self, Direction, PROPERTY_NAMES};
-use super::{TestContext, TestError, TestOutcome, VirtualTest};
 use crate::config::Parameters;
 use crate::engine::Engine;
 use crate::scene::Scene;

@@ -12,9 +12,9 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use super::interface::{PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use super::load_curve::LoadCurve;
 use super::traction_separation::{self, Direction};
-use super::{PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use crate::adherend;
 use crate::config::{AutoOr, Parameters};
 use crate::engine::{BondView, Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
@@ -198,7 +198,7 @@ impl VirtualTest for SingleLapJoint {
         let adhesion_bonds = [bottom_name, top_name]
             .map(|n| adherend::material(n).is_ok_and(|m| matches!(m.interface, adherend::Interface::Adhesive { .. })));
         let mut scene = build_scene(&parameters, ctx.seed)?;
-        ctx.apply_effects(&mut scene, "slj", super::joint_strain_rate(&parameters));
+        ctx.apply_effects(&mut scene, "slj", super::interface::joint_strain_rate(&parameters));
         let mut solver = parameters.solver.clone();
         if solver.density_scale.value().is_none() {
             // A brittle (parallel-bond) interface lets go suddenly, and extra

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 
 use native_dem::dim;
 
-use super::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome};
+use super::interface::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, Frame, GroupMotion, InitialStretch, Observer, Protocol, Sample};
 use crate::reduction::traction_separation::TractionSeparation;
@@ -181,7 +181,7 @@ pub fn run(
     ctx: &mut TestContext,
 ) -> Result<(TestOutcome, Option<TractionSeparation>), TestError> {
     let mut scene = build_scene(ctx.parameters, ctx.seed)?;
-    ctx.apply_effects(&mut scene, direction.test_name(), super::joint_strain_rate(ctx.parameters));
+    ctx.apply_effects(&mut scene, direction.test_name(), super::interface::joint_strain_rate(ctx.parameters));
     run_scene(direction, engine, ctx, scene)
 }
 

@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 
 use native_dem::dim;
 
-use super::{Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
+use super::interface::{
+    Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest,
+};
 use crate::config::Parameters;
 use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample};
 use crate::scene::Scene;

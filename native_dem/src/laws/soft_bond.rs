@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::dim;
-use crate::laws::BondLaw;
+use crate::laws::bond_law::BondLaw;
 
 /// PFC's description leaves open which strength a softening bond breaks at;
 /// both readings of `sb_cut` (γ) are available.

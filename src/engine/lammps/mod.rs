@@ -13,28 +13,19 @@
 //! events are seen at sample steps, so `first_*_step` is exact only with
 //! `sample_every_steps = 1`.
 
+mod job;
 mod worker;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use serde::{Deserialize, Serialize};
-
-use super::{Control, Engine, EngineError, EngineOptions, Observer, Protocol, RunSummary};
+use super::interface::{Control, Engine, EngineError, EngineOptions, Observer, Protocol};
+use super::records::{RunSummary, WorkerMessage as Message};
 use crate::scene::Scene;
 use native_dem::laws::BondLaw;
 
+pub use job::{mpi_rank, Job};
 pub use worker::{run_script, run_worker};
-
-/// What the parent hands the worker.
-#[derive(Serialize, Deserialize)]
-pub struct Job {
-    pub scene: Scene,
-    pub protocol: Protocol,
-    pub workdir: PathBuf,
-}
-
-use super::WorkerMessage as Message;
 
 pub struct LammpsEngine {
     workdir: Option<PathBuf>,
@@ -127,11 +118,6 @@ impl Engine for LammpsEngine {
             .map_err(|e| failed(format!("cannot start the LAMMPS worker: {e}")))?;
         super::worker_process::relay("lammps", child, observer, &workdir.join("log.lammps"))
     }
-}
-
-/// This process's rank under `mpirun` (0 otherwise): only rank 0 writes results.
-pub fn mpi_rank() -> u32 {
-    std::env::var("OMPI_COMM_WORLD_RANK").ok().and_then(|r| r.parse().ok()).unwrap_or(0)
 }
 
 /// Under `mpirun -np N gepdem simulate --engine lammps`, each rank runs LAMMPS

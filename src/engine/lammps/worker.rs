@@ -5,13 +5,15 @@ use std::collections::BTreeMap;
 use std::ffi::{c_char, c_void, CString};
 use std::io::{BufRead, Write};
 
-use crate::engine::Control;
+use crate::engine::interface::Control;
 use std::path::Path;
 
 use anyhow::{bail, Context};
 
-use super::{Job, Message};
-use crate::engine::{BondCounts, Frame, Protocol, RunSummary, Sample};
+use super::job::{mpi_rank, Job};
+use crate::engine::interface::Protocol;
+use crate::engine::records::WorkerMessage as Message;
+use crate::engine::records::{BondCounts, Frame, RunSummary, Sample};
 use crate::scene::Scene;
 
 #[allow(non_camel_case_types, non_snake_case, non_upper_case_globals, dead_code, clippy::all)]
@@ -413,7 +415,7 @@ pub fn open_job(job: &Job) -> anyhow::Result<Lammps> {
     let data = job.workdir.join("scene.data");
     let input = job.workdir.join(format!("{}.in", protocol.label));
     // LAMMPS reads its input and data files on rank 0 only, so rank 0 alone writes them.
-    if super::mpi_rank() == 0 {
+    if mpi_rank() == 0 {
         std::fs::write(&data, data_file(scene, protocol))?;
         std::fs::write(job.workdir.join(INITIAL_STATE), initial_state(scene, protocol))?;
         std::fs::write(&input, input_script(job, &data)?)?;

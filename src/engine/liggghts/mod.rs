@@ -19,7 +19,8 @@ use std::process::{Command, Stdio};
 use anyhow::{bail, Context};
 use native_dem::dim::Vect;
 
-use super::{Engine, EngineError, EngineOptions, Observer, Protocol, RunSummary};
+use super::interface::{Engine, EngineError, EngineOptions, Observer, Protocol};
+use super::records::RunSummary;
 use crate::scene::Scene;
 
 pub mod wire;
