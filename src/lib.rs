@@ -27,6 +27,7 @@ pub mod output;
 pub mod paper;
 pub mod reduction;
 pub mod reproduce;
+pub mod runs;
 pub mod sampling;
 pub mod scene;
 pub mod sensitivity;

@@ -69,6 +69,19 @@ fn a_killed_campaign_resumes_to_the_uninterrupted_data_set_and_shards_merge_to_i
     assert!(said.contains("already done"), "{said}");
     assert_eq!(dataset(&killed), reference, "resumed data set differs from the uninterrupted one");
 
+    // A sample that finished but lost its data-set line (killed between the
+    // two writes) is read back from the run store on resume, not run again:
+    // its folder, written only by a run, stays away.
+    let lost = tmp.path().join("lost");
+    copy_tree(&whole, &lost);
+    let kept: Vec<&str> = reference.lines().filter(|l| !l.starts_with("3,") && !l.starts_with("4,")).collect();
+    assert_eq!(kept.len(), 7, "the rows of samples 3 and 4 should be dropped:\n{reference}");
+    std::fs::write(lost.join("dataset.csv"), format!("{}\n", kept.join("\n"))).unwrap();
+    std::fs::remove_dir_all(lost.join("samples/00003")).unwrap();
+    ok(campaign_command(&design, &lost, &["--resume"]).output().unwrap());
+    assert_eq!(dataset(&lost), reference, "a kept sample read back differs from its run");
+    assert!(!lost.join("samples/00003").exists(), "sample 3 was run again although its run was kept");
+
     // Two shards, merged.
     let (s1, s2, merged) = (tmp.path().join("s1"), tmp.path().join("s2"), tmp.path().join("merged"));
     ok(campaign_command(&design, &s1, &["--shard", "1/2"]).output().unwrap());
@@ -128,4 +141,17 @@ fn bad_campaign_input_is_refused_with_its_reason() {
         assert!(header.contains(column), "{column} not in {header}");
     }
     assert_eq!(data_rows(&out), 3);
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
 }

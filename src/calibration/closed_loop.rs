@@ -1,4 +1,4 @@
-//! The DE-verified calibration loop: the DE model itself is run at a
+//! The DE-verified calibration loop: the discrete-element (DE) model is run at a
 //! candidate parameter set, its properties compared with the targets, and
 //! the set refined until every target is met. The simulator is a callback,
 //! so `calibrate --verify` (SR models give the first Jacobian), `reproduce`
@@ -16,7 +16,7 @@
 use nalgebra::DMatrix;
 use serde::Serialize;
 
-use super::{Refiner, Space};
+use super::{Property, Refiner, Space};
 
 /// The DE model's properties at one parameter set: per property, the mean
 /// over packing seeds and the standard deviation of that mean.
@@ -355,4 +355,45 @@ mod tests {
         assert!(outcome.runs[2].radius < outcome.runs[1].radius);
         assert!(outcome.best_run().misfit <= outcome.runs[0].misfit);
     }
+}
+
+/// What verifying an SR calibration on the engine found.
+pub struct Verified {
+    pub outcome: LoopOutcome,
+    /// The SR models' predictions at the best run's parameters.
+    pub predicted: Vec<f64>,
+    /// Every free parameter's profile about the best run.
+    pub identifiability: Vec<Identifiability>,
+}
+
+/// Verifies the SR calibration `start` on the engine: the loop, with the SR
+/// models' Jacobian for its first step, then each free parameter's profile
+/// about the best run. `evaluate(x, run)` is the engine at `x`, averaged over
+/// its packing seeds.
+pub fn verify_surrogate_calibration(
+    space: &Space,
+    properties: &[Property],
+    start: &[f64],
+    settings: &LoopSettings,
+    evaluate: &mut dyn FnMut(&[f64], usize) -> anyhow::Result<Measured>,
+) -> anyhow::Result<Verified> {
+    let refiner = Refiner::new(space, properties, start);
+    let targets: Vec<f64> = properties.iter().map(|p| p.target).collect();
+    let outcome = run(space, &targets, start, FirstJacobian::Surrogate(refiner), settings, evaluate)?;
+    let best = outcome.best_run();
+    // The SR models' profile about the best run, shifted to pass through what the engine gave there.
+    let offset: Vec<f64> = properties
+        .iter()
+        .zip(&best.misses)
+        .map(|(p, m)| m - ((p.predict)(&best.parameters) - p.target) / p.target)
+        .collect();
+    let sr_misses = |x: &[f64]| -> Vec<f64> {
+        properties.iter().zip(&offset).map(|(p, o)| ((p.predict)(x) - p.target) / p.target + o).collect()
+    };
+    // Every free parameter, not only those the refinement moved: one the
+    // targets barely see (K for the UT) may sit anywhere in its range.
+    let free: Vec<usize> = (0..space.names.len()).filter(|&i| space.free[i]).collect();
+    let identifiability = identifiability(space, &best.parameters, &free, &best.allowed, &sr_misses);
+    let predicted = properties.iter().map(|p| (p.predict)(&best.parameters)).collect();
+    Ok(Verified { outcome, predicted, identifiability })
 }

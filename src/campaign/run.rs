@@ -15,8 +15,10 @@ use serde::{Deserialize, Serialize};
 
 use super::{Design, Row, Sample, Shard};
 use crate::config;
+use crate::effects::EffectSet;
 use crate::engine::EngineOptions;
 use crate::output;
+use crate::runs::{RunKey, RunStore};
 use crate::virtual_tests;
 
 /// What defines a campaign; stored as `campaign.json` and checked on resume and merge.
@@ -154,38 +156,49 @@ pub fn run(
     Ok(Summary { ran: pending.len(), failed: failed.load(Ordering::SeqCst), already_done })
 }
 
-/// Runs one sample; a failure (bad parameters, an unstable run) becomes a failed row.
+/// Runs one sample; a failure (bad parameters, an unstable run) becomes a
+/// failed row. Its properties are kept in the samples' run store as well as in
+/// its line of the data set, so a sample that finished just before a kill
+/// (its line not yet written) is read back on resume, not run again.
 fn run_sample(manifest: &Manifest, out: &Path, sample: &Sample) -> Row {
-    let dir = out.join("samples").join(format!("{:05}", sample.index));
+    let samples = out.join("samples");
+    let label = format!("{:05}", sample.index);
+    let dir = samples.join(&label);
     let attempt = || -> anyhow::Result<Vec<Option<f64>>> {
         let mut set = manifest.set.clone();
         set.extend(sample.overrides());
         let loaded = config::load(manifest.params_file.as_deref(), &set)?;
-        let options = EngineOptions { threads: Some(1), workdir: Some(dir.join("engine")), mpi_ranks: None };
-        let outcome = virtual_tests::run_quietly(
-            &manifest.design.test,
-            &manifest.engine,
-            &options,
-            &loaded.parameters,
-            sample.seed,
-        )?;
-        std::fs::create_dir_all(&dir)?;
-        output::write_json(
-            &dir.join("result.json"),
-            &serde_json::json!({
-                "sample": sample.index,
-                "seed": sample.seed,
-                "values": sample.values,
-                "engine": manifest.engine,
-                "parameters": loaded.parameters,
-                "stepping": outcome.stepping,
-                "quasi_static": outcome.quasi_static,
-                "run": outcome.run,
-                "properties": outcome.properties_json(),
-            }),
-        )?;
-        output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes())?;
-        Ok(manifest.properties.iter().map(|p| outcome.properties.get(p).copied().flatten()).collect())
+        let runs = RunStore::open(&samples)?;
+        let key =
+            RunKey::new(&manifest.design.test, &manifest.engine, &loaded.parameters, &EffectSet::none(), sample.seed);
+        let kept = runs.get_or_run(&label, &key, || {
+            let options = EngineOptions { threads: Some(1), workdir: Some(dir.join("engine")), mpi_ranks: None };
+            let outcome = virtual_tests::run_quietly(
+                &manifest.design.test,
+                &manifest.engine,
+                &options,
+                &loaded.parameters,
+                sample.seed,
+            )?;
+            std::fs::create_dir_all(&dir)?;
+            output::write_json(
+                &dir.join("result.json"),
+                &serde_json::json!({
+                    "sample": sample.index,
+                    "seed": sample.seed,
+                    "values": sample.values,
+                    "engine": manifest.engine,
+                    "parameters": loaded.parameters,
+                    "stepping": outcome.stepping,
+                    "quasi_static": outcome.quasi_static,
+                    "run": outcome.run,
+                    "properties": outcome.properties_json(),
+                }),
+            )?;
+            output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes())?;
+            Ok(manifest.properties.iter().map(|p| outcome.properties.get(p).copied().flatten()).collect())
+        })?;
+        Ok(kept.value)
     };
     let values = sample.values.iter().map(|(_, v)| *v).collect();
     match attempt() {

@@ -10,8 +10,10 @@ use serde::Deserialize;
 use serde_json::json;
 
 use gepdem::calibration::{self, closed_loop, Property, Solution, Space};
+use gepdem::effects::EffectSet;
 use gepdem::engine::EngineOptions;
 use gepdem::models::{self, SavedModel};
+use gepdem::runs::{RunKey, RunStore};
 use gepdem::{config, output, sensitivity, virtual_tests};
 
 use crate::commands::sensitivity::input_ranges;
@@ -280,37 +282,22 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
     let mut met = true;
     if args.verify {
         let seeds = crate::commands::parse_seeds("--seeds", &args.seeds)?;
-        let refiner = calibration::Refiner::new(&space, &props, &final_solution.parameters);
-        let targets: Vec<f64> = props.iter().map(|p| p.target).collect();
         let settings = closed_loop::LoopSettings { tolerance: args.tolerance, max_refinements: args.max_refinements };
-        let outcome = closed_loop::run(
+        let runs = RunStore::open(&args.out.join("verify")).map_err(Failure::Run)?;
+        let verified = closed_loop::verify_surrogate_calibration(
             &space,
-            &targets,
+            &props,
             &final_solution.parameters,
-            closed_loop::FirstJacobian::Surrogate(refiner),
             &settings,
             &mut |x, k| {
-                let measured = run_de(&args, &file.test, &space, x, k, &seeds, &props)?;
+                let measured = measure_on_engine(&args, &runs, &file.test, &space, x, k, &seeds, &props)?;
                 print_run(k, &props, &measured);
                 Ok(measured)
             },
         )
         .map_err(Failure::Run)?;
+        let (outcome, identifiability) = (&verified.outcome, &verified.identifiability);
         let best_run = outcome.best_run();
-        // The SR models' profile about the best run, shifted to pass through what the DE model gave there.
-        let offset: Vec<f64> = props
-            .iter()
-            .zip(&best_run.misses)
-            .map(|(p, m)| m - ((p.predict)(&best_run.parameters) - p.target) / p.target)
-            .collect();
-        let sr_misses = |x: &[f64]| -> Vec<f64> {
-            props.iter().zip(&offset).map(|(p, o)| ((p.predict)(x) - p.target) / p.target + o).collect()
-        };
-        // Every free parameter, not only those the refinement moved: one the
-        // targets barely see (K for the UT) may sit anywhere in its range.
-        let free: Vec<usize> = (0..space.names.len()).filter(|&i| space.free[i]).collect();
-        let identifiability =
-            closed_loop::identifiability(&space, &best_run.parameters, &free, &best_run.allowed, &sr_misses);
         for id in identifiability.iter().filter(|i| !i.pinned) {
             println!(
                 "not pinned: {} = {:.4} meets every target anywhere in [{:.4}, {:.4}] ({:.0} % of its range)",
@@ -322,7 +309,7 @@ pub fn run(args: CalibrateArgs) -> Result<(), Failure> {
             );
         }
         let by_target = |v: &[f64]| by_property(&props, v);
-        let predicted: Vec<f64> = props.iter().map(|p| (p.predict)(&best_run.parameters)).collect();
+        let predicted = verified.predicted.clone();
         record["parameters"] = json!(named(&space, &best_run.parameters));
         record["predicted"] = json!(by_target(&predicted));
         record["achieved"] = json!(by_target(&best_run.measured.mean));
@@ -388,10 +375,14 @@ fn print_run(run: usize, props: &[Property], m: &closed_loop::Measured) {
     println!("verify {run}: {}", line.join(", "));
 }
 
-/// One DE run at the parameters on every seed (in parallel); each seed's
-/// curve and properties go to OUT/verify/run_N/seed_S/.
-fn run_de(
+/// The engine's properties at the parameters, on every seed (in parallel).
+/// Each seed's run is kept in OUT/verify/ (a rerun of an interrupted
+/// verification reads it back), and its curve and properties are written to
+/// OUT/verify/run_N/seed_S/.
+#[allow(clippy::too_many_arguments)]
+fn measure_on_engine(
     args: &CalibrateArgs,
+    runs: &RunStore,
     test: &str,
     space: &Space,
     x: &[f64],
@@ -407,18 +398,22 @@ fn run_de(
     let per_seed: Vec<Vec<Option<f64>>> = seeds
         .par_iter()
         .map(|&seed| -> anyhow::Result<Vec<Option<f64>>> {
-            let dir = args.out.join("verify").join(format!("run_{iteration}")).join(format!("seed_{seed}"));
-            std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-            let threads = if seeds.len() > 1 { Some(1) } else { None };
-            let options = EngineOptions { threads, workdir: Some(dir.join("engine")), mpi_ranks: None };
-            let outcome = virtual_tests::run_quietly(test, &args.engine, &options, &parameters, seed)
-                .map_err(|e| e.context(format!("verification run {iteration}, seed {seed}, on {}", args.engine)))?;
-            output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes())?;
-            output::write_json(
-                &dir.join("properties.json"),
-                &json!({ "parameters": named(space, x), "seed": seed, "properties": outcome.properties }),
-            )?;
-            Ok(props.iter().map(|p| outcome.properties.get(&p.name).copied().flatten()).collect())
+            let key = RunKey::new(test, &args.engine, &parameters, &EffectSet::none(), seed);
+            let kept = runs.get_or_run(&format!("seed_{seed}"), &key, || {
+                let dir = args.out.join("verify").join(format!("run_{iteration}")).join(format!("seed_{seed}"));
+                std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                let threads = if seeds.len() > 1 { Some(1) } else { None };
+                let options = EngineOptions { threads, workdir: Some(dir.join("engine")), mpi_ranks: None };
+                let outcome = virtual_tests::run_quietly(test, &args.engine, &options, &parameters, seed)
+                    .map_err(|e| e.context(format!("verification run {iteration}, seed {seed}, on {}", args.engine)))?;
+                output::write_atomic(&dir.join("curve.csv"), output::curve_csv(&outcome.curve).as_bytes())?;
+                output::write_json(
+                    &dir.join("properties.json"),
+                    &json!({ "parameters": named(space, x), "seed": seed, "properties": outcome.properties }),
+                )?;
+                Ok(outcome.properties)
+            })?;
+            Ok(props.iter().map(|p| kept.value.get(&p.name).copied().flatten()).collect())
         })
         .collect::<anyhow::Result<_>>()?;
     Ok(closed_loop::Measured::of_seeds(&per_seed, props.len()))

@@ -7,7 +7,6 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-use anyhow::Context;
 use serde_json::json;
 
 use gepdem::config;
@@ -16,6 +15,7 @@ use gepdem::effects::EffectSet;
 use gepdem::engine::{EngineOptions, Frame};
 use gepdem::experiments::{self, Experiments};
 use gepdem::output::{self, plot};
+use gepdem::runs::{RunKey, RunStore};
 use gepdem::virtual_tests::{self, TestContext};
 
 use crate::commands::Failure;
@@ -51,19 +51,14 @@ pub struct DiagnoseArgs {
     pub out: PathBuf,
 }
 
-/// Runs virtual tests on one engine, one thread each, through the run cache.
+/// Runs virtual tests on one engine, one thread each, through the run store.
 struct CachedRunner {
     engine: String,
-    runs_dir: PathBuf,
+    runs: RunStore,
     started: std::time::Instant,
     done: Mutex<usize>,
-    /// Per case: the longest a simulated (not cached) run of it took, in seconds.
+    /// Per case: the longest a simulated (not kept) run of it took, in seconds.
     seconds: Mutex<BTreeMap<String, f64>>,
-}
-
-/// FNV-1a: a stable name for a run's cache file.
-fn fingerprint(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ b as u64).wrapping_mul(0x0100_0000_01b3))
 }
 
 impl CachedRunner {
@@ -74,48 +69,34 @@ impl CachedRunner {
 
 impl Runner for CachedRunner {
     fn run(&self, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
-        let parameters = toml::to_string(&case.parameters)?;
-        // A run belongs to the code that made it: any other build redoes it.
-        let key = format!(
-            "{}|{}|{}|{}|{seed}|{}|{parameters}",
-            gepdem::code_revision::code_revision(),
-            case.test,
-            self.engine,
-            effects.cache_key(),
-            case.name
-        );
-        let path = self.runs_dir.join(format!("{}_{:016x}.json", case.name, fingerprint(&key)));
-        if let Ok(text) = std::fs::read_to_string(&path) {
-            if let Ok(curve) = serde_json::from_str::<ModelCurve>(&text) {
-                return Ok(curve);
-            }
+        let key = RunKey::new(&case.test, &self.engine, &case.parameters, effects, seed);
+        let kept = self.runs.get_or_run(&case.name, &key, || {
+            let outcome = virtual_tests::run_with_effects(
+                &case.test,
+                &self.engine,
+                &self.options(),
+                &case.parameters,
+                seed,
+                effects,
+            )?;
+            diagnosis::model_curve(&outcome, case.x_quantity, case.y_quantity)
+        })?;
+        if kept.fresh {
+            let mut seconds = self.seconds.lock().expect("run times lock");
+            let longest = seconds.entry(case.name.clone()).or_insert(0.0);
+            *longest = longest.max(kept.wall_s);
+            drop(seconds);
+            let mut done = self.done.lock().expect("progress lock");
+            *done += 1;
+            eprintln!(
+                "  [{:>6.0} s] run {:>3}: {} effects {} seed {seed}",
+                self.started.elapsed().as_secs_f64(),
+                *done,
+                case.name,
+                effects.describe()
+            );
         }
-        let run_started = std::time::Instant::now();
-        let outcome = virtual_tests::run_with_effects(
-            &case.test,
-            &self.engine,
-            &self.options(),
-            &case.parameters,
-            seed,
-            effects,
-        )?;
-        let curve = diagnosis::model_curve(&outcome, case.x_quantity, case.y_quantity)?;
-        output::write_atomic(&path, serde_json::to_string(&curve)?.as_bytes())?;
-        let took = run_started.elapsed().as_secs_f64();
-        let mut seconds = self.seconds.lock().expect("run times lock");
-        let longest = seconds.entry(case.name.clone()).or_insert(0.0);
-        *longest = longest.max(took);
-        drop(seconds);
-        let mut done = self.done.lock().expect("progress lock");
-        *done += 1;
-        eprintln!(
-            "  [{:>6.0} s] run {:>3}: {} effects {} seed {seed}",
-            self.started.elapsed().as_secs_f64(),
-            *done,
-            case.name,
-            effects.describe()
-        );
-        Ok(curve)
+        Ok(kept.value)
     }
 
     fn frames(&self, case: &Case, seed: u64) -> anyhow::Result<(ModelCurve, Vec<Frame>, BTreeMap<String, Vec<u32>>)> {
@@ -226,13 +207,9 @@ pub fn run(args: DiagnoseArgs) -> Result<(), Failure> {
     gepdem::engine::create(&args.engine, &EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None })
         .map_err(input)?;
     let cases = cases(&experiments, &model)?;
-    let runs_dir = args.out.join("runs");
-    std::fs::create_dir_all(&runs_dir)
-        .with_context(|| format!("cannot create {}", runs_dir.display()))
-        .map_err(input)?;
     let runner = CachedRunner {
         engine: args.engine.clone(),
-        runs_dir,
+        runs: RunStore::open(&args.out.join("runs")).map_err(input)?,
         started: std::time::Instant::now(),
         done: Mutex::new(0),
         seconds: Mutex::new(BTreeMap::new()),

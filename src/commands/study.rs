@@ -4,13 +4,14 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde_json::json;
 
+use gepdem::effects::EffectSet;
 use gepdem::engine::EngineOptions;
 use gepdem::output::{self, plot};
+use gepdem::runs::{RunKey, RunStore};
 use gepdem::study::{self, SljPoint, ThicknessPoint};
 use gepdem::{config, virtual_tests};
 
@@ -90,15 +91,12 @@ pub fn run(study: Study) -> Result<(), Failure> {
     args.check_lists()?;
     // Check the parameters once, up front, rather than in every point.
     config::load(args.parameters.params.as_deref(), &args.parameters.set).map_err(|e| Failure::Input(e.into()))?;
-    let points_dir = args.out.join("points");
-    std::fs::create_dir_all(&points_dir)
-        .with_context(|| format!("cannot create {}", points_dir.display()))
-        .map_err(Failure::Run)?;
+    let runs = RunStore::open(&args.out.join("points")).map_err(Failure::Run)?;
     if fracture {
-        run_fracture(&args, &points_dir)?;
+        run_fracture(&args, &runs)?;
     }
     if slj {
-        run_slj(&args, &points_dir)?;
+        run_slj(&args, &runs)?;
     }
     Ok(())
 }
@@ -119,46 +117,38 @@ fn point_parameters(args: &ThicknessArgs, extra: &[String]) -> Result<config::Pa
     Ok(config::load(args.parameters.params.as_deref(), &set).map_err(|e| Failure::Input(e.into()))?.parameters)
 }
 
-/// A finished point read back from `file`, if it was made with the same
-/// parameters, engine and seed; otherwise `test` is run and its point kept
-/// there: an interrupted study resumes without redoing points, and a study
-/// with other parameters never reuses them.
+/// The point `label` of `test` at `parameters`, read back from the study's
+/// run store if it finished before, otherwise run and kept there: an
+/// interrupted study resumes without redoing points, and a study with other
+/// parameters, engine, seed or build never reuses them.
 fn resumable<T: serde::Serialize + serde::de::DeserializeOwned>(
-    file: &Path,
+    runs: &RunStore,
+    label: &str,
     args: &ThicknessArgs,
     parameters: &config::Parameters,
     test: &str,
     point: impl FnOnce(virtual_tests::TestOutcome) -> T,
 ) -> Result<T, Failure> {
-    let made_with = json!({ "parameters": parameters, "engine": args.engine, "seed": args.seed });
-    if let Some(done) = std::fs::read_to_string(file)
-        .ok()
-        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-        .filter(|v| v["made_with"] == made_with)
-        .and_then(|v| serde_json::from_value::<T>(v["point"].clone()).ok())
-    {
-        return Ok(done);
-    }
-    let tag = file.file_stem().map_or_else(String::new, |s| s.to_string_lossy().into_owned());
-    let options = EngineOptions { threads: Some(1), workdir: Some(file.with_extension("engine")), mpi_ranks: None };
-    let started = std::time::Instant::now();
-    let outcome = virtual_tests::run_quietly(test, &args.engine, &options, parameters, args.seed)
-        .map_err(|e| Failure::Run(e.context(format!("{test} at {tag}"))))?;
-    let particles = outcome.particles;
-    let point = point(outcome);
-    // The wall time says which points a budget should drop or coarsen.
-    let record = json!({ "point": point, "made_with": made_with, "wall_s": started.elapsed().as_secs_f64(), "particles": particles });
-    output::write_json(file, &record).map_err(Failure::Run)?;
-    Ok(point)
+    let key = RunKey::new(test, &args.engine, parameters, &EffectSet::none(), args.seed);
+    let workdir = runs.dir().join(format!("{label}.engine"));
+    let options = EngineOptions { threads: Some(1), workdir: Some(workdir), mpi_ranks: None };
+    let kept = runs
+        .get_or_run(label, &key, || {
+            let outcome = virtual_tests::run_quietly(test, &args.engine, &options, parameters, args.seed)
+                .map_err(|e| e.context(format!("{test} at {label}")))?;
+            Ok(point(outcome))
+        })
+        .map_err(Failure::Run)?;
+    Ok(kept.value)
 }
 
-fn run_fracture(args: &ThicknessArgs, points_dir: &Path) -> Result<(), Failure> {
+fn run_fracture(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
     let thicknesses = args.fracture_thicknesses();
     let bar = progress(thicknesses.len(), "thickness study, interlaminar models");
     let points: Vec<Result<ThicknessPoint, Failure>> = thicknesses
         .par_iter()
         .map(|&t| {
-            let p = fracture_point(args, points_dir, t);
+            let p = fracture_point(args, runs, t);
             bar.inc(1);
             p
         })
@@ -181,9 +171,9 @@ fn run_fracture(args: &ThicknessArgs, points_dir: &Path) -> Result<(), Failure> 
     Ok(())
 }
 
-fn fracture_point(args: &ThicknessArgs, dir: &Path, thickness_mm: f64) -> Result<ThicknessPoint, Failure> {
+fn fracture_point(args: &ThicknessArgs, runs: &RunStore, thickness_mm: f64) -> Result<ThicknessPoint, Failure> {
     let parameters = point_parameters(args, &[format!("joint.adhesive_thickness_mm={thickness_mm}")])?;
-    resumable(&dir.join(format!("t_{thickness_mm:.2}.json")), args, &parameters, "interlaminar", |o| {
+    resumable(runs, &format!("t_{thickness_mm:.2}"), args, &parameters, "interlaminar", |o| {
         let get = |k: &str| o.properties.get(k).copied().flatten();
         ThicknessPoint {
             thickness_mm,
@@ -196,13 +186,13 @@ fn fracture_point(args: &ThicknessArgs, dir: &Path, thickness_mm: f64) -> Result
     })
 }
 
-fn run_slj(args: &ThicknessArgs, points_dir: &Path) -> Result<(), Failure> {
+fn run_slj(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
     let cases = args.slj_cases();
     let bar = progress(cases.len(), "thickness study, single-lap joints");
     let points: Vec<Result<SljPoint, Failure>> = cases
         .par_iter()
         .map(|&(e, t)| {
-            let p = slj_point(args, points_dir, e, t);
+            let p = slj_point(args, runs, e, t);
             bar.inc(1);
             p
         })
@@ -219,13 +209,12 @@ fn run_slj(args: &ThicknessArgs, points_dir: &Path) -> Result<(), Failure> {
     Ok(())
 }
 
-fn slj_point(args: &ThicknessArgs, dir: &Path, modulus_gpa: f64, thickness_mm: f64) -> Result<SljPoint, Failure> {
+fn slj_point(args: &ThicknessArgs, runs: &RunStore, modulus_gpa: f64, thickness_mm: f64) -> Result<SljPoint, Failure> {
     let parameters = point_parameters(
         args,
         &[format!("joint.adhesive_thickness_mm={thickness_mm}"), format!("joint.adherend_modulus_gpa={modulus_gpa}")],
     )?;
-    let file = dir.join(format!("slj_e{modulus_gpa}_t{thickness_mm:.2}.json"));
-    resumable(&file, args, &parameters, "slj", |o| {
+    resumable(runs, &format!("slj_e{modulus_gpa}_t{thickness_mm:.2}"), args, &parameters, "slj", |o| {
         let get = |k: &str| o.properties.get(k).copied().flatten();
         let d = o.curve.column("displacement_mm").unwrap_or_default();
         let load = o.curve.column("load_n").unwrap_or_default();

@@ -15,6 +15,7 @@ use gepdem::diagnosis::twin;
 use gepdem::effects::EffectSet;
 use gepdem::engine::EngineOptions;
 use gepdem::output;
+use gepdem::runs::{RunKey, RunStore};
 use gepdem::{config, virtual_tests};
 
 use crate::commands::Failure;
@@ -184,6 +185,9 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
         .with_context(|| format!("cannot create {}", args.out.display()))
         .map_err(input)?;
 
+    // Every run the twin makes is kept, specimens and calibration alike, beside
+    // the experiments folder and not in it: the runs' keys name the effects.
+    let runs = RunStore::open(&runs_dir(&args.out)).map_err(Failure::Run)?;
     let jobs: Vec<(usize, usize)> = (0..tests.len()).flat_map(|t| (0..args.specimens).map(move |k| (t, k))).collect();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
@@ -196,31 +200,35 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
                 let test = &tests[t];
                 let parameters = parameters_for(&base.parameters, test)?;
                 let seed = twin::specimen_seed(args.seed, k);
-                let file = args.out.join(format!("{}_{}.csv", test.name, k + 1));
-                if !file.exists() {
-                    let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
-                    let outcome = virtual_tests::run_with_effects(
-                        &test.test,
-                        &args.engine,
-                        &options,
-                        &parameters,
-                        seed,
-                        &effects,
-                    )
-                    .with_context(|| format!("{} specimen {}", test.name, k + 1))?;
-                    let (xq, yq, xh, yh) = twin::quantities(&test.test);
-                    let curve = gepdem::diagnosis::model_curve(&outcome, xq, yq)?;
-                    let (x, y) = twin::noisy_specimen(&curve.x, &curve.y, args.noise, seed ^ 0x6e6f_6973_65);
-                    let mut csv = format!("{xh},{yh}\n");
-                    for (a, b) in x.iter().zip(&y) {
-                        csv.push_str(&format!(
-                            "{:.9e},{:.9e}\n",
-                            twin::to_header_unit(xq, *a),
-                            twin::to_header_unit(yq, *b)
-                        ));
-                    }
-                    output::write_atomic(&file, csv.as_bytes())?;
+                let label = format!("{}_{}", test.name, k + 1);
+                let key = RunKey::new(&test.test, &args.engine, &parameters, &effects, seed);
+                let (xq, yq, xh, yh) = twin::quantities(&test.test);
+                let curve = runs
+                    .get_or_run(&label, &key, || {
+                        let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
+                        let outcome = virtual_tests::run_with_effects(
+                            &test.test,
+                            &args.engine,
+                            &options,
+                            &parameters,
+                            seed,
+                            &effects,
+                        )?;
+                        gepdem::diagnosis::model_curve(&outcome, xq, yq)
+                    })
+                    .with_context(|| format!("{} specimen {}", test.name, k + 1))?
+                    .value;
+                // The noise is drawn from the seed, so a rewritten specimen is the same file.
+                let (x, y) = twin::noisy_specimen(&curve.x, &curve.y, args.noise, seed ^ 0x6e6f_6973_65);
+                let mut csv = format!("{xh},{yh}\n");
+                for (a, b) in x.iter().zip(&y) {
+                    csv.push_str(&format!(
+                        "{:.9e},{:.9e}\n",
+                        twin::to_header_unit(xq, *a),
+                        twin::to_header_unit(yq, *b)
+                    ));
                 }
+                output::write_atomic(&args.out.join(format!("{label}.csv")), csv.as_bytes())?;
                 let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
                 eprintln!("twin: {n}/{} specimens ({} {})", jobs.len(), test.name, k + 1);
                 Ok(())
@@ -253,9 +261,14 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
         (format!("# The generating model, without its effects (gepdem twin --exact-model).\n{generating}"), None)
     } else {
         let experiments = gepdem::experiments::load(&args.out).map_err(|e| Failure::Run(e.into()))?;
+        // The calibration's runs are kept too: an interrupted twin resumes its calibration.
         let run_test = |test: &str, p: &config::Parameters, seed: u64| {
-            let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
-            Ok(virtual_tests::run_quietly(test, &args.engine, &options, p, seed)?.properties.into_iter().collect())
+            let key = RunKey::new(test, &args.engine, p, &EffectSet::none(), seed);
+            let kept = runs.get_or_run(&format!("calibration_{test}"), &key, || {
+                let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
+                Ok(virtual_tests::run_quietly(test, &args.engine, &options, p, seed)?.properties)
+            })?;
+            Ok(kept.value)
         };
         let settings = closed_loop::LoopSettings { tolerance: CALIBRATION_TOLERANCE, max_refinements: 12 };
         let progress = |m: &str| eprintln!("twin: {m}");
@@ -332,3 +345,10 @@ fn parameters_for(base: &config::Parameters, t: &TwinTest) -> anyhow::Result<con
 /// The twin's calibration aims at every target within this relative error
 /// (or twice the seed scatter of the mean), as `calibrate --verify` does.
 const CALIBRATION_TOLERANCE: f64 = 0.03;
+
+/// Where a twin written to `out` keeps its runs: `OUT.runs` beside it.
+fn runs_dir(out: &std::path::Path) -> PathBuf {
+    let mut name = out.file_name().map(|n| n.to_os_string()).unwrap_or_else(|| "twin".into());
+    name.push(".runs");
+    out.with_file_name(name)
+}

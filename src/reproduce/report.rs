@@ -72,7 +72,8 @@ fn range_of(values: &[f64]) -> Option<(f64, f64)> {
 /// Samples' curves, thinned to at most `points` points each and `curves` curves.
 fn sample_curves(campaign: &Path, x: &str, y: &str, curves: usize, points: usize) -> Vec<Vec<(f64, f64)>> {
     let Ok(entries) = std::fs::read_dir(campaign.join("samples")) else { return Vec::new() };
-    let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    // The folder holds the samples' own folders beside their run-store files.
+    let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_dir()).collect();
     dirs.sort();
     dirs.iter()
         .take(curves)

@@ -14,6 +14,7 @@ use serde_json::json;
 
 use super::plan::{self, Invocation, Settings, Stage, Step};
 use crate::output;
+use crate::runs::fingerprint;
 
 /// Problems found before any work starts.
 #[derive(Debug, thiserror::Error)]
@@ -53,16 +54,6 @@ fn describe(s: &Settings) -> String {
         }
     }
     d
-}
-
-/// FNV-1a over the text, as hex: stable across runs and platforms.
-fn fingerprint(text: &str) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    format!("{h:016x}")
 }
 
 /// The fingerprint a finished stage records: its steps, so a changed plan is noticed.
