@@ -1,6 +1,7 @@
-//! The parameter file: the embedded defaults (`data/teroson_ms9399.toml`),
-//! overlaid by a user file and by `--set KEY=VALUE`, then checked key by key.
-//! Every error names the key and where its value came from.
+//! The parameter file: the embedded defaults (`data/teroson_ms9399.toml` for
+//! the shared sections, each virtual test's own [`TestSection`] for its
+//! keys), overlaid by a user file and by `--set KEY=VALUE`, then checked key
+//! by key. Every error names the key and where its value came from.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -15,17 +16,19 @@ pub const PACKING_PARAMETERS: &[&str] = &["rmin_mm", "alpha_a", "porosity"];
 
 pub const DEFAULTS_TOML: &str = include_str!("../data/teroson_ms9399.toml");
 
+/// Unknown sections are refused while the file is merged into the defaults,
+/// before this is built: the test sections are collected by name.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
 pub struct Parameters {
     pub material: Material,
     pub solver: SolverConfig,
     pub packing: PackingConfig,
     pub ut: UtConfig,
     pub joint: JointConfig,
-    pub dcb: DcbConfig,
-    pub slj: SljConfig,
-    pub enf: EnfConfig,
+    /// Each registered test's own section ([`TestSection`]), by name; read
+    /// one with [`Parameters::section`].
+    #[serde(flatten)]
+    tests: TestTables,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -161,6 +164,130 @@ impl Parameters {
         }
         self
     }
+
+    /// The test section `name`, typed. Every section was parsed and checked
+    /// when the parameters were loaded, so failing here is a bug in the test
+    /// that names the section, not bad input.
+    pub fn section<T: serde::de::DeserializeOwned>(&self, name: &str) -> T {
+        let table = self.tests.0.get(name).cloned().unwrap_or_else(|| panic!("no test section [{name}] is registered"));
+        table.try_into().unwrap_or_else(|e| panic!("[{name}] no longer parses as its test reads it: {e}"))
+    }
+
+    /// Replaces the test section `name` (a test's own code changing its geometry).
+    pub fn set_section<T: Serialize>(&mut self, name: &str, section: &T) {
+        let value = toml::Value::try_from(section).expect("a test section serialises to TOML");
+        self.tests.0.insert(name.into(), value);
+    }
+}
+
+/// The test sections' tables, written in their rank order (a plain table
+/// would write them alphabetically).
+#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
+#[serde(transparent)]
+struct TestTables(toml::Table);
+
+impl Serialize for TestTables {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let ranked: Vec<&str> = test_sections().iter().map(|s| s.name).collect();
+        let position = |name: &str| ranked.iter().position(|r| *r == name).unwrap_or(ranked.len());
+        let mut entries: Vec<(&String, &toml::Value)> = self.0.iter().collect();
+        entries.sort_by_key(|(name, _)| (position(name), name.to_string()));
+        serializer.collect_map(entries)
+    }
+}
+
+/// A virtual test's own section of the parameter file: its keys, their
+/// defaults and their checks live in the test's file, which registers it
+/// with [`register_test_section!`]. The loader merges every registered section
+/// into the defaults, so `--set`, parameter files, campaigns and error
+/// messages treat it as they treat the shared sections.
+pub struct TestSection {
+    pub name: &'static str,
+    /// Sections are written in this order, after the shared ones.
+    pub rank: u32,
+    /// The section's keys and defaults: the body of a TOML table, comments allowed.
+    pub defaults_toml: &'static str,
+    /// Checks the section of a loaded set ([`typed_section`], then [`Check`] rules).
+    pub check: fn(&Loaded) -> Result<(), ConfigError>,
+}
+
+inventory::collect!(TestSection);
+
+/// The registered test sections, in their rank order.
+pub fn test_sections() -> Vec<&'static TestSection> {
+    let mut sections: Vec<&'static TestSection> = inventory::iter::<TestSection>.into_iter().collect();
+    sections.sort_by_key(|s| (s.rank, s.name));
+    sections
+}
+
+/// The embedded shared defaults with every test section's defaults after them.
+fn default_table() -> &'static toml::Table {
+    static TABLE: std::sync::OnceLock<toml::Table> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut table: toml::Table = toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse");
+        for section in test_sections() {
+            let body: toml::Table = toml::from_str(section.defaults_toml)
+                .unwrap_or_else(|e| panic!("the defaults of test section [{}] parse: {e}", section.name));
+            assert!(
+                table.insert(section.name.into(), body.into()).is_none(),
+                "section [{}] is registered twice",
+                section.name
+            );
+        }
+        table
+    })
+}
+
+/// The test section `name` of a loaded set, typed, with a wrong value named
+/// by its key and origin as the shared sections' are.
+pub fn typed_section<T: serde::de::DeserializeOwned>(loaded: &Loaded, name: &str) -> Result<T, ConfigError> {
+    let table = loaded.parameters.tests.0.get(name).cloned().unwrap_or(toml::Value::Table(Default::default()));
+    table.try_into().map_err(|e: toml::de::Error| {
+        let field = e.to_string().split('`').nth(1).unwrap_or("?").to_string();
+        let key = if field.contains('.') { field } else { format!("{name}.{field}") };
+        ConfigError::BadValue { origin: loaded.origin(&key), key, message: e.message().to_string() }
+    })
+}
+
+/// What a virtual test's own section is: its typed keys, where it sits, its
+/// defaults and its range rules. [`register_test_section!`] hands it to the loader.
+pub trait SectionConfig: Serialize + serde::de::DeserializeOwned {
+    /// The section's name in the parameter file, `[NAME]`.
+    const NAME: &'static str;
+    /// Sections are written in this order, after the shared ones.
+    const RANK: u32;
+    /// The section's keys and defaults: the body of a TOML table, comments allowed.
+    const DEFAULTS_TOML: &'static str;
+    /// The range rules of a parsed section; keys are named `NAME.key`.
+    fn check(&self, rules: &Check) -> Result<(), ConfigError>;
+
+    /// The section of a loaded parameter set.
+    fn of(parameters: &Parameters) -> Self {
+        parameters.section(Self::NAME)
+    }
+}
+
+/// Parses and checks section `T` of a loaded set: what [`TestSection::check`] runs.
+pub fn check_section<T: SectionConfig>(loaded: &Loaded) -> Result<(), ConfigError> {
+    typed_section::<T>(loaded, T::NAME)?.check(&Check::new(loaded))
+}
+
+#[doc(hidden)]
+pub use inventory;
+
+/// Registers a [`SectionConfig`] with the loader, from the test's own file.
+#[macro_export]
+macro_rules! register_test_section {
+    ($section:ty) => {
+        $crate::config::inventory::submit! {
+            $crate::config::TestSection {
+                name: <$section as $crate::config::SectionConfig>::NAME,
+                rank: <$section as $crate::config::SectionConfig>::RANK,
+                defaults_toml: <$section as $crate::config::SectionConfig>::DEFAULTS_TOML,
+                check: $crate::config::check_section::<$section>,
+            }
+        }
+    };
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -191,58 +318,6 @@ impl crate::adherend::AdherendOverrides for JointConfig {
     fn modulus_override_gpa(&self) -> Option<f64> {
         self.adherend_modulus_gpa.value()
     }
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct DcbConfig {
-    pub dcb_length_mm: f64,
-    pub dcb_adherend_thickness_mm: f64,
-    pub dcb_crack_length_mm: f64,
-    pub dcb_width_mm: f64,
-    pub dcb_adherend_rows: u32,
-    pub dcb_max_opening_mm: f64,
-    pub dcb_stop_fraction_of_peak: f64,
-    pub dcb_sample_opening_mm: f64,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct SljConfig {
-    pub slj_overlap_mm: f64,
-    pub slj_adherend_thickness_mm: f64,
-    pub slj_free_length_mm: f64,
-    pub slj_grip_length_mm: f64,
-    pub slj_width_mm: f64,
-    pub slj_adherend_rows: u32,
-    pub slj_max_displacement_mm: f64,
-    pub slj_stop_fraction_of_peak: f64,
-    pub slj_sample_displacement_mm: f64,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct EnfConfig {
-    pub enf_half_span_mm: f64,
-    pub enf_overhang_mm: f64,
-    pub enf_adherend_thickness_mm: f64,
-    pub enf_crack_length_mm: f64,
-    pub enf_width_mm: f64,
-    pub enf_adherend_rows: u32,
-    pub enf_max_deflection_mm: f64,
-    pub enf_stop_fraction_of_peak: f64,
-    pub enf_sample_deflection_mm: f64,
-    /// Periods of the span's first bending mode the load takes (sets the
-    /// automatic density scale). 4 by default, fewer than the DCB's 20: the
-    /// specimen starts on its static velocity field, so only changes of shape
-    /// (crack faces touching, softening, crack growth) still excite it.
-    /// Files written before it existed read 4.
-    #[serde(default = "default_enf_load_bending_periods")]
-    pub enf_load_bending_periods: f64,
-}
-
-fn default_enf_load_bending_periods() -> f64 {
-    4.0
 }
 
 /// Where a key's value came from, for error messages.
@@ -292,7 +367,7 @@ impl Loaded {
 }
 
 pub fn defaults() -> Parameters {
-    toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse")
+    toml::Value::Table(default_table().clone()).try_into().expect("the embedded defaults parse")
 }
 
 /// Defaults, then `file`, then each `--set` override, in that order.
@@ -313,7 +388,7 @@ pub fn apply(parameters: &Parameters, overrides: &[String]) -> Result<Parameters
 }
 
 fn load_text(file: Option<(&Path, &str)>, overrides: &[String]) -> Result<Loaded, ConfigError> {
-    let mut table: toml::Table = toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse");
+    let mut table: toml::Table = default_table().clone();
     let mut origins = BTreeMap::new();
     if let Some((path, text)) = file {
         let text = text.to_string();
@@ -469,12 +544,16 @@ fn line_of(text: &str, section: Option<&str>, key: &str) -> usize {
     0
 }
 
-struct Check<'a> {
+/// The range rules of a section, each error naming the key and its origin.
+pub struct Check<'a> {
     loaded: &'a Loaded,
 }
 
-impl Check<'_> {
-    fn rule(&self, key: &str, value: f64, ok: bool, rule: &str) -> Result<(), ConfigError> {
+impl<'a> Check<'a> {
+    pub fn new(loaded: &'a Loaded) -> Check<'a> {
+        Check { loaded }
+    }
+    pub fn rule(&self, key: &str, value: f64, ok: bool, rule: &str) -> Result<(), ConfigError> {
         if ok && value.is_finite() {
             Ok(())
         } else {
@@ -486,10 +565,10 @@ impl Check<'_> {
             })
         }
     }
-    fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
+    pub fn positive(&self, key: &str, v: f64) -> Result<(), ConfigError> {
         self.rule(key, v, v > 0.0, "must be > 0")
     }
-    fn within(&self, key: &str, v: f64, lo: f64, hi: f64, rule: &str) -> Result<(), ConfigError> {
+    pub fn within(&self, key: &str, v: f64, lo: f64, hi: f64, rule: &str) -> Result<(), ConfigError> {
         self.rule(key, v, v >= lo && v <= hi, rule)
     }
 }
@@ -584,66 +663,6 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     if let Some(e) = j.adherend_modulus_gpa.value() {
         c.positive("joint.adherend_modulus_gpa", e)?;
     }
-    let l = &loaded.parameters.slj;
-    c.positive("slj.slj_overlap_mm", l.slj_overlap_mm)?;
-    c.positive("slj.slj_adherend_thickness_mm", l.slj_adherend_thickness_mm)?;
-    c.positive("slj.slj_free_length_mm", l.slj_free_length_mm)?;
-    c.positive("slj.slj_grip_length_mm", l.slj_grip_length_mm)?;
-    c.positive("slj.slj_width_mm", l.slj_width_mm)?;
-    c.rule("slj.slj_adherend_rows", l.slj_adherend_rows as f64, l.slj_adherend_rows >= 2, "must be ≥ 2")?;
-    c.positive("slj.slj_max_displacement_mm", l.slj_max_displacement_mm)?;
-    c.within("slj.slj_stop_fraction_of_peak", l.slj_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
-    c.positive("slj.slj_sample_displacement_mm", l.slj_sample_displacement_mm)?;
-    let d = &loaded.parameters.dcb;
-    c.positive("dcb.dcb_length_mm", d.dcb_length_mm)?;
-    c.positive("dcb.dcb_adherend_thickness_mm", d.dcb_adherend_thickness_mm)?;
-    c.rule(
-        "dcb.dcb_crack_length_mm",
-        d.dcb_crack_length_mm,
-        d.dcb_crack_length_mm > 0.0 && d.dcb_crack_length_mm < d.dcb_length_mm,
-        "must be > 0 and shorter than dcb.dcb_length_mm",
-    )?;
-    c.positive("dcb.dcb_width_mm", d.dcb_width_mm)?;
-    c.rule(
-        "dcb.dcb_adherend_rows",
-        d.dcb_adherend_rows as f64,
-        d.dcb_adherend_rows >= 3,
-        "must be ≥ 3 (a beam needs rows to bend)",
-    )?;
-    c.positive("dcb.dcb_max_opening_mm", d.dcb_max_opening_mm)?;
-    c.within("dcb.dcb_stop_fraction_of_peak", d.dcb_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
-    c.positive("dcb.dcb_sample_opening_mm", d.dcb_sample_opening_mm)?;
-    let n = &loaded.parameters.enf;
-    c.positive("enf.enf_half_span_mm", n.enf_half_span_mm)?;
-    c.rule("enf.enf_overhang_mm", n.enf_overhang_mm, n.enf_overhang_mm >= 0.0, "must be ≥ 0")?;
-    c.positive("enf.enf_adherend_thickness_mm", n.enf_adherend_thickness_mm)?;
-    c.rule(
-        "enf.enf_crack_length_mm",
-        n.enf_crack_length_mm,
-        n.enf_crack_length_mm > 0.0 && n.enf_crack_length_mm < n.enf_half_span_mm,
-        "must be > 0 and shorter than enf.enf_half_span_mm (the crack tip lies between the support and the load)",
-    )?;
-    c.positive("enf.enf_width_mm", n.enf_width_mm)?;
-    c.rule(
-        "enf.enf_adherend_rows",
-        n.enf_adherend_rows as f64,
-        n.enf_adherend_rows >= 3,
-        "must be ≥ 3 (a beam needs rows to bend)",
-    )?;
-    c.positive("enf.enf_max_deflection_mm", n.enf_max_deflection_mm)?;
-    c.within("enf.enf_stop_fraction_of_peak", n.enf_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
-    c.rule(
-        "enf.enf_load_bending_periods",
-        n.enf_load_bending_periods,
-        n.enf_load_bending_periods >= 1.0,
-        "must be ≥ 1 (fewer periods and the load is a blow)",
-    )?;
-    c.rule(
-        "enf.enf_sample_deflection_mm",
-        n.enf_sample_deflection_mm,
-        n.enf_sample_deflection_mm > 0.0 && n.enf_sample_deflection_mm < n.enf_max_deflection_mm,
-        "must be > 0 and below enf.enf_max_deflection_mm",
-    )?;
     let rmax = m.rmin_mm * m.alpha_a;
     c.rule(
         "material.rmin_mm",
@@ -651,6 +670,9 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
         u.width_mm >= 10.0 * rmax,
         &format!("rmin·alpha_a = {rmax} mm leaves fewer than 5 particles across the {} mm specimen", u.width_mm),
     )?;
+    for section in test_sections() {
+        (section.check)(loaded)?;
+    }
     Ok(())
 }
 
@@ -666,5 +688,5 @@ pub fn numeric_value(parameters: &Parameters, key: &str) -> Option<f64> {
 
 /// The section of the parameter file that holds a bare key.
 pub fn section_of_key(key: &str) -> Option<String> {
-    section_of(&toml::from_str(DEFAULTS_TOML).expect("the embedded defaults parse"), key)
+    section_of(default_table(), key)
 }

@@ -1,7 +1,7 @@
 //! Adherend plasticity changes the adherend bonds of a real DCB scene, never
-//! the integrator's timestep, density scale or rotational inertia. An
-//! not beside the effect, because it builds its scene with the DCB virtual
-//! test, and the virtual tests depend on the effects.
+//! the integrator's timestep, density scale or rotational inertia. The test
+//! sits here, not beside the effect, because it builds its scene with the
+//! DCB virtual test, and the virtual tests depend on the effects.
 
 use gepdem::effects::adherend_plasticity::AdherendPlasticity;
 use gepdem::effects::{Effect, EffectSite};
@@ -10,10 +10,8 @@ use gepdem::{config, timestep, virtual_tests};
 /// The DCB's timestep and per-disc rotational inertia factors, without the
 /// effect and with it at `yield_mpa`.
 fn stepping(yield_mpa: Option<f64>) -> timestep::Stepping {
-    let mut parameters = config::defaults();
-    parameters.dcb.dcb_length_mm = 40.0;
-    parameters.dcb.dcb_crack_length_mm = 15.0;
-    parameters.dcb.dcb_adherend_rows = 3;
+    let short = ["dcb.dcb_length_mm=40", "dcb.dcb_crack_length_mm=15", "dcb.dcb_adherend_rows=3"].map(String::from);
+    let parameters = config::apply(&config::defaults(), &short).unwrap();
     let mut scene = virtual_tests::dcb::build_scene(&parameters, 1).unwrap();
     if let Some(y) = yield_mpa {
         let site = EffectSite { test: "dcb", parameters: &parameters, seed: 1, strain_rate_1_s: 1.0 };

@@ -4,7 +4,9 @@
 mod common;
 
 use gepdem::adherend;
+use gepdem::config::SectionConfig;
 use gepdem::joint_theory::goland_reissner_shear_concentration;
+use gepdem::virtual_tests::slj::SljConfig;
 
 /// Slope of the `shear` interlaminar model's elastic traction–separation
 /// line (Pa per m of slip): the layer's shear stiffness per unit area,
@@ -43,8 +45,8 @@ fn concentration(overrides: &[&str]) -> (f64, f64) {
     let k = d.iter().position(|&x| x >= gepdem::virtual_tests::slj::ELASTIC_PROBE_DISPLACEMENT_MM).unwrap();
     let al = adherend::material("aluminium").unwrap();
     let theory = goland_reissner_shear_concentration(
-        0.5 * p.slj.slj_overlap_mm * 1e-3,
-        p.slj.slj_adherend_thickness_mm * 1e-3,
+        0.5 * SljConfig::of(&p).slj_overlap_mm * 1e-3,
+        SljConfig::of(&p).slj_adherend_thickness_mm * 1e-3,
         al.youngs_modulus_gpa * 1e9,
         al.poisson_ratio,
         layer_shear_stiffness(overrides),

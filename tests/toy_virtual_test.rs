@@ -1,9 +1,11 @@
-//! What a new virtual test takes: one file implementing `VirtualTest`. This
-//! one, uniaxial compression of the UT bar, lives outside the library and is
+//! What a new virtual test takes: one file implementing `VirtualTest`, with
+//! its own section of the parameter file registered beside it. This one,
+//! uniaxial compression of the UT bar, lives outside the library and is
 //! written against the public trait only; inside the library the same file
 //! would go in `src/virtual_tests/` with one line in its `REGISTRY` to get a
 //! `--test` name. No engine changes: an engine receives a scene and a
-//! protocol, plain data, and never a test name.
+//! protocol, plain data, and never a test name. No loader changes: `[uc]`
+//! takes `--set`, parameter files and range checks as every section does.
 //!
 //! It is also a physics check: the paper's soft bond is symmetric (κ = 1),
 //! so the small-strain modulus in compression must match the one in tension.
@@ -12,7 +14,9 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use gepdem::config::Parameters;
+use serde::{Deserialize, Serialize};
+
+use gepdem::config::{self, Parameters, SectionConfig};
 use gepdem::effects::EffectSet;
 use gepdem::engine::{self, Control, Engine, EngineOptions, GroupMotion, InitialStretch, Observer, Sample};
 use gepdem::scene::Scene;
@@ -21,8 +25,25 @@ use gepdem::virtual_tests::{
     ut, Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest,
 };
 
-/// The modulus is read as the secant up to this compressive strain.
-const MODULUS_STRAIN: f64 = 0.01;
+/// The test's section of the parameter file, `[uc]`.
+#[derive(Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+struct UcConfig {
+    /// The modulus is read as the secant up to this compressive strain.
+    uc_modulus_strain: f64,
+}
+
+impl config::SectionConfig for UcConfig {
+    const NAME: &'static str = "uc";
+    const RANK: u32 = 100;
+    const DEFAULTS_TOML: &'static str = "uc_modulus_strain = 0.01   # secant modulus read at this compressive strain\n";
+
+    fn check(&self, rules: &config::Check) -> Result<(), config::ConfigError> {
+        rules.within("uc.uc_modulus_strain", self.uc_modulus_strain, 1e-4, 0.1, "must be in [1e-4, 0.1]")
+    }
+}
+
+gepdem::register_test_section!(UcConfig);
 
 struct UniaxialCompression;
 
@@ -30,6 +51,7 @@ struct UniaxialCompression;
 struct Gauge {
     area_m2: f64,
     gauge_m: f64,
+    stop_strain: f64,
     rows: Vec<Vec<f64>>,
 }
 
@@ -40,7 +62,7 @@ impl Observer for Gauge {
         let compression_mpa = -0.5 * (left[0] - right[0]) / self.area_m2 * 1e-6;
         let strain = 1.0 - (gauge_r[0] - gauge_l[0]) / self.gauge_m;
         self.rows.push(vec![strain, compression_mpa]);
-        if strain >= 1.5 * MODULUS_STRAIN {
+        if strain >= self.stop_strain {
             Control::Stop
         } else {
             Control::Continue
@@ -63,6 +85,7 @@ impl VirtualTest for UniaxialCompression {
 
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
+        let modulus_strain = UcConfig::of(&parameters).uc_modulus_strain;
         let scene = self.build_scene(&parameters, ctx.seed)?;
         let stepping = timestep::choose(&scene, &parameters.solver, parameters.ut.grip_speed_m_s);
         // The UT protocol with its grips and its initial stretch field reversed.
@@ -81,11 +104,12 @@ impl VirtualTest for UniaxialCompression {
         let mut gauge = Gauge {
             area_m2: parameters.ut.width_mm * 1e-3 * native_dem::dim::THICKNESS_M,
             gauge_m: centre(ut::GAUGE_RIGHT) - centre(ut::GAUGE_LEFT),
+            stop_strain: 1.5 * modulus_strain,
             rows: Vec::new(),
         };
         let run = engine.run(&scene, &protocol, &mut gauge)?;
         let curve = Curve { headers: vec!["comp_strain".into(), "comp_stress_mpa".into()], rows: gauge.rows };
-        let modulus = secant_modulus(&curve, MODULUS_STRAIN);
+        let modulus = secant_modulus(&curve, modulus_strain);
         Ok(TestOutcome {
             test: "uc",
             properties: BTreeMap::from([("compressive_modulus_mpa".to_string(), modulus)]),
@@ -118,7 +142,8 @@ fn secant_modulus(curve: &Curve, strain: f64) -> Option<f64> {
 
 #[test]
 fn a_test_written_in_one_file_runs_on_the_engine_unchanged_and_compresses_like_it_stretches() {
-    let parameters = common::parameters(&["length_mm=8", "width_mm=3", "gauge_length_mm=4"]);
+    let parameters = common::parameters(&["length_mm=8", "width_mm=3", "gauge_length_mm=4", "uc_modulus_strain=0.01"]);
+    let modulus_strain = UcConfig::of(&parameters).uc_modulus_strain;
     let options = EngineOptions { threads: None, workdir: None, mpi_ranks: None };
     let mut engine = engine::create("native", &options).unwrap();
     let (mut on_frame, on_progress) = (|_: &engine::Frame| Ok(()), |_| {});
@@ -138,7 +163,7 @@ fn a_test_written_in_one_file_runs_on_the_engine_unchanged_and_compresses_like_i
     let tension = common::run("ut", &parameters, 3);
     let curve = &tension.curve;
     let (strain, stress) = (curve.column("eng_strain").unwrap(), curve.column("eng_stress_mpa").unwrap());
-    let k = strain.iter().position(|&e| e >= MODULUS_STRAIN).expect("reached 1 % tension");
+    let k = strain.iter().position(|&e| e >= modulus_strain).expect("reached 1 % tension");
     let tensile = stress[k] / strain[k];
     assert!(compressive > 0.0 && tensile > 0.0);
     let gap = compressive / tensile - 1.0;
@@ -147,4 +172,23 @@ fn a_test_written_in_one_file_runs_on_the_engine_unchanged_and_compresses_like_i
         "compressive {compressive:.4} MPa against tensile {tensile:.4} MPa: {:+.1} %",
         100.0 * gap
     );
+}
+
+#[test]
+fn the_toy_tests_own_section_is_loaded_and_checked_like_every_other() {
+    let defaults = config::defaults();
+    assert_eq!(UcConfig::of(&defaults).uc_modulus_strain, 0.01);
+    let set = |v: &str| config::load(None, &[v.to_string()]);
+    let loaded = set("uc.uc_modulus_strain=0.02").expect("a value in range loads");
+    assert_eq!(UcConfig::of(&loaded.parameters).uc_modulus_strain, 0.02);
+    let printed = toml::to_string(&loaded.parameters).unwrap();
+    assert!(printed.contains("[uc]\nuc_modulus_strain = 0.02"), "{printed}");
+    for (arg, needle) in [
+        ("uc_modulus_strain=0.5", "must be in [1e-4, 0.1]"),
+        ("uc.uc_modulus_strain=soft", "uc.uc_modulus_strain"),
+        ("uc.uc_strain=0.01", "known keys in [uc]: uc_modulus_strain"),
+    ] {
+        let message = set(arg).err().unwrap_or_else(|| panic!("--set {arg} was accepted")).to_string();
+        assert!(message.contains(needle) && message.contains(&format!("--set {arg}")), "--set {arg}: {message}");
+    }
 }

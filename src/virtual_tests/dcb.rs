@@ -18,11 +18,13 @@
 
 use std::collections::BTreeMap;
 
+use serde::{Deserialize, Serialize};
+
 use super::interface::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use super::load_curve::LoadCurve;
 use super::traction_separation::{self, Direction};
 use crate::adherend;
-use crate::config::Parameters;
+use crate::config::{self, Parameters, SectionConfig};
 use crate::engine::{Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
 use crate::joint_theory::DcbOnFoundation;
 use crate::scene::Scene;
@@ -34,6 +36,61 @@ pub struct DoubleCantileverBeam;
 pub fn create() -> Box<dyn VirtualTest> {
     Box::new(DoubleCantileverBeam)
 }
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DcbConfig {
+    pub dcb_length_mm: f64,
+    pub dcb_adherend_thickness_mm: f64,
+    pub dcb_crack_length_mm: f64,
+    pub dcb_width_mm: f64,
+    pub dcb_adherend_rows: u32,
+    pub dcb_max_opening_mm: f64,
+    pub dcb_stop_fraction_of_peak: f64,
+    pub dcb_sample_opening_mm: f64,
+}
+
+impl config::SectionConfig for DcbConfig {
+    const NAME: &'static str = "dcb";
+    const RANK: u32 = 10;
+    const DEFAULTS_TOML: &'static str = r#"
+# Double cantilever beam (mode I). Geometry after ISO 25217 scaled to the
+# paper's aluminium specimens (the paper gives no dimensions); loads are per
+# unit width and also scaled to dcb_width_mm.
+dcb_length_mm = 100.0            # specimen length
+dcb_adherend_thickness_mm = 3.0  # each arm
+dcb_crack_length_mm = 35.0       # initial crack a0, from the load line
+dcb_width_mm = 25.0              # specimen width the loads are scaled to
+dcb_adherend_rows = 6            # disc rows through each arm
+dcb_max_opening_mm = 30.0        # stop at this load-line opening regardless (the crack starts near 20 mm)
+dcb_stop_fraction_of_peak = 0.3  # stop once the load has fallen below this fraction of the peak
+dcb_sample_opening_mm = 0.02     # opening increment between recorded curve points
+"#;
+
+    fn check(&self, rules: &config::Check) -> Result<(), config::ConfigError> {
+        rules.positive("dcb.dcb_length_mm", self.dcb_length_mm)?;
+        rules.positive("dcb.dcb_adherend_thickness_mm", self.dcb_adherend_thickness_mm)?;
+        rules.rule(
+            "dcb.dcb_crack_length_mm",
+            self.dcb_crack_length_mm,
+            self.dcb_crack_length_mm > 0.0 && self.dcb_crack_length_mm < self.dcb_length_mm,
+            "must be > 0 and shorter than dcb.dcb_length_mm",
+        )?;
+        rules.positive("dcb.dcb_width_mm", self.dcb_width_mm)?;
+        rules.rule(
+            "dcb.dcb_adherend_rows",
+            self.dcb_adherend_rows as f64,
+            self.dcb_adherend_rows >= 3,
+            "must be ≥ 3 (a beam needs rows to bend)",
+        )?;
+        rules.positive("dcb.dcb_max_opening_mm", self.dcb_max_opening_mm)?;
+        rules.within("dcb.dcb_stop_fraction_of_peak", self.dcb_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
+        rules.positive("dcb.dcb_sample_opening_mm", self.dcb_sample_opening_mm)?;
+        Ok(())
+    }
+}
+
+crate::register_test_section!(DcbConfig);
 
 pub const PIN_TOP: &str = "pin_top";
 pub const PIN_BOTTOM: &str = "pin_bottom";
@@ -75,7 +132,7 @@ const PROPERTIES: [&str; 12] = [
 ];
 
 fn geometry(p: &Parameters) -> (JointGeometry, f64) {
-    let d = &p.dcb;
+    let d = &DcbConfig::of(p);
     let (bottom, top) = p.joint.adherend_names();
     let h = d.dcb_adherend_thickness_mm * 1e-3;
     let length = d.dcb_length_mm * 1e-3;
@@ -117,7 +174,7 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
 /// The first bending period of an arm clamped at the crack tip,
 /// T₁ = 2π a₀²√12 / (1.875²·c·h), c = √(E/ρ).
 fn bending_period_s(p: &Parameters, arm: &adherend::AdherendMaterial) -> f64 {
-    let d = &p.dcb;
+    let d = &DcbConfig::of(p);
     let (a0, h) = (d.dcb_crack_length_mm * 1e-3, d.dcb_adherend_thickness_mm * 1e-3);
     let c = (arm.youngs_modulus_gpa * 1e9 / arm.density_kg_m3).sqrt();
     2.0 * std::f64::consts::PI * a0 * a0 * 12f64.sqrt() / (1.875f64.powi(2) * c * h)
@@ -224,7 +281,7 @@ impl VirtualTest for DoubleCantileverBeam {
 
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
-        let d = parameters.dcb.clone();
+        let d = DcbConfig::of(&parameters);
         let arm =
             adherend::material(parameters.joint.adherend_names().1).map_err(|e| TestError::Setup(e.to_string()))?;
         // The layer first: its stiffness is the arms' foundation, its G sets the time scale.
@@ -377,8 +434,8 @@ impl VirtualTest for DoubleCantileverBeam {
 fn beam_on_foundation(p: &Parameters, arm: &adherend::AdherendMaterial, layer: &Layer) -> DcbOnFoundation {
     let (e, nu) = (arm.youngs_modulus_gpa * 1e9, arm.poisson_ratio);
     DcbOnFoundation {
-        a_m: p.dcb.dcb_crack_length_mm * 1e-3,
-        h_m: p.dcb.dcb_adherend_thickness_mm * 1e-3,
+        a_m: DcbConfig::of(p).dcb_crack_length_mm * 1e-3,
+        h_m: DcbConfig::of(p).dcb_adherend_thickness_mm * 1e-3,
         e_pa: e,
         g_pa: e / (2.0 * (1.0 + nu)),
         foundation_pa_per_m: 2.0 * layer.stiffness_pa_per_m,

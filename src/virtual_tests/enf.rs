@@ -50,13 +50,15 @@
 
 use std::collections::BTreeMap;
 
+use serde::{Deserialize, Serialize};
+
 use native_dem::laws::SoftBondParams;
 
 use super::interface::{Curve, PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use super::load_curve::LoadCurve;
 use super::traction_separation::{self, Direction};
 use crate::adherend::{self, AdherendMaterial};
-use crate::config::Parameters;
+use crate::config::{self, Parameters, SectionConfig};
 use crate::engine::{Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
 use crate::joint_theory::{Arm, EnfInterfaceModel, EnfInterfaceSolution};
 use crate::scene::{Scene, SceneBond, SceneParticle};
@@ -68,6 +70,94 @@ pub struct EndNotchedFlexure;
 pub fn create() -> Box<dyn VirtualTest> {
     Box::new(EndNotchedFlexure)
 }
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EnfConfig {
+    pub enf_half_span_mm: f64,
+    pub enf_overhang_mm: f64,
+    pub enf_adherend_thickness_mm: f64,
+    pub enf_crack_length_mm: f64,
+    pub enf_width_mm: f64,
+    pub enf_adherend_rows: u32,
+    pub enf_max_deflection_mm: f64,
+    pub enf_stop_fraction_of_peak: f64,
+    pub enf_sample_deflection_mm: f64,
+    /// Periods of the span's first bending mode the load takes (sets the
+    /// automatic density scale). 4 by default, fewer than the DCB's 20: the
+    /// specimen starts on its static velocity field, so only changes of shape
+    /// (crack faces touching, softening, crack growth) still excite it.
+    /// Files written before it existed read 4.
+    #[serde(default = "default_enf_load_bending_periods")]
+    pub enf_load_bending_periods: f64,
+}
+
+fn default_enf_load_bending_periods() -> f64 {
+    4.0
+}
+
+impl config::SectionConfig for EnfConfig {
+    const NAME: &'static str = "enf";
+    const RANK: u32 = 30;
+    const DEFAULTS_TOML: &'static str = r#"
+# End-notched flexure (mode II, three-point bending). Geometry after ASTM
+# D7905 (span 2L = 100 mm, a0 = 30 mm from the support at the cracked end)
+# with the 3 mm aluminium arms and 0.56 mm bond line of the paper's joints
+# (as de Moura, Campilho & Goncalves 2009 test bonded ENF). The overhangs are
+# shorter than the standard's (it asks for a longer specimen) to save
+# particles. The pre-crack is the bond line left empty, so its faces are apart
+# until the load closes the gap (about 3 N/mm here). Perfectly bonded beam
+# theory gives 0.0221 mm per N/mm for this geometry; the soft bond line makes
+# it about five times as compliant (see src/virtual_tests/enf.rs). Loads are
+# per unit width and also scaled to enf_width_mm.
+enf_half_span_mm = 50.0           # L, half the distance between the supports
+enf_overhang_mm = 10.0            # specimen beyond each support
+enf_adherend_thickness_mm = 3.0   # each arm
+enf_crack_length_mm = 30.0        # initial crack a0, from the support at the cracked end
+enf_width_mm = 25.0               # specimen width the loads are scaled to (ASTM D7905: 20-25 mm)
+enf_adherend_rows = 6             # disc rows through each arm
+enf_max_deflection_mm = 10.0      # stop at this load-point deflection regardless
+enf_stop_fraction_of_peak = 0.5   # stop once the load has fallen below this fraction of the peak
+enf_sample_deflection_mm = 0.02   # deflection increment between recorded curve points
+enf_load_bending_periods = 4.0    # the load takes this many periods of the span's first bending mode (sets the auto density scale)
+"#;
+
+    fn check(&self, rules: &config::Check) -> Result<(), config::ConfigError> {
+        rules.positive("enf.enf_half_span_mm", self.enf_half_span_mm)?;
+        rules.rule("enf.enf_overhang_mm", self.enf_overhang_mm, self.enf_overhang_mm >= 0.0, "must be ≥ 0")?;
+        rules.positive("enf.enf_adherend_thickness_mm", self.enf_adherend_thickness_mm)?;
+        rules.rule(
+            "enf.enf_crack_length_mm",
+            self.enf_crack_length_mm,
+            self.enf_crack_length_mm > 0.0 && self.enf_crack_length_mm < self.enf_half_span_mm,
+            "must be > 0 and shorter than enf.enf_half_span_mm (the crack tip lies between the support and the load)",
+        )?;
+        rules.positive("enf.enf_width_mm", self.enf_width_mm)?;
+        rules.rule(
+            "enf.enf_adherend_rows",
+            self.enf_adherend_rows as f64,
+            self.enf_adherend_rows >= 3,
+            "must be ≥ 3 (a beam needs rows to bend)",
+        )?;
+        rules.positive("enf.enf_max_deflection_mm", self.enf_max_deflection_mm)?;
+        rules.within("enf.enf_stop_fraction_of_peak", self.enf_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
+        rules.rule(
+            "enf.enf_load_bending_periods",
+            self.enf_load_bending_periods,
+            self.enf_load_bending_periods >= 1.0,
+            "must be ≥ 1 (fewer periods and the load is a blow)",
+        )?;
+        rules.rule(
+            "enf.enf_sample_deflection_mm",
+            self.enf_sample_deflection_mm,
+            self.enf_sample_deflection_mm > 0.0 && self.enf_sample_deflection_mm < self.enf_max_deflection_mm,
+            "must be > 0 and below enf.enf_max_deflection_mm",
+        )?;
+        Ok(())
+    }
+}
+
+crate::register_test_section!(EnfConfig);
 
 pub const LOAD_NOSE: &str = "load_nose";
 pub const SUPPORTS: &str = "supports";
@@ -109,7 +199,7 @@ struct Layout {
 }
 
 fn layout(p: &Parameters) -> Layout {
-    let n = &p.enf;
+    let n = &EnfConfig::of(p);
     let (bottom, top) = p.joint.adherend_names();
     let h = n.enf_adherend_thickness_mm * 1e-3;
     let (overhang, half_span) = (n.enf_overhang_mm * 1e-3, n.enf_half_span_mm * 1e-3);
@@ -181,7 +271,7 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
 /// first bending periods of the span with the arms side by side,
 /// T₁ = 2π/ω, ω = (π/2L)²·c·h/√12, c = √(E/ρ).
 fn density_scale(p: &Parameters, arm: &AdherendMaterial) -> f64 {
-    let n = &p.enf;
+    let n = &EnfConfig::of(p);
     let (span, h) = (2.0 * n.enf_half_span_mm * 1e-3, n.enf_adherend_thickness_mm * 1e-3);
     let c = (arm.youngs_modulus_gpa * 1e9 / arm.density_kg_m3).sqrt();
     let omega = (std::f64::consts::PI / span).powi(2) * c * h / 12f64.sqrt();
@@ -366,7 +456,7 @@ impl VirtualTest for EndNotchedFlexure {
 
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
-        let n = parameters.enf.clone();
+        let n = EnfConfig::of(&parameters);
         let arm =
             adherend::material(parameters.joint.adherend_names().1).map_err(|e| TestError::Setup(e.to_string()))?;
         // The layer's stiffnesses first: the beam model and the initial field need them.

@@ -12,11 +12,13 @@
 
 use std::collections::{BTreeMap, HashMap};
 
+use serde::{Deserialize, Serialize};
+
 use super::interface::{PlotSeries, PlotSpec, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest};
 use super::load_curve::LoadCurve;
 use super::traction_separation::{self, Direction};
 use crate::adherend;
-use crate::config::{AutoOr, Parameters};
+use crate::config::{self, AutoOr, Parameters, SectionConfig};
 use crate::engine::{BondView, Control, Engine, Frame, GroupMotion, Observer, Protocol, Sample};
 use crate::scene::Scene;
 use crate::specimen::joint::{
@@ -30,6 +32,59 @@ pub struct SingleLapJoint;
 pub fn create() -> Box<dyn VirtualTest> {
     Box::new(SingleLapJoint)
 }
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SljConfig {
+    pub slj_overlap_mm: f64,
+    pub slj_adherend_thickness_mm: f64,
+    pub slj_free_length_mm: f64,
+    pub slj_grip_length_mm: f64,
+    pub slj_width_mm: f64,
+    pub slj_adherend_rows: u32,
+    pub slj_max_displacement_mm: f64,
+    pub slj_stop_fraction_of_peak: f64,
+    pub slj_sample_displacement_mm: f64,
+}
+
+impl config::SectionConfig for SljConfig {
+    const NAME: &'static str = "slj";
+    const RANK: u32 = 20;
+    const DEFAULTS_TOML: &'static str = r#"
+# Single-lap joint after ISO 4587 (the paper gives no dimensions): 1.6 mm
+# adherends, 12.5 mm overlap, 112.5 mm between the grips. Loads are per unit
+# width and also scaled to slj_width_mm.
+slj_overlap_mm = 12.5              # overlap length
+slj_adherend_thickness_mm = 1.6    # each adherend
+slj_free_length_mm = 50.0          # adherend length between grip and overlap
+slj_grip_length_mm = 1.0           # clamped tab modelled at each end (moves rigidly, cannot rotate)
+slj_width_mm = 25.0                # specimen width the loads are scaled to
+slj_adherend_rows = 4              # disc rows through each adherend
+slj_max_displacement_mm = 8.0      # stop at this grip displacement regardless
+slj_stop_fraction_of_peak = 0.2    # stop once the load has fallen below this fraction of the peak
+slj_sample_displacement_mm = 0.01  # grip-displacement increment between recorded curve points
+"#;
+
+    fn check(&self, rules: &config::Check) -> Result<(), config::ConfigError> {
+        rules.positive("slj.slj_overlap_mm", self.slj_overlap_mm)?;
+        rules.positive("slj.slj_adherend_thickness_mm", self.slj_adherend_thickness_mm)?;
+        rules.positive("slj.slj_free_length_mm", self.slj_free_length_mm)?;
+        rules.positive("slj.slj_grip_length_mm", self.slj_grip_length_mm)?;
+        rules.positive("slj.slj_width_mm", self.slj_width_mm)?;
+        rules.rule(
+            "slj.slj_adherend_rows",
+            self.slj_adherend_rows as f64,
+            self.slj_adherend_rows >= 2,
+            "must be ≥ 2",
+        )?;
+        rules.positive("slj.slj_max_displacement_mm", self.slj_max_displacement_mm)?;
+        rules.within("slj.slj_stop_fraction_of_peak", self.slj_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
+        rules.positive("slj.slj_sample_displacement_mm", self.slj_sample_displacement_mm)?;
+        Ok(())
+    }
+}
+
+crate::register_test_section!(SljConfig);
 
 pub const GRIP_BOTTOM: &str = "grip_bottom";
 pub const GRIP_TOP: &str = "grip_top";
@@ -74,7 +129,7 @@ struct Layout {
 }
 
 fn layout(p: &Parameters) -> Layout {
-    let l = &p.slj;
+    let l = &SljConfig::of(p);
     let (bottom, top) = p.joint.adherend_names();
     let h = l.slj_adherend_thickness_mm * 1e-3;
     let grip = l.slj_grip_length_mm * 1e-3;
@@ -106,7 +161,7 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
     if grip_bottom.is_empty() || grip_top.is_empty() {
         return Err(TestError::Setup(format!(
             "slj.slj_grip_length_mm = {} mm holds no adherend particles: make it at least one disc diameter ({:.3} mm)",
-            p.slj.slj_grip_length_mm,
+            SljConfig::of(p).slj_grip_length_mm,
             2e3 * joint::adherend_radius(g.bottom.thickness_m, g.adherend_rows)
         )));
     }
@@ -121,7 +176,7 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
 /// interfaces peaks: the soft adhesive takes nearly all of the grip
 /// displacement as slip.
 fn density_scale(p: &Parameters, stiffer: &adherend::AdherendMaterial, peak_displacement_m: f64) -> f64 {
-    let l = &p.slj;
+    let l = &SljConfig::of(p);
     let length = (2.0 * (l.slj_grip_length_mm + l.slj_free_length_mm) + l.slj_overlap_mm) * 1e-3;
     let c = (stiffer.youngs_modulus_gpa * 1e9 / stiffer.density_kg_m3).sqrt();
     let transit = 2.0 * length / c;
@@ -183,7 +238,7 @@ impl VirtualTest for SingleLapJoint {
 
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError> {
         let parameters = ctx.parameters.clone();
-        let l = parameters.slj.clone();
+        let l = SljConfig::of(&parameters);
         let (bottom_name, top_name) = parameters.joint.adherend_names();
         let stiffer = [bottom_name, top_name]
             .iter()
