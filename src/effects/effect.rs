@@ -44,7 +44,7 @@ pub trait Effect: Sync {
     /// Edits `scene` so that it carries the effect at `value`.
     fn apply(&self, value: f64, scene: &mut Scene, site: &EffectSite);
     /// Raised whenever a change to `apply` alters the curves it gives, so
-    /// that runs cached by an earlier version (`diagnose`'s run cache) are
+    /// that runs kept by an earlier version (the run store, `crate::runs`) are
     /// not mistaken for runs of this one.
     fn revision(&self) -> u32 {
         1
