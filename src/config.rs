@@ -27,8 +27,10 @@ pub struct Parameters {
     pub joint: JointConfig,
     /// Each registered test's own section ([`TestSection`]), by name; read
     /// one with [`Parameters::section`].
+    /// They are merged into the defaults in rank order, and the table keeps
+    /// that order (`toml`'s `preserve_order`), so they are written in it too.
     #[serde(flatten)]
-    tests: TestTables,
+    tests: toml::Table,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -169,30 +171,14 @@ impl Parameters {
     /// when the parameters were loaded, so failing here is a bug in the test
     /// that names the section, not bad input.
     pub fn section<T: serde::de::DeserializeOwned>(&self, name: &str) -> T {
-        let table = self.tests.0.get(name).cloned().unwrap_or_else(|| panic!("no test section [{name}] is registered"));
+        let table = self.tests.get(name).cloned().unwrap_or_else(|| panic!("no test section [{name}] is registered"));
         table.try_into().unwrap_or_else(|e| panic!("[{name}] no longer parses as its test reads it: {e}"))
     }
 
     /// Replaces the test section `name` (a test's own code changing its geometry).
     pub fn set_section<T: Serialize>(&mut self, name: &str, section: &T) {
         let value = toml::Value::try_from(section).expect("a test section serialises to TOML");
-        self.tests.0.insert(name.into(), value);
-    }
-}
-
-/// The test sections' tables, written in their rank order (a plain table
-/// would write them alphabetically).
-#[derive(Clone, Debug, Default, Deserialize, PartialEq)]
-#[serde(transparent)]
-struct TestTables(toml::Table);
-
-impl Serialize for TestTables {
-    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let ranked: Vec<&str> = test_sections().iter().map(|s| s.name).collect();
-        let position = |name: &str| ranked.iter().position(|r| *r == name).unwrap_or(ranked.len());
-        let mut entries: Vec<(&String, &toml::Value)> = self.0.iter().collect();
-        entries.sort_by_key(|(name, _)| (position(name), name.to_string()));
-        serializer.collect_map(entries)
+        self.tests.insert(name.into(), value);
     }
 }
 
@@ -241,7 +227,7 @@ fn default_table() -> &'static toml::Table {
 /// The test section `name` of a loaded set, typed, with a wrong value named
 /// by its key and origin as the shared sections' are.
 pub fn typed_section<T: serde::de::DeserializeOwned>(loaded: &Loaded, name: &str) -> Result<T, ConfigError> {
-    let table = loaded.parameters.tests.0.get(name).cloned().unwrap_or(toml::Value::Table(Default::default()));
+    let table = loaded.parameters.tests.get(name).cloned().unwrap_or(toml::Value::Table(Default::default()));
     table.try_into().map_err(|e: toml::de::Error| {
         let field = e.to_string().split('`').nth(1).unwrap_or("?").to_string();
         let key = if field.contains('.') { field } else { format!("{name}.{field}") };
