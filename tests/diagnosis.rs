@@ -331,3 +331,32 @@ fn bad_diagnosis_input_fails_at_once_with_the_reason() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("model.toml"), "{}", String::from_utf8_lossy(&bad.stderr));
 }
+
+#[test]
+fn a_rerun_twin_reads_its_kept_runs_back_and_keeps_them_out_of_the_experiments() {
+    let tmp = tempfile::tempdir().unwrap();
+    let exp = tmp.path().join("twin");
+    twin(&exp, "");
+    let runs = tmp.path().join("twin.runs");
+    assert!(!exp.join("runs").exists(), "the run store is inside the experiments folder");
+    let kept: Vec<std::path::PathBuf> = std::fs::read_dir(&runs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("ut_1_"))
+        .collect();
+    assert_eq!(kept.len(), 1, "one kept run for the first UT specimen: {kept:?}");
+    // Double the kept curve's stress: a rerun that reads the store back writes
+    // the doubled specimen, one that runs again writes the original.
+    let mut record: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&kept[0]).unwrap()).unwrap();
+    for y in record["value"]["y"].as_array_mut().unwrap() {
+        *y = serde_json::json!(2.0 * y.as_f64().unwrap());
+    }
+    std::fs::write(&kept[0], record.to_string()).unwrap();
+    let peak = |text: &str| -> f64 {
+        text.lines().skip(1).map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap()).fold(0.0, f64::max)
+    };
+    let before = peak(&std::fs::read_to_string(exp.join("ut_1.csv")).unwrap());
+    twin(&exp, "");
+    let after = peak(&std::fs::read_to_string(exp.join("ut_1.csv")).unwrap());
+    assert!((after / before - 2.0).abs() < 0.05, "the rerun ran the specimen again: {before} then {after}");
+}
