@@ -1,7 +1,8 @@
 //! `gepdem diagnose`: runs the gap diagnosis of `gepdem::diagnosis` on an
-//! experiments folder. Every simulation it needs is kept in OUT/runs/ as it
-//! finishes (keyed by test, parameters, effects, seed and engine), so an
-//! interrupted diagnosis resumes without redoing them.
+//! experiments folder. Every simulation it needs is kept in the run store
+//! OUT/runs/ as it finishes (`gepdem::runs`: keyed by test, engine,
+//! parameters, effects, seed and build), so an interrupted diagnosis resumes
+//! without redoing them.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

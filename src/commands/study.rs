@@ -1,6 +1,6 @@
 //! `gepdem study thickness`: the adhesive-thickness study of paper §4.4.
-//! Each point is kept in OUT/points/ as it finishes, so an interrupted study
-//! resumes where it stopped.
+//! Each point is kept in the run store OUT/points/ as it finishes
+//! (`gepdem::runs`), so an interrupted study resumes where it stopped.
 
 use std::path::{Path, PathBuf};
 
