@@ -116,11 +116,12 @@ pub fn run(
         format!("design `{}` runs the virtual test `{}`", manifest.design_name, manifest.design.test)
     })?;
 
+    let runs = RunStore::open(&out.join("samples"))?;
     let file = Mutex::new(OpenOptions::new().append(true).open(&dataset)?);
     let next = AtomicUsize::new(0);
     let (finished, failed) = (AtomicUsize::new(already_done), AtomicUsize::new(0));
     let run_one = |sample: &Sample| -> anyhow::Result<()> {
-        let row = run_sample(manifest, out, sample);
+        let row = run_sample(manifest, &runs, sample);
         if !row.ok {
             failed.fetch_add(1, Ordering::SeqCst);
         }
@@ -160,15 +161,13 @@ pub fn run(
 /// failed row. Its properties are kept in the samples' run store as well as in
 /// its line of the data set, so a sample that finished just before a kill
 /// (its line not yet written) is read back on resume, not run again.
-fn run_sample(manifest: &Manifest, out: &Path, sample: &Sample) -> Row {
-    let samples = out.join("samples");
+fn run_sample(manifest: &Manifest, runs: &RunStore, sample: &Sample) -> Row {
     let label = format!("{:05}", sample.index);
-    let dir = samples.join(&label);
+    let dir = runs.dir().join(&label);
     let attempt = || -> anyhow::Result<Vec<Option<f64>>> {
         let mut set = manifest.set.clone();
         set.extend(sample.overrides());
         let loaded = config::load(manifest.params_file.as_deref(), &set)?;
-        let runs = RunStore::open(&samples)?;
         let key =
             RunKey::new(&manifest.design.test, &manifest.engine, &loaded.parameters, &EffectSet::none(), sample.seed);
         let kept = runs.get_or_run(&label, &key, || {
