@@ -536,17 +536,26 @@ impl<'a> Plan<'a> {
 
     /// GEP models of the three bulk properties, from that campaign.
     fn bulk_models(&self) -> Stage {
-        let settings = self.settings;
-        let budget = &self.budget;
-        let bulk_data = path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]);
+        self.gep_models(BULK_MODELS, "GEP models of f_t, ε_p and E_s", BULK_CAMPAIGN, &BULK_PROPERTIES, (8.0, 25.0))
+    }
+
+    /// One GEP model per property of `campaign`'s data set, in parallel;
+    /// `nominal_s` is the (quick, full) budget.
+    fn gep_models(
+        &self,
+        folder: &'static str,
+        title: &'static str,
+        campaign: &str,
+        properties: &[&str],
+        nominal_s: (f64, f64),
+    ) -> Stage {
+        let data = path(&[campaign, "campaign", "dataset.csv"]);
         Stage {
-            folder: BULK_MODELS,
-            title: "GEP models of f_t, ε_p and E_s",
-            steps: vec![Step::Parallel(
-                BULK_PROPERTIES.iter().map(|t| regress(&bulk_data, t, &budget, BULK_MODELS)).collect(),
-            )],
-            outputs: BULK_PROPERTIES.iter().map(|t| path(&[BULK_MODELS, t, "model.json"]).into()).collect(),
-            nominal_s: if settings.quick { 8.0 } else { 25.0 },
+            folder,
+            title,
+            steps: vec![Step::Parallel(properties.iter().map(|t| regress(&data, t, &self.budget, folder)).collect())],
+            outputs: properties.iter().map(|t| path(&[folder, t, "model.json"]).into()).collect(),
+            nominal_s: if self.settings.quick { nominal_s.0 } else { nominal_s.1 },
         }
     }
 
@@ -656,18 +665,13 @@ impl<'a> Plan<'a> {
 
     /// GEP models of the two fracture energies.
     fn interlaminar_models(&self) -> Stage {
-        let settings = self.settings;
-        let budget = &self.budget;
-        let inter_data = path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]);
-        Stage {
-            folder: INTERLAMINAR_MODELS,
-            title: "GEP models of G_IC and G_IIC",
-            steps: vec![Step::Parallel(
-                FRACTURE_PROPERTIES.iter().map(|t| regress(&inter_data, t, &budget, INTERLAMINAR_MODELS)).collect(),
-            )],
-            outputs: FRACTURE_PROPERTIES.iter().map(|t| path(&[INTERLAMINAR_MODELS, t, "model.json"]).into()).collect(),
-            nominal_s: if settings.quick { 6.0 } else { 20.0 },
-        }
+        self.gep_models(
+            INTERLAMINAR_MODELS,
+            "GEP models of G_IC and G_IIC",
+            INTERLAMINAR_CAMPAIGN,
+            &FRACTURE_PROPERTIES,
+            (6.0, 20.0),
+        )
     }
 
     /// The fracture-energy calibration (both energies, else mode I alone), verified by the DE model.
