@@ -4,6 +4,7 @@
 //! * [`world`]: the plain data sets (particles, bonds, contacts);
 //! * [`neighbors`]: cell-grid contact detection;
 //! * [`solver`]: the time step, a pipeline of named stages;
+//! * `shares`: how the force stages share out among threads, bit for bit;
 //! * [`timestep`]: the critical timestep estimate;
 //! * [`packing`]: specimen packings (expansive random packing, hexagonal lattice).
 //!
@@ -14,6 +15,7 @@ pub mod ffi;
 pub mod laws;
 pub mod neighbors;
 pub mod packing;
+mod shares;
 pub mod solver;
 pub mod timestep;
 pub mod world;

@@ -1,6 +1,8 @@
 //! Contact detection: a uniform cell grid over the particles' current bounding
 //! box, rebuilt only once some particle has moved more than half the skin.
 
+use rayon::prelude::*;
+
 use crate::dim::Vect;
 
 /// A dense cell grid over the bulk of the particles. Its box spans the 1st to
@@ -76,36 +78,47 @@ impl CellGrid {
     }
 
     /// Every pair (i < j) whose centres are within `reach(i, j)` and that `keep`s, sorted.
-    /// `keep` is asked only about pairs already within reach.
+    /// `keep` is asked only about pairs already within reach. Runs of particles
+    /// are searched on the pool's threads and joined in particle order, so
+    /// the list does not depend on the thread count.
     pub fn pairs_within(
         &self,
         position: &[Vect],
-        reach: impl Fn(usize, usize) -> f64,
-        keep: impl Fn(usize, usize) -> bool,
+        reach: impl Fn(usize, usize) -> f64 + Sync,
+        keep: impl Fn(usize, usize) -> bool + Sync,
     ) -> Vec<[u32; 2]> {
-        let mut out = Vec::new();
-        for (i, p) in position.iter().enumerate() {
-            // Each particle's partners sorted on their own: i ascends, so the whole list is sorted.
-            let first = out.len();
-            let (ix, iy) = self.coords(*p);
-            for cy in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
-                for cx in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
-                    let c = cy * self.nx + cx;
-                    for &j in &self.members[self.start[c] as usize..self.start[c + 1] as usize] {
-                        let j = j as usize;
-                        if j <= i {
-                            continue;
-                        }
-                        let r = reach(i, j);
-                        if (position[j] - p).norm_squared() < r * r && keep(i, j) {
-                            out.push([i as u32, j as u32]);
+        const RUN: usize = 1024;
+        let run_of = |(r, run): (usize, &[Vect])| {
+            let mut out = Vec::new();
+            for (k, p) in run.iter().enumerate() {
+                let i = r * RUN + k;
+                // Each particle's partners sorted on their own: i ascends, so the whole list is sorted.
+                let first = out.len();
+                let (ix, iy) = self.coords(*p);
+                for cy in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
+                    for cx in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
+                        let c = cy * self.nx + cx;
+                        for &j in &self.members[self.start[c] as usize..self.start[c + 1] as usize] {
+                            let j = j as usize;
+                            if j <= i {
+                                continue;
+                            }
+                            let r = reach(i, j);
+                            if (position[j] - p).norm_squared() < r * r && keep(i, j) {
+                                out.push([i as u32, j as u32]);
+                            }
                         }
                     }
                 }
+                out[first..].sort_unstable();
             }
-            out[first..].sort_unstable();
+            out
+        };
+        if position.len() <= RUN || rayon::current_num_threads() == 1 {
+            return position.chunks(RUN).enumerate().flat_map(run_of).collect();
         }
-        out
+        let runs: Vec<Vec<[u32; 2]>> = position.par_chunks(RUN).enumerate().map(run_of).collect();
+        runs.concat()
     }
 }
 

@@ -27,6 +27,28 @@ impl Packing {
     }
 }
 
+impl Packing {
+    /// The same discs, numbered band by band along the longer side of the
+    /// `width × height` box, and across each band (one largest diameter wide).
+    /// Neighbours then sit close in memory, and the solver's slabs of equal
+    /// count (`shares.rs`) are nearly runs of consecutive discs, so threads
+    /// seldom write the same cache line.
+    pub fn numbered_in_bands(self, width_m: f64, height_m: f64) -> Packing {
+        let band = 2.0 * self.radius.iter().cloned().fold(0.0, f64::max);
+        let (along, across) = if width_m >= height_m { (0, 1) } else { (1, 0) };
+        let key = |k: usize| ((self.position[k][along] / band).floor() as i64, self.position[k][across]);
+        let mut order: Vec<usize> = (0..self.position.len()).collect();
+        order.sort_by(|&a, &b| {
+            let ((band_a, x_a), (band_b, x_b)) = (key(a), key(b));
+            band_a.cmp(&band_b).then(x_a.total_cmp(&x_b)).then(a.cmp(&b))
+        });
+        Packing {
+            position: order.iter().map(|&k| self.position[k]).collect(),
+            radius: order.iter().map(|&k| self.radius[k]).collect(),
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ExpansiveSpec {
     pub width_m: f64,
@@ -61,7 +83,7 @@ pub fn expansive(spec: &ExpansiveSpec) -> Packing {
         .collect();
     let mut packing = Packing { position, radius };
     relax(&mut packing, spec);
-    packing
+    packing.numbered_in_bands(spec.width_m, spec.height_m)
 }
 
 fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {

@@ -1,13 +1,14 @@
 //! The time step as an explicit pipeline of named stages (after Yade):
 //! half kick and drift → neighbour update → bond law → contact law →
-//! force gather → local damping → half kick.
+//! local damping → half kick.
 
 use rayon::prelude::*;
 
-use crate::dim::{self, Vect};
-use crate::laws::{void_growth_bond, BondHistory, BondResponse, BondState};
+use crate::dim::Vect;
+use crate::laws::{void_growth_bond, BondState};
 use crate::neighbors::{CellGrid, Incidence};
-use crate::world::{Bonds, ContactModel, Contacts, Inertia, Kick, Motion, Particles};
+use crate::shares::{Disjoint, Shares, StageInputs, StageOutputs};
+use crate::world::{Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
 
 /// Below this many interactions a stage runs on the calling thread: rayon's
 /// fork/join costs more than the work.
@@ -106,17 +107,13 @@ pub struct Solver {
     pub settings: SolverSettings,
     step: u64,
     bond_incidence: Incidence,
-    contact_incidence: Incidence,
-    bond_kicks: Vec<Kick>,
-    bond_changes: Vec<Option<BondState>>,
     /// The bonds not yet broken, in bond order: the only ones the bond stage
     /// visits, so its loops carry no state test.
     intact_bonds: Vec<u32>,
-    /// Each intact bond's kinematics this step, computed in a loop of its own:
-    /// the square root and division of one bond then overlap the next bond's,
-    /// instead of stalling the law that waits for them.
-    bond_kinematics: Vec<PairKinematics>,
-    contact_kicks: Vec<Kick>,
+    /// The force stages' work, one share per thread.
+    shares: Shares,
+    /// The contact list changed since the work was shared out.
+    shares_stale: bool,
     positions_at_rebuild: Vec<Vect>,
     rebuild_due: bool,
     /// The grid of the last rebuild, kept to watch the free-flying particles.
@@ -151,18 +148,15 @@ impl Solver {
         let min_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let max_radius = particles.radius.iter().cloned().fold(0.0, f64::max);
         let mut solver = Solver {
-            bond_kicks: vec![Kick::default(); bonds.len()],
-            bond_changes: vec![None; bonds.len()],
             intact_bonds: intact_bonds(&bonds),
-            bond_kinematics: Vec::new(),
+            shares: Shares::default(),
+            shares_stale: true,
             particles,
             bonds,
             contacts: Contacts::default(),
             settings,
             step: 0,
             bond_incidence,
-            contact_incidence: Incidence::default(),
-            contact_kicks: Vec::new(),
             positions_at_rebuild: Vec::new(),
             rebuild_due: true,
             grid: None,
@@ -350,9 +344,8 @@ impl Solver {
         let n = contacts.pair.len();
         contacts.overlap = vec![0.0; n];
         contacts.shear_force = vec![0.0; n];
-        self.contact_incidence = Incidence::build(p.len(), &contacts.pair);
-        self.contact_kicks = vec![Kick::default(); n];
         self.contacts = contacts;
+        self.shares_stale = true;
         self.positions_at_rebuild = p.position.clone();
         let mut engaged = vec![false; p.len()];
         for pair in self.contacts.pair.iter().chain(
@@ -366,97 +359,63 @@ impl Solver {
         self.grid = Some(grid);
     }
 
-    /// On one thread each interaction adds its kick straight onto its two
-    /// particles, in interaction order: the same sums, in the same order, as
-    /// the gather the threaded path needs, so results do not depend on the path.
+    /// The bond and contact stages, each thread over its share. Every disc's
+    /// force is the sum of its kicks in interaction order, bonds first, on
+    /// any number of threads (`shares.rs`).
     fn compute_forces(&mut self, dt: f64) {
         self.dilatation_from_bonds();
-        if !self.threaded() {
-            self.particles.force.iter_mut().for_each(|f| *f = Vect::zeros());
-            self.particles.torque.iter_mut().for_each(|t| *t = 0.0);
-            self.bond_law_scattered(dt);
-            self.contact_law_scattered(dt);
-        } else {
-            self.bond_law(dt);
-            self.contact_law(dt);
-            self.gather();
+        let threads = if self.threaded() { rayon::current_num_threads() } else { 1 };
+        if self.shares_stale || self.shares.shares.len() != threads {
+            let (position, pair) = (&self.particles.position, &self.bonds.pair);
+            self.shares.share_out(threads, position, &self.intact_bonds, pair, &self.contacts.pair);
+            self.shares_stale = false;
         }
-    }
-
-    /// The bond stage on one thread: kinematics of every intact bond, then
-    /// each bond's law and its kick onto the two discs.
-    fn bond_law_scattered(&mut self, dt: f64) {
-        let Particles { position, velocity, spin, force, torque, .. } = &mut self.particles;
+        let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
         let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
-        let kinematics = &mut self.bond_kinematics;
-        kinematics.clear();
-        kinematics.extend(
-            self.intact_bonds
-                .iter()
-                .map(|&k| PairKinematics::between(position, velocity, spin, pair[k as usize], law[k as usize].lever_i)),
-        );
-        let dilatation = &self.dilatation;
+        let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
+        let Shares { shares, owner, .. } = &mut self.shares;
+        let input = StageInputs {
+            position,
+            velocity,
+            spin,
+            radius,
+            dilatation: &self.dilatation,
+            bond_pair: pair,
+            bond_law: law,
+            dashpot,
+            contact_pair,
+            contact_law,
+            owner,
+            dt,
+        };
+        let out = StageOutputs {
+            force: Disjoint::new(force),
+            torque: Disjoint::new(torque),
+            history: Disjoint::new(history),
+            response: Disjoint::new(response),
+            shear_disp: Disjoint::new(shear_disp),
+            overlap: Disjoint::new(overlap),
+            shear_force: Disjoint::new(shear_force),
+        };
+        if threads == 1 {
+            shares[0].run::<false>(0, &input, &out);
+        } else {
+            shares.par_iter_mut().enumerate().for_each(|(s, share)| share.run::<true>(s as u32, &input, &out));
+            self.shares.add_halo(&mut self.particles.force, &mut self.particles.torque);
+        }
+        if self.shares.shares.iter().all(|s| s.changes.is_empty()) {
+            return;
+        }
         let mut broke = false;
-        for (&k, kin) in self.intact_bonds.iter().zip(kinematics.iter()) {
-            let k = k as usize;
-            let (hist, resp) = (&mut history[k], &mut response[k]);
-            let [i, j] = pair[k];
-            let (i, j) = (i as usize, j as usize);
-            let local_dilatation = if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) };
-            let change = law[k].update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
-            if let Some(state) = change {
-                broke |= state.is_broken();
-                // Labelled with the step being completed: the state holds from its end on.
-                self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: k, state });
-                if state.is_broken() {
-                    continue;
-                }
-            }
-            let normal = resp.normal_force + dashpot[k] * kin.normal_velocity;
-            let shear = resp.shear_force;
-            let on_j = -kin.n * normal + dim::perp(kin.n) * shear;
-            force[i] -= on_j;
-            torque[i] += -kin.lever_i * shear - resp.moment;
-            force[j] += on_j;
-            torque[j] += -kin.lever_j * shear + resp.moment;
+        for (bond, state) in self.shares.changes() {
+            broke |= state.is_broken();
+            // Labelled with the step being completed: the state holds from its end on.
+            self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: bond as usize, state });
         }
         if broke {
             self.rebuild_due = true;
             self.intact_bonds = intact_bonds(&self.bonds);
-        }
-    }
-
-    /// The contact stage on one thread, kicks added straight onto the discs.
-    /// A pair out of touch adds nothing: its kick would be zero.
-    fn contact_law_scattered(&mut self, dt: f64) {
-        let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
-        let Contacts { pair, law, shear_disp, overlap, shear_force } = &mut self.contacts;
-        for k in 0..pair.len() {
-            let law = &law[k];
-            let [i, j] = pair[k];
-            let (i, j) = (i as usize, j as usize);
-            let touching_distance = radius[i] + radius[j];
-            // Most candidates are apart: a margin far above rounding settles
-            // that from the squared distance, without the square root and the
-            // division. Only pairs near touching take the exact test below.
-            let apart_sq = touching_distance * touching_distance * (1.0 + 1e-9);
-            if (position[j] - position[i]).norm_squared() > apart_sq {
-                shear_disp[k] = 0.0;
-                overlap[k] = 0.0;
-                shear_force[k] = 0.0;
-                continue;
-            }
-            let kin = PairKinematics::between(position, velocity, spin, pair[k], law.lever_i);
-            let r = law.update(touching_distance - kin.distance, &mut shear_disp[k], kin.slip * dt);
-            (overlap[k], shear_force[k]) = (r.overlap, r.shear_force);
-            if r.overlap <= 0.0 {
-                continue;
-            }
-            let on_j = kin.n * r.normal_force + dim::perp(kin.n) * r.shear_force;
-            force[i] -= on_j;
-            torque[i] += -kin.lever_i * r.shear_force;
-            force[j] += on_j;
-            torque[j] += -kin.lever_j * r.shear_force;
+            self.shares.drop_broken(&self.bonds.history);
         }
     }
 
@@ -484,143 +443,6 @@ impl Solver {
             self.dilatation.iter_mut().enumerate().for_each(|(i, d)| one(i, d));
         } else {
             self.dilatation.par_iter_mut().enumerate().with_min_len(512).for_each(|(i, d)| one(i, d));
-        }
-    }
-
-    fn bond_law(&mut self, dt: f64) {
-        let p = &self.particles;
-        let dilatation = &self.dilatation;
-        let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
-        let one = |k: usize,
-                   kick: &mut Kick,
-                   hist: &mut BondHistory,
-                   resp: &mut BondResponse,
-                   change: &mut Option<BondState>| {
-            // A broken bond stays broken, its kick and response zero since it broke.
-            if hist.state.is_broken() {
-                return;
-            }
-            let bond = &law[k];
-            let PairKinematics { n, distance, lever_i, lever_j, normal_velocity, slip, spin } =
-                PairKinematics::of(p, pair[k], bond.lever_i);
-            let t = dim::perp(n);
-            let local_dilatation = if dilatation.is_empty() {
-                0.0
-            } else {
-                0.5 * (dilatation[pair[k][0] as usize] + dilatation[pair[k][1] as usize])
-            };
-            *change = bond.update(hist, distance, slip * dt, spin * dt, local_dilatation, resp);
-            if hist.state.is_broken() {
-                *kick = Kick::default();
-                return;
-            }
-            let normal = resp.normal_force + dashpot[k] * normal_velocity;
-            let shear = resp.shear_force;
-            *kick = Kick {
-                on_j: -n * normal + t * shear,
-                torque_i: -lever_i * shear - resp.moment,
-                torque_j: -lever_j * shear + resp.moment,
-            };
-        };
-        let work = self
-            .bond_kicks
-            .iter_mut()
-            .zip(history.iter_mut())
-            .zip(response.iter_mut())
-            .zip(self.bond_changes.iter_mut());
-        if pair.len() < PARALLEL_MIN {
-            for (k, (((kick, hist), resp), change)) in work.enumerate() {
-                one(k, kick, hist, resp, change);
-            }
-        } else {
-            self.bond_kicks
-                .par_iter_mut()
-                .zip(history.par_iter_mut())
-                .zip(response.par_iter_mut())
-                .zip(self.bond_changes.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(k, (((kick, hist), resp), change))| one(k, kick, hist, resp, change));
-        }
-        let mut broke = false;
-        for (k, change) in self.bond_changes.iter_mut().enumerate() {
-            if let Some(state) = change.take() {
-                if state.is_broken() {
-                    self.rebuild_due = true;
-                    broke = true;
-                }
-                // Labelled with the step being completed: the state holds from its end on.
-                self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: k, state });
-            }
-        }
-        if broke {
-            self.intact_bonds = intact_bonds(&self.bonds);
-        }
-    }
-
-    fn contact_law(&mut self, dt: f64) {
-        let p = &self.particles;
-        let Contacts { pair, law, shear_disp, overlap, shear_force } = &mut self.contacts;
-        let one = |k: usize, (((kick, s), o), f): (((&mut Kick, &mut f64), &mut f64), &mut f64)| {
-            let law = &law[k];
-            let [i, j] = pair[k];
-            let PairKinematics { n, distance, lever_i, lever_j, slip, .. } =
-                PairKinematics::of(p, pair[k], law.lever_i);
-            let t = dim::perp(n);
-            let r = law.update(p.radius[i as usize] + p.radius[j as usize] - distance, s, slip * dt);
-            (*o, *f) = (r.overlap, r.shear_force);
-            *kick = Kick {
-                on_j: n * r.normal_force + t * r.shear_force,
-                torque_i: -lever_i * r.shear_force,
-                torque_j: -lever_j * r.shear_force,
-            };
-        };
-        self.contact_kicks
-            .par_iter_mut()
-            .zip(shear_disp.par_iter_mut())
-            .zip(overlap.par_iter_mut())
-            .zip(shear_force.par_iter_mut())
-            .enumerate()
-            .with_min_len(512)
-            .for_each(|(k, item)| one(k, item));
-    }
-
-    /// Sums every interaction's kick onto its two particles, in incidence order.
-    fn gather(&mut self) {
-        let bond_kicks = &self.bond_kicks;
-        let contact_kicks = &self.contact_kicks;
-        let bond_incidence = &self.bond_incidence;
-        let contact_incidence = &self.contact_incidence;
-        let one = |i: usize, force: &mut Vect, torque: &mut f64| {
-            let mut f = Vect::zeros();
-            let mut t = 0.0;
-            for (incidence, kicks) in [(bond_incidence, bond_kicks), (contact_incidence, contact_kicks)] {
-                for &e in incidence.of(i) {
-                    let kick = &kicks[(e >> 1) as usize];
-                    if e & 1 == 1 {
-                        f += kick.on_j;
-                        t += kick.torque_j;
-                    } else {
-                        f -= kick.on_j;
-                        t += kick.torque_i;
-                    }
-                }
-            }
-            *force = f;
-            *torque = t;
-        };
-        let p = &mut self.particles;
-        if p.len() < PARALLEL_MIN {
-            for (i, (f, t)) in p.force.iter_mut().zip(p.torque.iter_mut()).enumerate() {
-                one(i, f, t);
-            }
-        } else {
-            p.force
-                .par_iter_mut()
-                .zip(p.torque.par_iter_mut())
-                .enumerate()
-                .with_min_len(512)
-                .for_each(|(i, (f, t))| one(i, f, t));
         }
     }
 
@@ -677,58 +499,6 @@ impl Solver {
         let contacts: f64 =
             c.law.iter().zip(&c.overlap).zip(&c.shear_force).map(|((law, &o), &f)| law.stored_energy(o, f)).sum();
         bonds + contacts
-    }
-}
-
-/// Relative motion of a pair (j relative to i) at the point dividing the
-/// centre distance in the fraction `lever_fraction` from i.
-#[derive(Clone, Copy, Debug)]
-struct PairKinematics {
-    /// Unit normal from i to j; the tangent is its quarter turn.
-    n: Vect,
-    distance: f64,
-    lever_i: f64,
-    lever_j: f64,
-    /// Normal component of v_j − v_i (m/s), for the bond dashpot.
-    normal_velocity: f64,
-    /// Tangential velocity at the contact point (m/s).
-    slip: f64,
-    /// ω_j − ω_i (rad/s).
-    spin: f64,
-}
-
-impl PairKinematics {
-    #[inline(always)]
-    fn of(p: &Particles, pair: [u32; 2], lever_fraction: f64) -> PairKinematics {
-        Self::between(&p.position, &p.velocity, &p.spin, pair, lever_fraction)
-    }
-
-    #[inline(always)]
-    fn between(
-        position: &[Vect],
-        velocity: &[Vect],
-        spin: &[f64],
-        [i, j]: [u32; 2],
-        lever_fraction: f64,
-    ) -> PairKinematics {
-        let (i, j) = (i as usize, j as usize);
-        let d = position[j] - position[i];
-        let distance = d.norm();
-        let n = d / distance;
-        let t = dim::perp(n);
-        let lever_i = lever_fraction * distance;
-        let lever_j = distance - lever_i;
-        let relative = velocity[j] - velocity[i];
-        let slip = relative.dot(&t) - (spin[i] * lever_i + spin[j] * lever_j);
-        PairKinematics {
-            n,
-            distance,
-            lever_i,
-            lever_j,
-            normal_velocity: relative.dot(&n),
-            slip,
-            spin: spin[j] - spin[i],
-        }
     }
 }
 

@@ -159,11 +159,3 @@ pub struct Contacts {
     pub overlap: Vec<f64>,
     pub shear_force: Vec<f64>,
 }
-
-/// Force and torques one interaction applies: `on_j` on j, its opposite on i.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Kick {
-    pub on_j: Vect,
-    pub torque_i: Spin,
-    pub torque_j: Spin,
-}

@@ -1,0 +1,396 @@
+//! How the bond and contact stages share out among threads and still add
+//! every force in the order one thread adds it, so results keep their bits.
+//!
+//! The discs are cut into one slab per thread along the specimen's longer
+//! side, by rank of their coordinate there. Each interaction goes to the
+//! share of the slab its first disc sits in. A disc every interaction of
+//! which lies in one share is *owned* by that share: only its thread ever
+//! writes that disc's force, straight away and in interaction order. The few
+//! discs whose interactions span two shares (a band along each cut) form the
+//! *halo*: their kicks are kept, and once every share is done they are added
+//! in interaction order, merged across the shares. On one thread there is one
+//! share, it owns every disc, and the halo is empty.
+
+use std::marker::PhantomData;
+
+use crate::dim::{self, Vect};
+use crate::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond};
+
+/// `owner` of a halo disc: no share writes it directly.
+pub(crate) const HALO: u32 = u32::MAX;
+
+/// Where a contact's kick sorts among all kicks: after every bond.
+const CONTACT_ORDER: u64 = 1 << 32;
+
+/// Relative motion of a pair (j relative to i) at the point dividing the
+/// centre distance in the fraction `lever_fraction` from i.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PairKinematics {
+    /// Unit normal from i to j; the tangent is its quarter turn.
+    pub n: Vect,
+    pub distance: f64,
+    pub lever_i: f64,
+    pub lever_j: f64,
+    /// Normal component of v_j − v_i (m/s), for the bond dashpot.
+    pub normal_velocity: f64,
+    /// Tangential velocity at the contact point (m/s).
+    pub slip: f64,
+    /// ω_j − ω_i (rad/s).
+    pub spin: f64,
+}
+
+impl PairKinematics {
+    #[inline(always)]
+    pub fn between(
+        position: &[Vect],
+        velocity: &[Vect],
+        spin: &[f64],
+        [i, j]: [u32; 2],
+        lever_fraction: f64,
+    ) -> PairKinematics {
+        let (i, j) = (i as usize, j as usize);
+        let d = position[j] - position[i];
+        let distance = d.norm();
+        let n = d / distance;
+        let t = dim::perp(n);
+        let lever_i = lever_fraction * distance;
+        let lever_j = distance - lever_i;
+        let relative = velocity[j] - velocity[i];
+        let slip = relative.dot(&t) - (spin[i] * lever_i + spin[j] * lever_j);
+        PairKinematics {
+            n,
+            distance,
+            lever_i,
+            lever_j,
+            normal_velocity: relative.dot(&n),
+            slip,
+            spin: spin[j] - spin[i],
+        }
+    }
+}
+
+/// A slice several threads write at once, each only at indices no other
+/// thread touches during the stage: a share's bonds, contacts and owned discs
+/// are disjoint from every other share's by construction.
+pub(crate) struct Disjoint<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    _borrow: PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: the slice is borrowed mutably for 'a, and `at`'s contract keeps
+// every index to one thread at a time.
+unsafe impl<T: Send> Sync for Disjoint<'_, T> {}
+
+impl<'a, T> Disjoint<'a, T> {
+    pub fn new(slice: &'a mut [T]) -> Disjoint<'a, T> {
+        Disjoint { ptr: slice.as_mut_ptr(), len: slice.len(), _borrow: PhantomData }
+    }
+
+    /// # Safety
+    /// No other thread may read or write index `k` while the reference lives.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn at(&self, k: usize) -> &mut T {
+        assert!(k < self.len);
+        // SAFETY: in bounds (checked), and exclusive by the caller's contract.
+        unsafe { &mut *self.ptr.add(k) }
+    }
+}
+
+/// What the force stages read: positions, velocities and the interactions' constants.
+pub(crate) struct StageInputs<'a> {
+    pub position: &'a [Vect],
+    pub velocity: &'a [Vect],
+    pub spin: &'a [f64],
+    pub radius: &'a [f64],
+    /// Each disc's dilatation J − 1, empty when no bond reads it.
+    pub dilatation: &'a [f64],
+    pub bond_pair: &'a [[u32; 2]],
+    pub bond_law: &'a [SoftBond],
+    pub dashpot: &'a [f64],
+    pub contact_pair: &'a [[u32; 2]],
+    pub contact_law: &'a [LinearContact],
+    /// Each disc's share, or [`HALO`].
+    pub owner: &'a [u32],
+    pub dt: f64,
+}
+
+/// What the force stages write, each element by one share only.
+pub(crate) struct StageOutputs<'a> {
+    pub force: Disjoint<'a, Vect>,
+    pub torque: Disjoint<'a, f64>,
+    pub history: Disjoint<'a, BondHistory>,
+    pub response: Disjoint<'a, BondResponse>,
+    pub shear_disp: Disjoint<'a, f64>,
+    pub overlap: Disjoint<'a, f64>,
+    pub shear_force: Disjoint<'a, f64>,
+}
+
+/// A kick onto a halo disc, kept until every share is done.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HaloKick {
+    /// The kick's place in one thread's order: bonds by index, then contacts.
+    pub order: u64,
+    pub particle: u32,
+    pub force: Vect,
+    pub torque: f64,
+}
+
+/// One thread's part of the force stages.
+#[derive(Default)]
+pub(crate) struct Share {
+    /// Intact bonds and contact candidates of this share, in list order.
+    pub bonds: Vec<u32>,
+    pub contacts: Vec<u32>,
+    /// Discs only this share's interactions touch.
+    pub owned: Vec<u32>,
+    /// This step's kinematics of `bonds`, in a loop of their own: one bond's
+    /// square root and division then overlap the next one's, instead of
+    /// stalling the law that waits for them.
+    kinematics: Vec<PairKinematics>,
+    pub halo: Vec<HaloKick>,
+    /// Bonds that changed state this step, in bond order.
+    pub changes: Vec<(u32, BondState)>,
+}
+
+impl Share {
+    /// Runs the bond and then the contact stage over this share. `SHARED`:
+    /// other shares run at the same time, so kicks onto discs this one does
+    /// not own go to its halo list.
+    pub fn run<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+        for &p in &self.owned {
+            // SAFETY: this share owns p.
+            unsafe {
+                *out.force.at(p as usize) = Vect::zeros();
+                *out.torque.at(p as usize) = 0.0;
+            }
+        }
+        self.halo.clear();
+        self.changes.clear();
+        self.bond_stage::<SHARED>(me, input, out);
+        self.contact_stage::<SHARED>(me, input, out);
+    }
+
+    #[inline(always)]
+    fn kick<const SHARED: bool>(
+        halo: &mut Vec<HaloKick>,
+        me: u32,
+        input: &StageInputs,
+        out: &StageOutputs,
+        order: u64,
+        p: u32,
+        force: Vect,
+        torque: f64,
+    ) {
+        if !SHARED || input.owner[p as usize] == me {
+            // SAFETY: this share owns p (the only share there is, or by `owner`).
+            unsafe {
+                *out.force.at(p as usize) += force;
+                *out.torque.at(p as usize) += torque;
+            }
+        } else {
+            halo.push(HaloKick { order, particle: p, force, torque });
+        }
+    }
+
+    fn bond_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+        let StageInputs { position, velocity, spin, bond_pair: pair, bond_law: law, dashpot, dilatation, dt, .. } =
+            *input;
+        self.kinematics.clear();
+        self.kinematics.extend(
+            self.bonds
+                .iter()
+                .map(|&k| PairKinematics::between(position, velocity, spin, pair[k as usize], law[k as usize].lever_i)),
+        );
+        for (&k, kin) in self.bonds.iter().zip(self.kinematics.iter()) {
+            let order = k as u64;
+            let k = k as usize;
+            // SAFETY: bond k belongs to this share alone.
+            let (hist, resp) = unsafe { (out.history.at(k), out.response.at(k)) };
+            let [i, j] = pair[k];
+            let local_dilatation =
+                if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i as usize] + dilatation[j as usize]) };
+            let change = law[k].update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
+            if let Some(state) = change {
+                self.changes.push((k as u32, state));
+                if state.is_broken() {
+                    continue;
+                }
+            }
+            let normal = resp.normal_force + dashpot[k] * kin.normal_velocity;
+            let shear = resp.shear_force;
+            let on_j = -kin.n * normal + dim::perp(kin.n) * shear;
+            let torque_i = -kin.lever_i * shear - resp.moment;
+            let torque_j = -kin.lever_j * shear + resp.moment;
+            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, torque_i);
+            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, torque_j);
+        }
+    }
+
+    /// A pair out of touch adds nothing: its kick would be zero.
+    fn contact_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+        let StageInputs { position, velocity, spin, radius, contact_pair: pair, contact_law, dt, .. } = *input;
+        for &k in &self.contacts {
+            let order = CONTACT_ORDER + k as u64;
+            let k = k as usize;
+            let law = &contact_law[k];
+            let [i, j] = pair[k];
+            let touching_distance = radius[i as usize] + radius[j as usize];
+            // SAFETY: contact k belongs to this share alone.
+            let (shear_disp, overlap, shear_force) =
+                unsafe { (out.shear_disp.at(k), out.overlap.at(k), out.shear_force.at(k)) };
+            // Most candidates are apart: a margin far above rounding settles
+            // that from the squared distance, without the square root and the
+            // division. Only pairs near touching take the exact test below.
+            let apart_sq = touching_distance * touching_distance * (1.0 + 1e-9);
+            if (position[j as usize] - position[i as usize]).norm_squared() > apart_sq {
+                (*shear_disp, *overlap, *shear_force) = (0.0, 0.0, 0.0);
+                continue;
+            }
+            let kin = PairKinematics::between(position, velocity, spin, pair[k], law.lever_i);
+            let r = law.update(touching_distance - kin.distance, shear_disp, kin.slip * dt);
+            (*overlap, *shear_force) = (r.overlap, r.shear_force);
+            if r.overlap <= 0.0 {
+                continue;
+            }
+            let on_j = kin.n * r.normal_force + dim::perp(kin.n) * r.shear_force;
+            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, -kin.lever_i * r.shear_force);
+            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, -kin.lever_j * r.shear_force);
+        }
+    }
+}
+
+/// The discs, interactions and owners of every share, and the halo.
+#[derive(Default)]
+pub(crate) struct Shares {
+    pub shares: Vec<Share>,
+    /// Each disc's share, or [`HALO`].
+    pub owner: Vec<u32>,
+    pub halo: Vec<u32>,
+    /// Each disc's slab, fixed when the thread count was: a slab of material
+    /// stays together while the specimen deforms.
+    slab: Vec<u32>,
+}
+
+impl Shares {
+    /// Shares `bonds` (the intact ones) and `contacts` out among `threads`
+    /// shares, the discs cut into slabs as they sit at `position`.
+    pub fn share_out(
+        &mut self,
+        threads: usize,
+        position: &[Vect],
+        bonds: &[u32],
+        bond_pair: &[[u32; 2]],
+        contact_pair: &[[u32; 2]],
+    ) {
+        let n = position.len();
+        if self.shares.len() != threads || self.slab.len() != n {
+            self.shares = (0..threads).map(|_| Share::default()).collect();
+            self.slab = slabs(position, threads);
+        }
+        const UNCLAIMED: u32 = u32::MAX - 1;
+        self.owner.clear();
+        self.owner.resize(n, UNCLAIMED);
+        for share in &mut self.shares {
+            share.bonds.clear();
+            share.contacts.clear();
+            share.owned.clear();
+        }
+        let (owner, slab) = (&mut self.owner, &self.slab);
+        let mut claim = |p: u32, s: u32| {
+            let o = &mut owner[p as usize];
+            if *o == UNCLAIMED {
+                *o = s;
+            } else if *o != s {
+                *o = HALO;
+            }
+        };
+        for &k in bonds {
+            let [i, j] = bond_pair[k as usize];
+            let s = slab[i as usize];
+            self.shares[s as usize].bonds.push(k);
+            claim(i, s);
+            claim(j, s);
+        }
+        for (k, &[i, j]) in contact_pair.iter().enumerate() {
+            let s = slab[i as usize];
+            self.shares[s as usize].contacts.push(k as u32);
+            claim(i, s);
+            claim(j, s);
+        }
+        self.halo.clear();
+        for p in 0..n {
+            let o = &mut self.owner[p];
+            if *o == UNCLAIMED {
+                *o = self.slab[p];
+            }
+            if *o == HALO {
+                self.halo.push(p as u32);
+            } else {
+                self.shares[*o as usize].owned.push(p as u32);
+            }
+        }
+    }
+
+    /// Drops the bonds that broke from every share; owners stay valid, as
+    /// a disc's interactions can only become fewer.
+    pub fn drop_broken(&mut self, history: &[BondHistory]) {
+        for share in &mut self.shares {
+            share.bonds.retain(|&k| !history[k as usize].state.is_broken());
+        }
+    }
+
+    /// Adds the halo kicks of every share onto their discs, in the order one
+    /// thread would have added them.
+    pub fn add_halo(&self, force: &mut [Vect], torque: &mut [f64]) {
+        for &p in &self.halo {
+            force[p as usize] = Vect::zeros();
+            torque[p as usize] = 0.0;
+        }
+        let mut next = vec![0usize; self.shares.len()];
+        loop {
+            let head = self
+                .shares
+                .iter()
+                .zip(&next)
+                .enumerate()
+                .filter_map(|(s, (share, &k))| share.halo.get(k).map(|kick| (kick.order, s)))
+                .min();
+            let Some((_, s)) = head else { break };
+            let kick = self.shares[s].halo[next[s]];
+            next[s] += 1;
+            force[kick.particle as usize] += kick.force;
+            torque[kick.particle as usize] += kick.torque;
+        }
+    }
+
+    /// Every share's bond state changes, in bond order.
+    pub fn changes(&self) -> Vec<(u32, BondState)> {
+        let mut all: Vec<(u32, BondState)> = self.shares.iter().flat_map(|s| s.changes.iter().copied()).collect();
+        if self.shares.len() > 1 {
+            all.sort_unstable_by_key(|&(k, _)| k);
+        }
+        all
+    }
+}
+
+/// Each disc's slab: `threads` slabs of equal counts along the longer side
+/// of the discs' bounding box.
+fn slabs(position: &[Vect], threads: usize) -> Vec<u32> {
+    let mut slab = vec![0u32; position.len()];
+    if threads <= 1 || position.is_empty() {
+        return slab;
+    }
+    let (lo, hi) = position
+        .iter()
+        .fold((Vect::repeat(f64::INFINITY), Vect::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let axis = if hi.x - lo.x >= hi.y - lo.y { 0 } else { 1 };
+    let mut by_rank: Vec<u32> = (0..position.len() as u32).collect();
+    by_rank.sort_by(|&a, &b| position[a as usize][axis].total_cmp(&position[b as usize][axis]).then(a.cmp(&b)));
+    let per_slab = position.len().div_ceil(threads);
+    for (rank, &p) in by_rank.iter().enumerate() {
+        slab[p as usize] = (rank / per_slab) as u32;
+    }
+    slab
+}
