@@ -5,6 +5,7 @@
 //! * [`neighbors`]: cell-grid contact detection;
 //! * [`solver`]: the time step, a pipeline of named stages;
 //! * `shares`: how the force stages share out among threads, bit for bit;
+//! * `team`: the threads those stages run on;
 //! * [`timestep`]: the critical timestep estimate;
 //! * [`packing`]: specimen packings (expansive random packing, hexagonal lattice).
 //!
@@ -17,10 +18,12 @@ pub mod neighbors;
 pub mod packing;
 mod shares;
 pub mod solver;
+mod team;
 pub mod timestep;
 pub mod world;
 
 pub use solver::{
     locally_damped, BondEvent, Solver, SolverSettings, StepError, MAX_ROTATION_PER_STEP_RAD, MAX_TRAVEL_RADII_PER_STEP,
+    PARALLEL_FROM_PARTICLES,
 };
 pub use world::{Bonds, ContactModel, Contacts, Particles};

@@ -394,3 +394,69 @@ fn slabs(position: &[Vect], threads: usize) -> Vec<u32> {
     }
     slab
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 40 × 30 grid of discs with bonds to the right and upward neighbours,
+    /// numbered in a scrambled order, and contacts along the diagonals.
+    fn grid() -> (Vec<Vect>, Vec<[u32; 2]>, Vec<[u32; 2]>) {
+        let (nx, ny) = (40u32, 30u32);
+        let id = |x: u32, y: u32| (y * nx + x) * 7919 % (nx * ny);
+        let mut position = vec![Vect::zeros(); (nx * ny) as usize];
+        let (mut bonds, mut contacts) = (Vec::new(), Vec::new());
+        for y in 0..ny {
+            for x in 0..nx {
+                position[id(x, y) as usize] = Vect::new(x as f64, y as f64);
+                let mut pair = |a: u32, b: u32, to: &mut Vec<[u32; 2]>| to.push([a.min(b), a.max(b)]);
+                if x + 1 < nx {
+                    pair(id(x, y), id(x + 1, y), &mut bonds);
+                }
+                if y + 1 < ny {
+                    pair(id(x, y), id(x, y + 1), &mut bonds);
+                }
+                if x + 1 < nx && y + 1 < ny {
+                    pair(id(x, y), id(x + 1, y + 1), &mut contacts);
+                }
+            }
+        }
+        bonds.sort_unstable();
+        contacts.sort_unstable();
+        (position, bonds, contacts)
+    }
+
+    #[test]
+    fn every_interaction_has_one_share_and_an_owned_disc_meets_only_its_own() {
+        let (position, bond_pair, contact_pair) = grid();
+        let intact: Vec<u32> = (0..bond_pair.len() as u32).filter(|k| k % 5 != 0).collect();
+        for threads in [1, 2, 3] {
+            let mut shares = Shares::default();
+            shares.share_out(threads, &position, &intact, &bond_pair, &contact_pair);
+            let mut bonds: Vec<u32> = shares.shares.iter().flat_map(|s| s.bonds.iter().copied()).collect();
+            bonds.sort_unstable();
+            assert_eq!(bonds, intact, "{threads} threads: each intact bond in exactly one share");
+            let contacts: usize = shares.shares.iter().map(|s| s.contacts.len()).sum();
+            assert_eq!(contacts, contact_pair.len());
+            let mut discs: Vec<u32> =
+                shares.shares.iter().flat_map(|s| s.owned.iter().copied()).chain(shares.halo.iter().copied()).collect();
+            discs.sort_unstable();
+            assert_eq!(discs, (0..position.len() as u32).collect::<Vec<_>>(), "each disc owned once or in the halo");
+            for (s, share) in shares.shares.iter().enumerate() {
+                assert!(share.bonds.windows(2).all(|w| w[0] < w[1]) && share.contacts.windows(2).all(|w| w[0] < w[1]));
+                let pairs = share.bonds.iter().map(|&k| bond_pair[k as usize]);
+                let pairs = pairs.chain(share.contacts.iter().map(|&k| contact_pair[k as usize]));
+                for [i, j] in pairs {
+                    for p in [i, j] {
+                        let owner = shares.owner[p as usize];
+                        assert!(owner == s as u32 || owner == HALO, "disc {p} of share {s} is owned by {owner}");
+                    }
+                }
+            }
+            // The cuts run across the 40-disc side: a band of a few columns each.
+            let cuts = threads - 1;
+            assert!(shares.halo.len() <= cuts * 3 * 30, "{threads} threads: {} halo discs", shares.halo.len());
+            assert_eq!(shares.halo.is_empty(), threads == 1);
+        }
+    }
+}

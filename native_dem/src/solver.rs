@@ -2,17 +2,20 @@
 //! half kick and drift → neighbour update → bond law → contact law →
 //! local damping → half kick.
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use crate::dim::Vect;
 use crate::laws::{void_growth_bond, BondState};
 use crate::neighbors::{CellGrid, Incidence};
-use crate::shares::{Disjoint, Shares, StageInputs, StageOutputs};
+use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
+use crate::team::Team;
 use crate::world::{Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
 
-/// Below this many interactions a stage runs on the calling thread: rayon's
-/// fork/join costs more than the work.
-const PARALLEL_MIN: usize = 2048;
+/// Below this many particles a step runs on the calling thread: handing its
+/// stages out costs more than it saves.
+pub const PARALLEL_FROM_PARTICLES: usize = 2048;
 
 /// Blow-up limits shared by every engine. A fragment thrown clear when a bond
 /// snaps may legitimately cross its own radius in a step; several radii, or
@@ -114,6 +117,8 @@ pub struct Solver {
     shares: Shares,
     /// The contact list changed since the work was shared out.
     shares_stale: bool,
+    /// The threads of the parallel stages; none on one thread.
+    team: Option<Team>,
     positions_at_rebuild: Vec<Vect>,
     rebuild_due: bool,
     /// The grid of the last rebuild, kept to watch the free-flying particles.
@@ -151,6 +156,7 @@ impl Solver {
             intact_bonds: intact_bonds(&bonds),
             shares: Shares::default(),
             shares_stale: true,
+            team: None,
             particles,
             bonds,
             contacts: Contacts::default(),
@@ -171,6 +177,7 @@ impl Solver {
             dilatation: Vec::new(),
         };
         solver.update_neighbours();
+        solver.assemble_team();
         solver.compute_forces(0.0);
         solver.apply_local_damping();
         solver.supplied_energy = solver.kinetic_energy() + solver.strain_energy();
@@ -193,6 +200,7 @@ impl Solver {
 
     pub fn step(&mut self) -> Result<(), StepError> {
         let dt = self.settings.timestep_s;
+        self.assemble_team();
         self.kick_and_drift(dt)?;
         self.update_neighbours();
         self.compute_forces(dt);
@@ -215,7 +223,6 @@ impl Solver {
     /// First half of velocity Verlet: v(t+½Δt) and x(t+Δt). Also the cheapest
     /// place to notice a blow-up and a need to rebuild the neighbour list.
     fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
-        let threaded = self.threaded();
         let (Motion { position, velocity, spin, drive_force, drive_torque, .. }, inertia) =
             self.particles.motion_and_inertia();
         let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
@@ -231,19 +238,35 @@ impl Solver {
         };
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
-        let rebuild = if threaded {
-            let (rebuild, error) = (position.par_iter_mut(), velocity.par_iter_mut(), spin.par_iter_mut())
-                .into_par_iter()
-                .enumerate()
-                .with_min_len(1024)
-                .map(|(i, (x, v, w))| {
-                    let (rebuild, suspect) = drift.one(i, x, v, w);
-                    (rebuild, if suspect { check(i, v, *w) } else { None })
-                })
-                // In index order: the particle reported is the lowest, as on one thread.
-                .reduce(|| (false, None), |(ra, ea), (rb, eb)| (ra | rb, ea.or(eb)));
-            if let Some(error) = error {
-                return Err(error);
+        let rebuild = if let Some(team) = &self.team {
+            let per = position.len().div_ceil(team.size());
+            let runs: Vec<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>> =
+                (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
+                    .enumerate()
+                    .map(|(r, ((x, v), w))| Mutex::new((r * per, x, v, w)))
+                    .collect();
+            let found: Vec<Mutex<(bool, Option<StepError>)>> = runs.iter().map(|_| Mutex::new((false, None))).collect();
+            team.run(runs.len(), &|member| {
+                let Some(run) = runs.get(member) else { return };
+                let (first, x, v, w) = &mut *run.lock().unwrap();
+                let (mut rebuild, mut error) = (false, None);
+                for k in 0..x.len() {
+                    let (r, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
+                    rebuild |= r;
+                    if suspect && error.is_none() {
+                        error = check(*first + k, &v[k], w[k]);
+                    }
+                }
+                *found[member].lock().unwrap() = (rebuild, error);
+            });
+            let mut rebuild = false;
+            // Runs in index order: the particle reported is the lowest, as on one thread.
+            for result in found {
+                let (r, error) = result.into_inner().unwrap();
+                if let Some(error) = error {
+                    return Err(error);
+                }
+                rebuild |= r;
             }
             rebuild
         } else {
@@ -263,10 +286,19 @@ impl Solver {
         Ok(())
     }
 
-    /// Whether the stages run on several threads: only when there are
-    /// several and the scene is large enough to repay their fork and join.
+    /// Whether the stages run on several threads: only when the pool the
+    /// solver runs in has several and the scene is large enough to repay
+    /// handing the work out.
     fn threaded(&self) -> bool {
-        rayon::current_num_threads() > 1 && self.particles.len() >= PARALLEL_MIN
+        rayon::current_num_threads() > 1 && self.particles.len() >= PARALLEL_FROM_PARTICLES
+    }
+
+    /// A team as large as the pool the solver runs in, or none on one thread.
+    fn assemble_team(&mut self) {
+        let size = if self.threaded() { rayon::current_num_threads() } else { 1 };
+        if self.team.as_ref().map_or(1, Team::size) != size {
+            self.team = (size > 1).then(|| Team::new(size));
+        }
     }
 
     /// A prescribed particle is held on its path against the interaction force,
@@ -364,7 +396,7 @@ impl Solver {
     /// any number of threads (`shares.rs`).
     fn compute_forces(&mut self, dt: f64) {
         self.dilatation_from_bonds();
-        let threads = if self.threaded() { rayon::current_num_threads() } else { 1 };
+        let threads = self.team.as_ref().map_or(1, Team::size);
         if self.shares_stale || self.shares.shares.len() != threads {
             let (position, pair) = (&self.particles.position, &self.bonds.pair);
             self.shares.share_out(threads, position, &self.intact_bonds, pair, &self.contacts.pair);
@@ -400,7 +432,9 @@ impl Solver {
         if threads == 1 {
             shares[0].run::<false>(0, &input, &out);
         } else {
-            shares.par_iter_mut().enumerate().for_each(|(s, share)| share.run::<true>(s as u32, &input, &out));
+            let shares: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
+            let team = self.team.as_ref().expect("several shares run on the team");
+            team.run(shares.len(), &|s| shares[s].lock().unwrap().run::<true>(s as u32, &input, &out));
             self.shares.add_halo(&mut self.particles.force, &mut self.particles.torque);
         }
         if self.shares.shares.iter().all(|s| s.changes.is_empty()) {
@@ -439,7 +473,7 @@ impl Solver {
             *dilatation = fit.dilatation();
         };
         self.dilatation.resize(position.len(), 0.0);
-        if position.len() < PARALLEL_MIN {
+        if position.len() < PARALLEL_FROM_PARTICLES {
             self.dilatation.iter_mut().enumerate().for_each(|(i, d)| one(i, d));
         } else {
             self.dilatation.par_iter_mut().enumerate().with_min_len(512).for_each(|(i, d)| one(i, d));
@@ -458,16 +492,25 @@ impl Solver {
 
     fn damp_and_maybe_kick(&mut self, kick_dt: Option<f64>) {
         let alpha = self.settings.local_damping;
-        let threaded = self.threaded();
         let (Motion { velocity, spin, force, torque, drive_force, drive_torque, .. }, inertia) =
             self.particles.motion_and_inertia();
         let kick = DampAndKick { inertia, force, torque, alpha, kick_dt };
-        if threaded {
-            (velocity.par_iter_mut(), spin.par_iter_mut(), drive_force.par_iter_mut(), drive_torque.par_iter_mut())
-                .into_par_iter()
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(|(i, (v, w, d, dt))| kick.one(i, v, w, d, dt));
+        if let Some(team) = &self.team {
+            let per = velocity.len().div_ceil(team.size());
+            let runs: Vec<Mutex<(usize, &mut [Vect], &mut [f64], &mut [Vect], &mut [f64])>> = (velocity
+                .chunks_mut(per))
+            .zip(spin.chunks_mut(per))
+            .zip(drive_force.chunks_mut(per).zip(drive_torque.chunks_mut(per)))
+            .enumerate()
+            .map(|(r, ((v, w), (d, dt)))| Mutex::new((r * per, v, w, d, dt)))
+            .collect();
+            team.run(runs.len(), &|member| {
+                let Some(run) = runs.get(member) else { return };
+                let (first, v, w, d, dt) = &mut *run.lock().unwrap();
+                for k in 0..v.len() {
+                    kick.one(*first + k, &mut v[k], &mut w[k], &mut d[k], &mut dt[k]);
+                }
+            });
         } else {
             let work =
                 velocity.iter_mut().zip(spin.iter_mut()).zip(drive_force.iter_mut()).zip(drive_torque.iter_mut());

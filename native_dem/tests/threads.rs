@@ -1,7 +1,9 @@
 //! The solver gives the same trajectory, bit for bit, whatever the thread
 //! count. One thread adds each interaction's kick straight onto its discs;
-//! several threads write the kicks and gather them per disc. The block here
-//! is large enough that every stage takes its threaded path on two threads.
+//! on several, each thread does so for the discs of its slab, and the discs
+//! along a cut get theirs in interaction order once all are done. The block
+//! here is large enough that every stage takes its threaded path on two
+//! threads.
 
 mod common;
 
@@ -85,7 +87,7 @@ fn run_on(threads: usize, steps: usize) -> (Vec<Vect>, Vec<f64>, Vec<BondEvent>,
 }
 
 #[test]
-fn a_pulled_block_follows_the_same_trajectory_on_one_and_two_threads() {
+fn a_pulled_block_follows_the_same_trajectory_on_one_two_and_three_threads() {
     let steps = 3000;
     let (x1, w1, e1, contacts, touching) = run_on(1, steps);
     let (x2, w2, e2, ..) = run_on(2, steps);
@@ -105,4 +107,10 @@ fn a_pulled_block_follows_the_same_trajectory_on_one_and_two_threads() {
     let differ =
         x1.iter().zip(&x2).filter(|(a, b)| a != b).count() + w1.iter().zip(&w2).filter(|(a, b)| a != b).count();
     assert_eq!(differ, 0, "{differ} positions or spins differ between one and two threads");
+    // Three slabs: two cuts, and discs near both merge kicks from three shares.
+    let (x3, w3, e3, ..) = run_on(3, steps);
+    assert_eq!(e1, e3, "bond events differ between one and three threads");
+    let differ =
+        x1.iter().zip(&x3).filter(|(a, b)| a != b).count() + w1.iter().zip(&w3).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} positions or spins differ between one and three threads");
 }

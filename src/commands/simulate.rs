@@ -41,7 +41,7 @@ pub struct SimulateArgs {
     /// Packing seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Worker threads for the native engine (default: one below 16 000 particles, where a second one slows a run down; all cores above).
+    /// Worker threads for the native engine (default: all cores from 2048 particles; one below, where the solver keeps its stages on one thread).
     #[arg(long)]
     threads: Option<usize>,
     /// MPI ranks for the LAMMPS engine: runs its worker under `mpirun -np N`.

@@ -15,11 +15,11 @@ pub struct NativeEngine {
     pools: Vec<(usize, rayon::ThreadPool)>,
 }
 
-/// Below this many particles a second thread makes a run slower, not faster,
-/// on the 2-core machine this was measured on (docs/performance.md): the
-/// stages' fork/join costs more than it saves. A default run uses one thread
-/// there; results do not depend on the thread count either way.
-pub const THREADS_PAY_FROM_PARTICLES: usize = 16_000;
+/// From this many particles a run uses every core unless told otherwise;
+/// below it the solver's stages stay on one thread anyway, as handing them
+/// out would cost more than it saves (docs/performance.md). Results do not
+/// depend on the thread count either way.
+pub const THREADS_PAY_FROM_PARTICLES: usize = native_dem::PARALLEL_FROM_PARTICLES;
 
 pub fn create(options: &EngineOptions) -> anyhow::Result<Box<dyn Engine>> {
     Ok(Box::new(NativeEngine { threads: options.threads, pools: Vec::new() }))

@@ -1,0 +1,244 @@
+//! The threads a solver's parallel stages run on: the calling thread and
+//! helpers of its own, which wait for the next stage spinning and, after a
+//! while without work, asleep. A stage is a set of items any member may take.
+//!
+//! Why not rayon's fork and join, as elsewhere: a step has three parallel
+//! stages of 30–300 µs each, and on the project's 2-core VMs a join that has
+//! to wake the other thread cost 20–50 µs (docs/performance.md). A helper
+//! spinning between the stages of a step picks the next one up within a
+//! cache-line transfer.
+
+use std::cell::UnsafeCell;
+use std::panic::{self, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::SeqCst};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// How long a helper spins for the next stage before it sleeps: longer than
+/// the serial work between the stages of a step, shorter than a pause for
+/// output.
+const SPIN_BEFORE_SLEEP: Duration = Duration::from_micros(200);
+
+type Job = dyn Fn(usize) + Sync;
+
+/// `stage_and_claimed` holds the stage number in its high half and the
+/// number of the stage's items claimed so far in its low half, so that a
+/// claim names the stage it is for.
+const CLAIMED_BITS: u32 = 32;
+const CLAIMED_MASK: u64 = (1 << CLAIMED_BITS) - 1;
+
+struct Shared {
+    stage_and_claimed: AtomicU64,
+    /// The current stage's job and item count, valid while it runs (see `run`).
+    job: UnsafeCell<Option<&'static Job>>,
+    items: AtomicUsize,
+    finished: AtomicUsize,
+    panicked: AtomicBool,
+    quit: AtomicBool,
+    sleeping: AtomicUsize,
+    wake: (Mutex<()>, Condvar),
+}
+
+// SAFETY: `job` is written only by the dispatching thread between stages,
+// when every item of the last stage has finished, and read only by a
+// thread holding a claim on an item of the current stage.
+unsafe impl Sync for Shared {}
+
+impl Shared {
+    fn stage(&self) -> u64 {
+        self.stage_and_claimed.load(SeqCst) >> CLAIMED_BITS
+    }
+
+    /// Claims and runs items of `stage` until none is left.
+    fn work_on(&self, stage: u64) {
+        loop {
+            let now = self.stage_and_claimed.load(SeqCst);
+            let claimed = (now & CLAIMED_MASK) as usize;
+            if now >> CLAIMED_BITS != stage || claimed >= self.items.load(SeqCst) {
+                return;
+            }
+            if self.stage_and_claimed.compare_exchange(now, now + 1, SeqCst, SeqCst).is_err() {
+                continue;
+            }
+            // SAFETY: the stage cannot end, nor its job change, before this
+            // claimed item counts itself finished.
+            let job = unsafe { *self.job.get() }.expect("a stage has a job");
+            if panic::catch_unwind(AssertUnwindSafe(|| job(claimed))).is_err() {
+                self.panicked.store(true, SeqCst);
+            }
+            self.finished.fetch_add(1, SeqCst);
+        }
+    }
+}
+
+/// The calling thread and `size − 1` helpers. Each stage is a number of
+/// items, and any member runs any item it claims first; so a helper the
+/// system has not scheduled delays nothing, as the caller takes its items.
+/// Results cannot depend on who ran what: items write disjoint data.
+pub(crate) struct Team {
+    shared: Arc<Shared>,
+    helpers: Vec<JoinHandle<()>>,
+}
+
+impl Team {
+    pub fn new(size: usize) -> Team {
+        let shared = Arc::new(Shared {
+            stage_and_claimed: AtomicU64::new(0),
+            job: UnsafeCell::new(None),
+            items: AtomicUsize::new(0),
+            finished: AtomicUsize::new(0),
+            panicked: AtomicBool::new(false),
+            quit: AtomicBool::new(false),
+            sleeping: AtomicUsize::new(0),
+            wake: (Mutex::new(()), Condvar::new()),
+        });
+        let helpers = (1..size.max(1))
+            .map(|member| {
+                let shared = Arc::clone(&shared);
+                std::thread::Builder::new()
+                    .name(format!("native-dem-{member}"))
+                    .spawn(move || helper(&shared))
+                    .expect("spawn a solver thread")
+            })
+            .collect();
+        Team { shared, helpers }
+    }
+
+    pub fn size(&self) -> usize {
+        self.helpers.len() + 1
+    }
+
+    /// Runs `job(item)` once for every item in `0..items` and returns when
+    /// all are done. A panic in any item is raised here, after every member
+    /// has let go of what the job borrows.
+    pub fn run(&self, items: usize, job: &(dyn Fn(usize) + Sync)) {
+        let shared = &*self.shared;
+        // SAFETY: the job's borrows outlive its use: an item is run only
+        // under a claim on this stage, and this call returns (or unwinds)
+        // only once every item has finished.
+        let job: &'static Job = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync + '_), &'static Job>(job) };
+        // SAFETY: between stages, so no thread holds a claim that reads it.
+        unsafe { *shared.job.get() = Some(job) };
+        shared.items.store(items, SeqCst);
+        shared.finished.store(0, SeqCst);
+        let stage = shared.stage() + 1;
+        shared.stage_and_claimed.store(stage << CLAIMED_BITS, SeqCst);
+        if shared.sleeping.load(SeqCst) > 0 {
+            let _guard = shared.wake.0.lock().unwrap_or_else(|e| e.into_inner());
+            shared.wake.1.notify_all();
+        }
+        shared.work_on(stage);
+        let mut spins = 0u32;
+        while shared.finished.load(SeqCst) < items {
+            // Past a short spin, give the core away: on a machine with more
+            // threads than cores, the helper running the last item may be
+            // waiting for it.
+            spins = spins.saturating_add(1);
+            if spins < 4096 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        if shared.panicked.swap(false, SeqCst) {
+            panic!("a native solver thread panicked");
+        }
+    }
+}
+
+impl Drop for Team {
+    fn drop(&mut self) {
+        self.shared.quit.store(true, SeqCst);
+        let next = (self.shared.stage() + 1) << CLAIMED_BITS;
+        self.shared.stage_and_claimed.store(next, SeqCst);
+        {
+            let _guard = self.shared.wake.0.lock().unwrap_or_else(|e| e.into_inner());
+            self.shared.wake.1.notify_all();
+        }
+        for helper in self.helpers.drain(..) {
+            let _ = helper.join();
+        }
+    }
+}
+
+fn helper(shared: &Shared) {
+    let mut seen = 0;
+    loop {
+        seen = next_stage(shared, seen);
+        if shared.quit.load(SeqCst) {
+            return;
+        }
+        shared.work_on(seen);
+    }
+}
+
+/// Waits for a stage after `seen`: spinning first, then asleep.
+fn next_stage(shared: &Shared, seen: u64) -> u64 {
+    let start = Instant::now();
+    let mut spins = 0u32;
+    loop {
+        let stage = shared.stage();
+        if stage != seen {
+            return stage;
+        }
+        std::hint::spin_loop();
+        spins = spins.wrapping_add(1);
+        if spins % 1024 == 0 && start.elapsed() > SPIN_BEFORE_SLEEP {
+            break;
+        }
+    }
+    // Counted as sleeping before the last look, so that a dispatcher that
+    // starts a stage after that look also sees the count and wakes us.
+    shared.sleeping.fetch_add(1, SeqCst);
+    let mut guard = shared.wake.0.lock().unwrap_or_else(|e| e.into_inner());
+    let stage = loop {
+        let stage = shared.stage();
+        if stage != seen {
+            break stage;
+        }
+        guard = shared.wake.1.wait(guard).unwrap_or_else(|e| e.into_inner());
+    };
+    drop(guard);
+    shared.sleeping.fetch_sub(1, SeqCst);
+    stage
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_item_runs_once_per_stage_also_after_the_helpers_slept() {
+        let team = Team::new(3);
+        let counts: Vec<AtomicUsize> = (0..3).map(|_| AtomicUsize::new(0)).collect();
+        for stage in 0..200 {
+            team.run(3, &|item| {
+                counts[item].fetch_add(1, SeqCst);
+            });
+            if stage % 50 == 0 {
+                // Long enough for the helpers to fall asleep.
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        assert!(counts.iter().all(|c| c.load(SeqCst) == 200), "{counts:?}");
+    }
+
+    #[test]
+    fn a_panicking_item_reaches_the_caller_and_the_team_goes_on() {
+        let team = Team::new(2);
+        let caught = panic::catch_unwind(AssertUnwindSafe(|| {
+            team.run(2, &|item| {
+                if item == 1 {
+                    panic!("an item fails");
+                }
+            })
+        }));
+        assert!(caught.is_err());
+        let ran = AtomicUsize::new(0);
+        team.run(5, &|_| {
+            ran.fetch_add(1, SeqCst);
+        });
+        assert_eq!(ran.load(SeqCst), 5);
+    }
+}
