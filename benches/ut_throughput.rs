@@ -17,6 +17,7 @@ use gepdem::virtual_tests::{self, ut};
 const WINDOW_STEPS: u64 = 5000;
 const GOAL_PER_CORE: f64 = 2.0e7;
 const GOAL_RUN_S: f64 = 10.0;
+#[cfg_attr(not(feature = "lammps"), allow(dead_code))]
 const GOAL_OVER_LAMMPS: f64 = 3.0;
 const GOAL_EFFICIENCY: f64 = 0.8;
 
@@ -56,10 +57,10 @@ fn main() {
     );
     let (wall, steps) = ut_run("native", None, &parameters);
     println!(
-        "  one UT run to failure (default threads: {} below {} particles): {wall:.2} s, {steps} steps, \
-         {:.3e} particle-steps/s overall \
-         (goal ≤ {GOAL_RUN_S} s: {})",
+        "  one UT run to failure (default threads: {}, as {n} particles is {} {} particles): {wall:.2} s, \
+         {steps} steps, {:.3e} particle-steps/s overall (goal ≤ {GOAL_RUN_S} s: {})",
         if n < native::THREADS_PAY_FROM_PARTICLES { "one" } else { "all cores" },
+        if n < native::THREADS_PAY_FROM_PARTICLES { "below" } else { "at least" },
         native::THREADS_PAY_FROM_PARTICLES,
         n as f64 * steps as f64 / wall,
         if wall <= GOAL_RUN_S { "met" } else { "not met" }
