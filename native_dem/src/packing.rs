@@ -167,27 +167,19 @@ mod tests {
         let spec =
             ExpansiveSpec { width_m: 4e-3, height_m: 16e-3, rmin_m: 1e-4, rmax_m: 1.5e-4, porosity: 0.1, seed: 3 };
         let packing = expansive(&spec);
-        let mut discs: Vec<(u64, u64, u64)> = packing
-            .position
-            .iter()
-            .zip(&packing.radius)
-            .map(|(p, r)| (p.x.to_bits(), p.y.to_bits(), r.to_bits()))
-            .collect();
+        let discs_of = |p: &Packing| -> Vec<(u64, u64, u64)> {
+            let mut discs: Vec<_> =
+                p.position.iter().zip(&p.radius).map(|(x, r)| (x.x.to_bits(), x.y.to_bits(), r.to_bits())).collect();
+            discs.sort_unstable();
+            discs
+        };
         let scrambled = Packing {
             position: packing.position.iter().rev().copied().collect(),
             radius: packing.radius.iter().rev().copied().collect(),
         };
         let renumbered = scrambled.numbered_in_bands(spec.width_m, spec.height_m);
-        let mut again: Vec<(u64, u64, u64)> = renumbered
-            .position
-            .iter()
-            .zip(&renumbered.radius)
-            .map(|(p, r)| (p.x.to_bits(), p.y.to_bits(), r.to_bits()))
-            .collect();
         assert_eq!(renumbered.position, packing.position, "the numbering depends on positions only");
-        discs.sort_unstable();
-        again.sort_unstable();
-        assert_eq!(discs, again, "the same discs");
+        assert_eq!(discs_of(&packing), discs_of(&renumbered), "the same discs");
         // Bands run across the 4 mm side: about 4 / 0.25 = 16 discs each, so a
         // touching neighbour is at most a band or two away in number.
         let pairs = packing.touching_pairs(0.05 * spec.rmin_m);
