@@ -274,14 +274,14 @@ pub(crate) struct Shares {
 }
 
 impl Shares {
-    /// Shares `bonds` (the intact ones) and `contacts` out among `threads`
+    /// Shares the intact bonds and every contact out among `threads`
     /// shares, the discs cut into slabs as they sit at `position`.
     pub fn share_out(
         &mut self,
         threads: usize,
         position: &[Vect],
-        bonds: &[u32],
         bond_pair: &[[u32; 2]],
+        bond_history: &[BondHistory],
         contact_pair: &[[u32; 2]],
     ) {
         let n = position.len();
@@ -306,10 +306,12 @@ impl Shares {
                 *o = HALO;
             }
         };
-        for &k in bonds {
-            let [i, j] = bond_pair[k as usize];
+        for (k, &[i, j]) in bond_pair.iter().enumerate() {
+            if bond_history[k].state.is_broken() {
+                continue;
+            }
             let s = slab[i as usize];
-            self.shares[s as usize].bonds.push(k);
+            self.shares[s as usize].bonds.push(k as u32);
             claim(i, s);
             claim(j, s);
         }
@@ -330,14 +332,6 @@ impl Shares {
             } else {
                 self.shares[*o as usize].owned.push(p as u32);
             }
-        }
-    }
-
-    /// Drops the bonds that broke from every share; owners stay valid, as
-    /// a disc's interactions can only become fewer.
-    pub fn drop_broken(&mut self, history: &[BondHistory]) {
-        for share in &mut self.shares {
-            share.bonds.retain(|&k| !history[k as usize].state.is_broken());
         }
     }
 
@@ -429,10 +423,13 @@ mod tests {
     #[test]
     fn every_interaction_has_one_share_and_an_owned_disc_meets_only_its_own() {
         let (position, bond_pair, contact_pair) = grid();
+        let broken = BondHistory { state: BondState::BrokenTension, ..BondHistory::default() };
+        let history: Vec<BondHistory> =
+            (0..bond_pair.len()).map(|k| if k % 5 == 0 { broken } else { BondHistory::default() }).collect();
         let intact: Vec<u32> = (0..bond_pair.len() as u32).filter(|k| k % 5 != 0).collect();
         for threads in [1, 2, 3] {
             let mut shares = Shares::default();
-            shares.share_out(threads, &position, &intact, &bond_pair, &contact_pair);
+            shares.share_out(threads, &position, &bond_pair, &history, &contact_pair);
             let mut bonds: Vec<u32> = shares.shares.iter().flat_map(|s| s.bonds.iter().copied()).collect();
             bonds.sort_unstable();
             assert_eq!(bonds, intact, "{threads} threads: each intact bond in exactly one share");

@@ -110,12 +110,10 @@ pub struct Solver {
     pub settings: SolverSettings,
     step: u64,
     bond_incidence: Incidence,
-    /// The bonds not yet broken, in bond order: the only ones the bond stage
-    /// visits, so its loops carry no state test.
-    intact_bonds: Vec<u32>,
-    /// The force stages' work, one share per thread.
+    /// The force stages' work, one share per thread. A share visits only
+    /// bonds not yet broken, so its loops carry no state test.
     shares: Shares,
-    /// The contact list changed since the work was shared out.
+    /// A contact list was rebuilt or a bond broke since the work was shared out.
     shares_stale: bool,
     /// The threads of the parallel stages; none on one thread.
     team: Option<Team>,
@@ -153,7 +151,6 @@ impl Solver {
         let min_radius = particles.radius.iter().cloned().fold(f64::INFINITY, f64::min);
         let max_radius = particles.radius.iter().cloned().fold(0.0, f64::max);
         let mut solver = Solver {
-            intact_bonds: intact_bonds(&bonds),
             shares: Shares::default(),
             shares_stale: true,
             team: None,
@@ -398,8 +395,8 @@ impl Solver {
         self.dilatation_from_bonds();
         let threads = self.team.as_ref().map_or(1, Team::size);
         if self.shares_stale || self.shares.shares.len() != threads {
-            let (position, pair) = (&self.particles.position, &self.bonds.pair);
-            self.shares.share_out(threads, position, &self.intact_bonds, pair, &self.contacts.pair);
+            let (position, b) = (&self.particles.position, &self.bonds);
+            self.shares.share_out(threads, position, &b.pair, &b.history, &self.contacts.pair);
             self.shares_stale = false;
         }
         let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
@@ -429,13 +426,12 @@ impl Solver {
             overlap: Disjoint::new(overlap),
             shear_force: Disjoint::new(shear_force),
         };
-        if threads == 1 {
-            shares[0].run::<false>(0, &input, &out);
-        } else {
+        if let Some(team) = &self.team {
             let shares: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
-            let team = self.team.as_ref().expect("several shares run on the team");
             team.run(shares.len(), &|s| shares[s].lock().unwrap().run::<true>(s as u32, &input, &out));
             self.shares.add_halo(&mut self.particles.force, &mut self.particles.torque);
+        } else {
+            shares[0].run::<false>(0, &input, &out);
         }
         if self.shares.shares.iter().all(|s| s.changes.is_empty()) {
             return;
@@ -448,8 +444,7 @@ impl Solver {
         }
         if broke {
             self.rebuild_due = true;
-            self.intact_bonds = intact_bonds(&self.bonds);
-            self.shares.drop_broken(&self.bonds.history);
+            self.shares_stale = true;
         }
     }
 
@@ -612,11 +607,6 @@ fn blow_up(step_number: u64, particle: usize, step: Vect, rotation: f64, limit: 
         step_displacement_m: moved,
         limit_m: limit,
     })
-}
-
-/// Indices of the bonds not yet broken, in bond order.
-fn intact_bonds(bonds: &Bonds) -> Vec<u32> {
-    (0..bonds.len() as u32).filter(|&k| !bonds.history[k as usize].state.is_broken()).collect()
 }
 
 /// Cundall's local damping of one force (or torque) component: reduced by
