@@ -121,7 +121,6 @@ pub(crate) struct StageOutputs<'a> {
     pub force: Disjoint<'a, Vect>,
     pub torque: Disjoint<'a, f64>,
     pub history: Disjoint<'a, BondHistory>,
-    pub response: Disjoint<'a, BondResponse>,
     pub shear_disp: Disjoint<'a, f64>,
     pub overlap: Disjoint<'a, f64>,
     pub shear_force: Disjoint<'a, f64>,
@@ -207,7 +206,11 @@ impl Share {
             let order = k as u64;
             let k = k as usize;
             // SAFETY: bond k belongs to this share alone.
-            let (hist, resp) = unsafe { (out.history.at(k), out.response.at(k)) };
+            let hist = unsafe { out.history.at(k) };
+            // Only the forces leave the loop; the solver evaluates the rest
+            // of a response when asked, which saves a 48-byte store per bond.
+            let mut response = BondResponse::default();
+            let resp = &mut response;
             let [i, j] = pair[k];
             let local_dilatation =
                 if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i as usize] + dilatation[j as usize]) };

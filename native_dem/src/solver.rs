@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 
 use crate::dim::Vect;
-use crate::laws::{void_growth_bond, BondState};
+use crate::laws::{void_growth_bond, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
 use crate::team::Team;
@@ -400,7 +400,7 @@ impl Solver {
             self.shares_stale = false;
         }
         let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
-        let Bonds { pair, law, history, response, dashpot } = &mut self.bonds;
+        let Bonds { pair, law, history, dashpot } = &mut self.bonds;
         let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
         let Shares { shares, owner, .. } = &mut self.shares;
         let input = StageInputs {
@@ -421,7 +421,6 @@ impl Solver {
             force: Disjoint::new(force),
             torque: Disjoint::new(torque),
             history: Disjoint::new(history),
-            response: Disjoint::new(response),
             shear_disp: Disjoint::new(shear_disp),
             overlap: Disjoint::new(overlap),
             shear_force: Disjoint::new(shear_force),
@@ -528,11 +527,27 @@ impl Solver {
             .sum()
     }
 
+    /// What bond k carries at the end of the last step: its law evaluated
+    /// again at the positions that step's forces were taken at, on a copy of
+    /// its history with no further increment, so the same numbers the step
+    /// computed.
+    pub fn bond_response(&self, k: usize) -> BondResponse {
+        let [i, j] = self.bonds.pair[k];
+        let (i, j) = (i as usize, j as usize);
+        let position = &self.particles.position;
+        let distance = (position[j] - position[i]).norm();
+        let local_dilatation =
+            if self.dilatation.is_empty() { 0.0 } else { 0.5 * (self.dilatation[i] + self.dilatation[j]) };
+        let mut history = self.bonds.history[k];
+        let mut response = BondResponse::default();
+        self.bonds.law[k].update(&mut history, distance, 0.0, 0.0, local_dilatation, &mut response);
+        response
+    }
+
     /// Elastic energy stored in bonds and contacts (J).
     pub fn strain_energy(&self) -> f64 {
         let b = &self.bonds;
-        let bonds: f64 =
-            b.law.iter().zip(&b.history).zip(&b.response).map(|((law, h), r)| law.stored_energy(h, r)).sum();
+        let bonds: f64 = (0..b.len()).map(|k| b.law[k].stored_energy(&b.history[k], &self.bond_response(k))).sum();
         let c = &self.contacts;
         let contacts: f64 =
             c.law.iter().zip(&c.overlap).zip(&c.shear_force).map(|((law, &o), &f)| law.stored_energy(o, f)).sum();

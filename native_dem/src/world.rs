@@ -2,7 +2,7 @@
 //! each as parallel arrays so every stage is a straight loop.
 
 use crate::dim::{self, Spin, Vect};
-use crate::laws::{BondHistory, BondResponse, LinearContact, SoftBond, SoftBondParams};
+use crate::laws::{BondHistory, LinearContact, SoftBond, SoftBondParams};
 
 #[derive(Clone, Debug, Default)]
 pub struct Particles {
@@ -112,7 +112,6 @@ pub struct Bonds {
     pub pair: Vec<[u32; 2]>,
     pub law: Vec<SoftBond>,
     pub history: Vec<BondHistory>,
-    pub response: Vec<BondResponse>,
     /// Viscous normal dashpot coefficient of each bond (N·s/m); zero when off.
     pub dashpot: Vec<f64>,
 }

@@ -25,13 +25,7 @@ fn bonded_pair(dt_fraction_of_period: f64) -> Solver {
     let law = SoftBond::new(&params(), ri, rj, ri + rj);
     let reduced = p.mass[0] * p.mass[1] / (p.mass[0] + p.mass[1]);
     let period = 2.0 * std::f64::consts::PI * (reduced / law.normal_stiffness()).sqrt();
-    let bonds = Bonds {
-        pair: vec![[0, 1]],
-        law: vec![law],
-        history: vec![BondHistory::default()],
-        response: vec![BondResponse::default()],
-        dashpot: vec![0.0],
-    };
+    let bonds = Bonds { pair: vec![[0, 1]], law: vec![law], history: vec![BondHistory::default()], dashpot: vec![0.0] };
     let settings = SolverSettings {
         timestep_s: dt_fraction_of_period * period,
         local_damping: 0.0,
@@ -140,13 +134,8 @@ fn stretched_spinning_disc(scale_inertia: bool) -> (f64, bool) {
     p.spin[1] = 1.0;
     // Bonded at 2r, and given the history of having been pulled to the pitch.
     let history = BondHistory { max_edge_stretch: 0.9 * law.break_stretch, ..BondHistory::default() };
-    let bonds = Bonds {
-        pair: vec![[0, 1], [1, 2]],
-        law: vec![law; 2],
-        history: vec![history; 2],
-        response: vec![BondResponse::default(); 2],
-        dashpot: vec![0.0; 2],
-    };
+    let bonds =
+        Bonds { pair: vec![[0, 1], [1, 2]], law: vec![law; 2], history: vec![history; 2], dashpot: vec![0.0; 2] };
     let settings = SolverSettings {
         timestep_s: 0.0,
         local_damping: 0.0,

@@ -1,7 +1,7 @@
 //! The built-in engine: hands the scene to `native_dem` unchanged.
 
 use native_dem::dim::{self, Vect};
-use native_dem::laws::{BondHistory, BondResponse, BondState, SoftBond};
+use native_dem::laws::{BondHistory, BondState, SoftBond};
 use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
 
 use super::interface::{Control, Engine, EngineError, EngineOptions, Observer, Protocol};
@@ -78,7 +78,6 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
         bonds.dashpot.push(2.0 * protocol.bond_damping_ratio * (reduced_mass * law.linear_normal_stiffness()).sqrt());
         bonds.law.push(law);
         bonds.history.push(BondHistory::default());
-        bonds.response.push(BondResponse::default());
     }
     for (i, p) in scene.particles.iter().enumerate() {
         let v = protocol.initial_velocity(i, p.position_m);
@@ -176,7 +175,7 @@ pub fn frame_of(solver: &Solver, scene: &Scene, time_s: f64) -> Frame {
         damage: bonded.iter().zip(&broken).map(|(&n, &k)| if n == 0 { 0.0 } else { k as f64 / n as f64 }).collect(),
         bond_pair: b.pair.clone(),
         bond_state: b.history.iter().map(|h| h.state.frame_code()).collect(),
-        bond_normal_stress_pa: b.response.iter().map(|r| r.edge_stress).collect(),
+        bond_normal_stress_pa: (0..b.len()).map(|k| solver.bond_response(k).edge_stress).collect(),
     }
 }
 
