@@ -106,7 +106,6 @@ pub(crate) struct StageInputs<'a> {
     pub radius: &'a [f64],
     /// Each disc's dilatation J − 1, empty when no bond reads it.
     pub dilatation: &'a [f64],
-    pub bond_pair: &'a [[u32; 2]],
     pub bond_law: &'a [SoftBond],
     pub dashpot: &'a [f64],
     pub contact_pair: &'a [[u32; 2]],
@@ -141,6 +140,11 @@ pub(crate) struct HaloKick {
 pub(crate) struct Share {
     /// Intact bonds and contact candidates of this share, in list order.
     pub bonds: Vec<u32>,
+    /// Each of `bonds`' discs and lever fraction, side by side: the
+    /// kinematics loop then reads no bond's law, whose constants fill three
+    /// cache lines and would be fetched again by the law loop.
+    bond_pair: Vec<[u32; 2]>,
+    bond_lever: Vec<f64>,
     pub contacts: Vec<u32>,
     /// Discs only this share's interactions touch.
     pub owned: Vec<u32>,
@@ -194,15 +198,15 @@ impl Share {
     }
 
     fn bond_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
-        let StageInputs { position, velocity, spin, bond_pair: pair, bond_law: law, dashpot, dilatation, dt, .. } =
-            *input;
+        let StageInputs { position, velocity, spin, bond_law: law, dashpot, dilatation, dt, .. } = *input;
         self.kinematics.clear();
         self.kinematics.extend(
-            self.bonds
+            self.bond_pair
                 .iter()
-                .map(|&k| PairKinematics::between(position, velocity, spin, pair[k as usize], law[k as usize].lever_i)),
+                .zip(&self.bond_lever)
+                .map(|(&ij, &lever)| PairKinematics::between(position, velocity, spin, ij, lever)),
         );
-        for (&k, kin) in self.bonds.iter().zip(self.kinematics.iter()) {
+        for ((&k, &[i, j]), kin) in self.bonds.iter().zip(&self.bond_pair).zip(&self.kinematics) {
             let order = k as u64;
             let k = k as usize;
             // SAFETY: bond k belongs to this share alone.
@@ -211,7 +215,6 @@ impl Share {
             // of a response when asked, which saves a 48-byte store per bond.
             let mut response = BondResponse::default();
             let resp = &mut response;
-            let [i, j] = pair[k];
             let local_dilatation =
                 if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i as usize] + dilatation[j as usize]) };
             let change = law[k].update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
@@ -284,6 +287,7 @@ impl Shares {
         threads: usize,
         position: &[Vect],
         bond_pair: &[[u32; 2]],
+        bond_law: &[SoftBond],
         bond_history: &[BondHistory],
         contact_pair: &[[u32; 2]],
     ) {
@@ -297,6 +301,8 @@ impl Shares {
         self.owner.resize(n, UNCLAIMED);
         for share in &mut self.shares {
             share.bonds.clear();
+            share.bond_pair.clear();
+            share.bond_lever.clear();
             share.contacts.clear();
             share.owned.clear();
         }
@@ -314,7 +320,10 @@ impl Shares {
                 continue;
             }
             let s = slab[i as usize];
-            self.shares[s as usize].bonds.push(k as u32);
+            let share = &mut self.shares[s as usize];
+            share.bonds.push(k as u32);
+            share.bond_pair.push([i, j]);
+            share.bond_lever.push(bond_law[k].lever_i);
             claim(i, s);
             claim(j, s);
         }
@@ -430,9 +439,10 @@ mod tests {
         let history: Vec<BondHistory> =
             (0..bond_pair.len()).map(|k| if k % 5 == 0 { broken } else { BondHistory::default() }).collect();
         let intact: Vec<u32> = (0..bond_pair.len() as u32).filter(|k| k % 5 != 0).collect();
+        let laws = vec![SoftBond::new(&crate::laws::SoftBondParams::table4(), 1.0, 1.0, 2.0); bond_pair.len()];
         for threads in [1, 2, 3] {
             let mut shares = Shares::default();
-            shares.share_out(threads, &position, &bond_pair, &history, &contact_pair);
+            shares.share_out(threads, &position, &bond_pair, &laws, &history, &contact_pair);
             let mut bonds: Vec<u32> = shares.shares.iter().flat_map(|s| s.bonds.iter().copied()).collect();
             bonds.sort_unstable();
             assert_eq!(bonds, intact, "{threads} threads: each intact bond in exactly one share");

@@ -396,11 +396,11 @@ impl Solver {
         let threads = self.team.as_ref().map_or(1, Team::size);
         if self.shares_stale || self.shares.shares.len() != threads {
             let (position, b) = (&self.particles.position, &self.bonds);
-            self.shares.share_out(threads, position, &b.pair, &b.history, &self.contacts.pair);
+            self.shares.share_out(threads, position, &b.pair, &b.law, &b.history, &self.contacts.pair);
             self.shares_stale = false;
         }
         let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
-        let Bonds { pair, law, history, dashpot } = &mut self.bonds;
+        let Bonds { law, history, dashpot, .. } = &mut self.bonds;
         let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
         let Shares { shares, owner, .. } = &mut self.shares;
         let input = StageInputs {
@@ -409,7 +409,6 @@ impl Solver {
             spin,
             radius,
             dilatation: &self.dilatation,
-            bond_pair: pair,
             bond_law: law,
             dashpot,
             contact_pair,

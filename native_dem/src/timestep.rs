@@ -195,24 +195,10 @@ mod tests {
 
     use super::*;
     use crate::dim::{self, Vect};
-    use crate::laws::{BondLaw, BreakRule, SoftBondParams};
+    use crate::laws::SoftBondParams;
 
     fn table4(kratio: f64) -> SoftBondParams {
-        SoftBondParams {
-            emod_pa: 1.0e6,
-            kratio,
-            rmul: 1.8,
-            ref_strength_pa: 2.1e6,
-            beta: 0.25,
-            friction_angle_rad: 30f64.to_radians(),
-            softening_factor: 100.0,
-            cut: 0.9,
-            compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
-            tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
-            break_rule: BreakRule::Gamma,
-            law: BondLaw::Soft,
-            dilatation_sensitivity: 0.0,
-        }
+        SoftBondParams { kratio, ..SoftBondParams::table4() }
     }
 
     /// A jittered triangular block of discs of mixed radii, bonded to their

@@ -118,6 +118,28 @@ impl SoftBondParams {
     }
 }
 
+#[cfg(test)]
+impl SoftBondParams {
+    /// The Table 4 adhesive (SI units), as in the integration tests.
+    pub(crate) fn table4() -> SoftBondParams {
+        SoftBondParams {
+            emod_pa: 1.0e6,
+            kratio: 3.6,
+            rmul: 1.8,
+            ref_strength_pa: 2.1e6,
+            beta: 0.25,
+            friction_angle_rad: 30f64.to_radians(),
+            softening_factor: 100.0,
+            cut: 0.9,
+            compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
+            tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
+            break_rule: BreakRule::Gamma,
+            law: BondLaw::Soft,
+            dilatation_sensitivity: 0.0,
+        }
+    }
+}
+
 /// Why a bond changed state.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -408,23 +430,8 @@ mod tests {
     const RI: f64 = 1.0e-4;
     const RJ: f64 = 1.3e-4;
 
-    /// The Table 4 adhesive (SI units), as in the integration tests.
     fn table4() -> SoftBondParams {
-        SoftBondParams {
-            emod_pa: 1.0e6,
-            kratio: 3.6,
-            rmul: 1.8,
-            ref_strength_pa: 2.1e6,
-            beta: 0.25,
-            friction_angle_rad: 30f64.to_radians(),
-            softening_factor: 100.0,
-            cut: 0.9,
-            compression_ratio: SoftBondParams::PAPER_COMPRESSION_RATIO,
-            tension_stiffening: SoftBondParams::PAPER_TENSION_STIFFENING,
-            break_rule: BreakRule::Gamma,
-            law: BondLaw::Soft,
-            dilatation_sensitivity: 0.0,
-        }
+        SoftBondParams::table4()
     }
 
     fn extended(c: f64, h: f64) -> SoftBondParams {
