@@ -1,7 +1,7 @@
 //! The interlaminar models (normal and shear) on native and LAMMPS from the
-//! identical scene: fracture energies within 5 % (the joints issue), peak
-//! tractions within 3 %, for cohesive (aluminium) and adhesive (PPA) interfaces
-//! and for every bond law;
+//! identical scene: fracture energies within 5 % (10 % for the void-growth
+//! layer in shear, whose end is bimodal), peak tractions within 3 %, for
+//! cohesive (aluminium) and adhesive (PPA) interfaces and for every bond law;
 //! and the joints themselves (SLJ, ENF's elastic start, DCB past its peak),
 //! the SLJ and the DCB on LIGGGHTS too when it is built (`--features liggghts`).
 #![cfg(feature = "lammps")]
@@ -38,16 +38,22 @@ const VOID_GROWTH: [&str; 4] =
 #[test]
 fn interlaminar_fracture_energies_agree_between_native_and_lammps() {
     let void_growth = VOID_GROWTH.to_vec();
-    for (test, set) in [
-        ("normal", vec![]),
-        ("shear", vec![]),
-        ("normal", vec!["adherend=ppa"]),
-        ("normal", void_growth.clone()),
-        ("shear", void_growth),
+    // The void-growth layer in shear ends in one of two ways, at about 6.0 or
+    // 7.1 mm of slip, and a rounding-level difference picks which: at
+    // timestep safeties 0.48, 0.55, 0.6 and 0.7 its G was 6.59, 6.87, 7.01,
+    // 6.55 N/mm on native and 6.99, 6.65, 6.55, 6.69 on LAMMPS (means 6.75
+    // and 6.72). One run of each can differ by 7 %, so that G is held to
+    // 10 %, and its peak, which both modes share, to the same 3 %.
+    for (test, set, g_tolerance) in [
+        ("normal", vec![], 0.05),
+        ("shear", vec![], 0.05),
+        ("normal", vec!["adherend=ppa"], 0.05),
+        ("normal", void_growth.clone(), 0.05),
+        ("shear", void_growth, 0.10),
     ] {
         let (native, lammps) = (run(test, "native", &set), run(test, "lammps", &set));
         assert_eq!(native.particles, lammps.particles);
-        for (key, tolerance) in [("fracture_energy_n_per_mm", 0.05), ("peak_traction_mpa", 0.03)] {
+        for (key, tolerance) in [("fracture_energy_n_per_mm", g_tolerance), ("peak_traction_mpa", 0.03)] {
             assert_close(&format!("{test} {set:?}"), key, &native, &lammps, "lammps", tolerance);
         }
     }
