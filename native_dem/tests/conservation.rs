@@ -4,7 +4,7 @@
 mod common;
 
 use native_dem::dim::{self, Vect};
-use native_dem::laws::{BondHistory, BondResponse, BreakRule, SoftBond, SoftBondParams};
+use native_dem::laws::{BondHistory, BreakRule, SoftBond, SoftBondParams};
 use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
 
 fn params() -> SoftBondParams {

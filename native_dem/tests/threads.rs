@@ -8,7 +8,7 @@
 mod common;
 
 use native_dem::dim::{self, Vect};
-use native_dem::laws::{BondHistory, BondResponse, BondState, BreakRule, SoftBond, SoftBondParams};
+use native_dem::laws::{BondHistory, BondState, BreakRule, SoftBond, SoftBondParams};
 use native_dem::{BondEvent, Bonds, ContactModel, Particles, Solver, SolverSettings};
 
 const COLUMNS: usize = 60;
@@ -47,7 +47,6 @@ fn pulled_block() -> Solver {
                 bonds.pair.push([i as u32, j as u32]);
                 bonds.law.push(SoftBond::new(&params(), p.radius[i], p.radius[j], distance));
                 bonds.history.push(BondHistory::default());
-                bonds.response.push(BondResponse::default());
                 bonds.dashpot.push(0.0);
             }
         }
