@@ -415,7 +415,7 @@ mod tests {
         for y in 0..ny {
             for x in 0..nx {
                 position[id(x, y) as usize] = Vect::new(x as f64, y as f64);
-                let mut pair = |a: u32, b: u32, to: &mut Vec<[u32; 2]>| to.push([a.min(b), a.max(b)]);
+                let pair = |a: u32, b: u32, to: &mut Vec<[u32; 2]>| to.push([a.min(b), a.max(b)]);
                 if x + 1 < nx {
                     pair(id(x, y), id(x + 1, y), &mut bonds);
                 }

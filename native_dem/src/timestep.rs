@@ -48,6 +48,8 @@ struct PairSprings {
     bending: f64,
     lever_i: f64,
     lever_j: f64,
+    /// ℓ_i + ℓ_j as the bond's longest intact length, unrounded.
+    longest: f64,
 }
 
 /// Mass and rotational inertia of one side of a pair.
@@ -69,6 +71,7 @@ impl PairSprings {
             bending: bond.bending_stiffness(),
             lever_i,
             lever_j: longest - lever_i,
+            longest,
         }
     }
 
@@ -126,14 +129,15 @@ pub fn stability(
     bonds: &[SoftBond],
     self_contact: &[(f64, f64)],
 ) -> Stability {
-    let inertia_scale = inertia_scale(mass, inertia, radius, pairs, bonds, self_contact);
     let springs: Vec<PairSprings> = bonds.iter().map(PairSprings::of_bond).collect();
+    let inertia_scale = inertia_scale(mass, inertia, radius, pairs, &springs, self_contact);
     let twin = |i: usize| PairSprings {
         normal: self_contact[i].0 - self_contact[i].1,
         shear: self_contact[i].1,
         bending: 0.0,
         lever_i: radius[i],
         lever_j: radius[i],
+        longest: 2.0 * radius[i],
     };
     let scaled = |i: usize| Side { mass: mass[i], inertia: inertia[i] * inertia_scale[i] };
     let mut row = vec![0.0; mass.len()];
@@ -154,7 +158,7 @@ pub fn stability(
 ///
 /// The joints' results depend on these factors, not only their stability: a
 /// bonded arm bends by turning its discs, so the quick DCB's peak load moved
-/// by 15 % when they were chosen otherwise. They are kept as they were
+/// by up to 11 %, and its G by 27 %, when they were chosen otherwise. They are kept as they were
 /// before the timestep became a bound, so that the bound changes the step and
 /// nothing else.
 fn inertia_scale(
@@ -162,20 +166,17 @@ fn inertia_scale(
     inertia: &[f64],
     radius: &[f64],
     pairs: &[[u32; 2]],
-    bonds: &[SoftBond],
+    springs: &[PairSprings],
     self_contact: &[(f64, f64)],
 ) -> Vec<f64> {
     let n = mass.len();
     let mut k_trans = vec![0.0; n];
     let mut k_rot = vec![0.0; n];
-    for (pair, bond) in pairs.iter().zip(bonds) {
-        let k = bond.normal_stiffness() + bond.shear_stiffness();
-        let longest = bond.rest_length_m + bond.break_stretch.max(bond.onset_stretch);
-        let lever_i = bond.lever_i * longest;
-        for (side, lever) in [(0, lever_i), (1, longest - lever_i)] {
+    for (pair, s) in pairs.iter().zip(springs) {
+        for (side, lever) in [(0, s.lever_i), (1, s.lever_j)] {
             let a = pair[side] as usize;
-            k_trans[a] += k;
-            k_rot[a] += bond.bending_stiffness() + bond.shear_stiffness() * lever * longest;
+            k_trans[a] += s.normal + s.shear;
+            k_rot[a] += s.bending + s.shear * lever * s.longest;
         }
     }
     let mut reference = f64::INFINITY;
@@ -227,6 +228,34 @@ mod tests {
         (position, radius, pairs)
     }
 
+    /// The block's discs with their Table 4 bonds (normal-to-shear ratio
+    /// `kratio`), masses and inertias.
+    struct Block {
+        position: Vec<Vect>,
+        radius: Vec<f64>,
+        pairs: Vec<[u32; 2]>,
+        bonds: Vec<SoftBond>,
+        mass: Vec<f64>,
+        inertia: Vec<f64>,
+    }
+
+    impl Block {
+        fn bonded(seed: u64, kratio: f64) -> Block {
+            let (position, radius, pairs) = block(seed);
+            let params = table4(kratio);
+            let bonds = pairs
+                .iter()
+                .map(|&[i, j]| {
+                    let (i, j) = (i as usize, j as usize);
+                    SoftBond::new(&params, radius[i], radius[j], (position[j] - position[i]).norm())
+                })
+                .collect();
+            let mass: Vec<f64> = radius.iter().map(|&r| dim::particle_mass(1400.0, r)).collect();
+            let inertia = mass.iter().zip(&radius).map(|(&m, &r)| dim::particle_inertia(m, r)).collect();
+            Block { position, radius, pairs, bonds, mass, inertia }
+        }
+    }
+
     /// The largest eigenvalue of M^{-½}·K·M^{-½}, assembled in full for the
     /// block's bonds at their longest intact length, with the scaled inertias.
     fn exact_largest(position: &[Vect], mass: &[f64], inertia: &[f64], pairs: &[[u32; 2]], bonds: &[SoftBond]) -> f64 {
@@ -263,17 +292,7 @@ mod tests {
     #[test]
     fn the_bound_holds_and_stays_close_to_the_largest_eigenvalue() {
         for (seed, kratio) in [(1, 3.6), (2, 1.0), (3, 0.5), (4, 8.0)] {
-            let (position, radius, pairs) = block(seed);
-            let params = table4(kratio);
-            let bonds: Vec<SoftBond> = pairs
-                .iter()
-                .map(|&[i, j]| {
-                    let (i, j) = (i as usize, j as usize);
-                    SoftBond::new(&params, radius[i], radius[j], (position[j] - position[i]).norm())
-                })
-                .collect();
-            let mass: Vec<f64> = radius.iter().map(|&r| dim::particle_mass(1400.0, r)).collect();
-            let inertia: Vec<f64> = mass.iter().zip(&radius).map(|(&m, &r)| dim::particle_inertia(m, r)).collect();
+            let Block { position, radius, pairs, bonds, mass, inertia } = Block::bonded(seed, kratio);
             let none = vec![(0.0, 0.0); mass.len()];
             let st = stability(&mass, &inertia, &radius, &pairs, &bonds, &none);
             let scaled: Vec<f64> = inertia.iter().zip(&st.inertia_scale).map(|(i, s)| i * s).collect();
@@ -303,17 +322,8 @@ mod tests {
 
     #[test]
     fn a_contact_floor_covers_bonds_that_become_contacts() {
-        let (position, radius, pairs) = block(5);
-        let mass: Vec<f64> = radius.iter().map(|&r| dim::particle_mass(1400.0, r)).collect();
-        let inertia: Vec<f64> = mass.iter().zip(&radius).map(|(&m, &r)| dim::particle_inertia(m, r)).collect();
+        let Block { radius, pairs, bonds, mass, inertia, .. } = Block::bonded(5, 3.6);
         let params = table4(3.6);
-        let bonds: Vec<SoftBond> = pairs
-            .iter()
-            .map(|&[i, j]| {
-                let (i, j) = (i as usize, j as usize);
-                SoftBond::new(&params, radius[i], radius[j], (position[j] - position[i]).norm())
-            })
-            .collect();
         // Without bonds, the floor alone: six twins of equal mass, each 2·k_n/m.
         let stiff: Vec<(f64, f64)> = radius
             .iter()

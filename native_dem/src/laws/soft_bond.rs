@@ -118,10 +118,10 @@ impl SoftBondParams {
     }
 }
 
-#[cfg(test)]
 impl SoftBondParams {
-    /// The Table 4 adhesive (SI units), as in the integration tests.
-    pub(crate) fn table4() -> SoftBondParams {
+    /// The paper's Table 4 adhesive with its Table 1 constants (SI units),
+    /// reading (a) of `sb_cut`: the solver's tests' reference bond.
+    pub fn table4() -> SoftBondParams {
         SoftBondParams {
             emod_pa: 1.0e6,
             kratio: 3.6,
