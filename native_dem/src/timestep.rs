@@ -45,6 +45,11 @@ pub struct Stability {
 struct PairSprings {
     normal: f64,
     shear: f64,
+    /// Tension over length, F/L (N/m): a stretched bond's force turns with
+    /// it, so it resists a sideways move of one disc against the other. A
+    /// ductile soft bond may carry σ_t·A at a length near 2·d₀, which makes
+    /// this as large as its axial stiffness.
+    geometric: f64,
     bending: f64,
     lever_i: f64,
     lever_j: f64,
@@ -68,6 +73,7 @@ impl PairSprings {
         PairSprings {
             normal: bond.normal_stiffness(),
             shear: bond.shear_stiffness(),
+            geometric: bond.largest_tension_over_length(),
             bending: bond.bending_stiffness(),
             lever_i,
             lever_j: longest - lever_i,
@@ -79,7 +85,7 @@ impl PairSprings {
     /// inertia, summed over its own block and the coupling one.
     #[cfg(test)]
     fn translational_row(&self, i: Side, j: Side) -> f64 {
-        self.normal.max(self.shear) * (1.0 / i.mass + 1.0 / (i.mass * j.mass).sqrt())
+        self.normal.max(self.shear + self.geometric) * (1.0 / i.mass + 1.0 / (i.mass * j.mass).sqrt())
     }
 
     /// This pair's share of side i's Gershgorin row, λ_max(D_i) + ‖B‖₂.
@@ -90,13 +96,15 @@ impl PairSprings {
     /// B = [−k_s/√(m_i·m_j), k_s·ℓ_j/√(m_i·I_j); −k_s·ℓ_i/√(I_i·m_j), (k_s·ℓ_i·ℓ_j − k_b)/√(I_i·I_j)].
     fn row_i(&self, i: Side, j: Side) -> f64 {
         let (ks, li, lj) = (self.shear, self.lever_i, self.lever_j);
+        // The tension's sideways stiffness acts between the centres, not at the bond point.
+        let sideways = ks + self.geometric;
         let own = symmetric_2x2_largest(
-            ks / i.mass,
+            sideways / i.mass,
             ks * li / (i.mass * i.inertia).sqrt(),
             (ks * li * li + self.bending) / i.inertia,
         );
         let coupling = norm_2x2(
-            -ks / (i.mass * j.mass).sqrt(),
+            -sideways / (i.mass * j.mass).sqrt(),
             ks * lj / (i.mass * j.inertia).sqrt(),
             -ks * li / (i.inertia * j.mass).sqrt(),
             (ks * li * lj - self.bending) / (i.inertia * j.inertia).sqrt(),
@@ -135,6 +143,7 @@ pub fn stability(
         normal: self_contact[i].0 - self_contact[i].1,
         shear: self_contact[i].1,
         bending: 0.0,
+        geometric: 0.0,
         lever_i: radius[i],
         lever_j: radius[i],
         longest: 2.0 * radius[i],
@@ -267,12 +276,15 @@ mod tests {
             let tangent = dim::perp(normal);
             let s = PairSprings::of_bond(bond);
             // Displacement → (normal stretch, shear slip, relative rotation), as the solver measures them.
-            let mut rows = [[0.0; 6]; 3];
+            // The last row: the sideways move of j against i, which the
+            // bond's largest tension resists (its geometric stiffness).
+            let mut rows = [[0.0; 6]; 4];
             rows[0] = [-normal.x, -normal.y, 0.0, normal.x, normal.y, 0.0];
             rows[1] = [-tangent.x, -tangent.y, -s.lever_i, tangent.x, tangent.y, -s.lever_j];
             rows[2] = [0.0, 0.0, -1.0, 0.0, 0.0, 1.0];
+            rows[3] = [-tangent.x, -tangent.y, 0.0, tangent.x, tangent.y, 0.0];
             let dofs = [3 * i, 3 * i + 1, 3 * i + 2, 3 * j, 3 * j + 1, 3 * j + 2];
-            for (row, stiffness) in rows.iter().zip([s.normal, s.shear, s.bending]) {
+            for (row, stiffness) in rows.iter().zip([s.normal, s.shear, s.bending, s.geometric]) {
                 for (a, &da) in dofs.iter().enumerate() {
                     for (b, &db) in dofs.iter().enumerate() {
                         k[(da, db)] += stiffness * row[a] * row[b];

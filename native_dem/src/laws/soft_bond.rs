@@ -308,6 +308,19 @@ impl SoftBond {
         self.kn * self.area * self.compression_ratio.max(tension)
     }
 
+    /// Largest tension over length F/L the bond can show while intact (N/m):
+    /// the sideways stiffness its turning force adds, for the critical
+    /// timestep. The mean normal stress never exceeds σ_t·(1 + h·u_b/d₀)
+    /// (the secant keeps it under the envelope), and below the onset F/L
+    /// grows with the stretch, so with L ≥ d₀ + u_t beyond it the bound is
+    /// σ_t·(1 + h·u_b/d₀)·A/(d₀ + u_t). Compression turns it negative, which
+    /// only softens.
+    pub fn largest_tension_over_length(&self) -> f64 {
+        let longest_stretch = self.break_stretch.max(self.onset_stretch);
+        let stiffening = 1.0 + self.tension_stiffening_per_m * longest_stretch;
+        self.tensile_strength * stiffening * self.area / (self.rest_length_m + self.onset_stretch)
+    }
+
     /// Shear force stiffness k_s·A (N/m).
     pub fn shear_stiffness(&self) -> f64 {
         self.ks * self.area
