@@ -1,7 +1,10 @@
-//! Adherend plasticity changes the adherend bonds of a real DCB scene, never
-//! the integrator's timestep, density scale or rotational inertia. The test
-//! sits here, not beside the effect, because it builds its scene with the
-//! DCB virtual test, and the virtual tests depend on the effects.
+//! Adherend plasticity changes the adherend bonds of a real DCB scene, and
+//! the integrator's numbers only where the material says so. The density
+//! scale and the rotational inertia stay. The timestep may only grow: its
+//! bound allows for the largest tension a bond carries while intact (the
+//! sideways stiffness F/L), and a yielding bond carries less. The test sits
+//! here, not beside the effect, because it builds its scene with the DCB
+//! virtual test, and the virtual tests depend on the effects.
 
 use gepdem::effects::adherend_plasticity::AdherendPlasticity;
 use gepdem::effects::{Effect, EffectSite};
@@ -21,11 +24,18 @@ fn stepping(yield_mpa: Option<f64>) -> timestep::Stepping {
 }
 
 #[test]
-fn switching_plasticity_on_changes_the_material_but_not_the_integrators_numbers() {
+fn switching_plasticity_on_changes_the_material_and_never_shortens_the_step_or_the_inertia() {
     let base = stepping(None);
     for yield_mpa in [990.0, 120.0, 20.0] {
         let plastic = stepping(Some(yield_mpa));
-        assert_eq!(plastic.timestep_s, base.timestep_s, "{yield_mpa} MPa");
+        assert!(
+            plastic.timestep_s >= base.timestep_s,
+            "{yield_mpa} MPa: {} s < {} s",
+            plastic.timestep_s,
+            base.timestep_s
+        );
+        // A yield stress only lowers the bound's tension term: a few per cent of the step.
+        assert!(plastic.timestep_s <= 1.25 * base.timestep_s, "{yield_mpa} MPa: {} s", plastic.timestep_s);
         assert_eq!(plastic.mass_scale, base.mass_scale, "{yield_mpa} MPa");
         let worst =
             base.inertia_scale.iter().zip(&plastic.inertia_scale).map(|(b, p)| (p / b - 1.0).abs()).fold(0.0, f64::max);

@@ -41,7 +41,9 @@ const PLASTIC_CUT: f64 = 0.5;
 /// each disc's rotational inertia by the longest stretch its bonds can reach
 /// intact, and a shorter plastic branch would change that bound, and with
 /// it the run's dynamics, even at a yield stress the test never reaches.
-/// Switching the effect on must change the material, not the numerics.
+/// Switching the effect on must change the material, not the inertia. The
+/// timestep grows a little: a yielding bond carries less tension, and the
+/// timestep bound allows for the largest tension a bond can carry.
 fn plastic_softening_factor(elastic_tensile_strength_pa: f64, yield_stress_pa: f64) -> f64 {
     (elastic_tensile_strength_pa - yield_stress_pa).max(0.0) / ((1.0 - PLASTIC_CUT) * yield_stress_pa)
 }
