@@ -443,12 +443,8 @@ mod tests {
     const RI: f64 = 1.0e-4;
     const RJ: f64 = 1.3e-4;
 
-    fn table4() -> SoftBondParams {
-        SoftBondParams::table4()
-    }
-
     fn extended(c: f64, h: f64) -> SoftBondParams {
-        SoftBondParams { compression_ratio: c, tension_stiffening: h, ..table4() }
+        SoftBondParams { compression_ratio: c, tension_stiffening: h, ..SoftBondParams::table4() }
     }
 
     /// One step from a fresh bond to normal stretch `u`, shear `s` and rotation `th`.
@@ -484,7 +480,7 @@ mod tests {
     fn a_stretched_bond_stiffens_by_one_plus_h_times_the_strain() {
         let h = 2.0;
         let b = SoftBond::new(&extended(5.0, h), RI, RJ, RI + RJ);
-        let paper = SoftBond::new(&table4(), RI, RJ, RI + RJ);
+        let paper = SoftBond::new(&SoftBondParams::table4(), RI, RJ, RI + RJ);
         // The extensions leave onset and break stretches where they were.
         assert_eq!((b.onset_stretch, b.break_stretch), (paper.onset_stretch, paper.break_stretch));
         for target in [1e-9, 0.3 * b.onset_stretch, 0.999 * b.onset_stretch] {
@@ -504,7 +500,7 @@ mod tests {
 
     #[test]
     fn the_paper_defaults_give_bit_identical_responses() {
-        let b = SoftBond::new(&table4(), RI, RJ, RI + RJ);
+        let b = SoftBond::new(&SoftBondParams::table4(), RI, RJ, RI + RJ);
         assert_eq!((b.compression_ratio, b.tension_stiffening_per_m), (1.0, 0.0));
         assert_eq!(b.normal_stiffness(), b.kn * b.area);
         let ut = b.onset_stretch;
@@ -600,9 +596,10 @@ mod tests {
     fn a_void_growth_bond_in_dilated_surroundings_softens_at_its_scaled_strength() {
         let (alpha, dilatation): (f64, f64) = (0.4, 0.75);
         let s = (-alpha * dilatation).exp();
-        let params = SoftBondParams { law: BondLaw::VoidGrowth, dilatation_sensitivity: alpha, ..table4() };
+        let params =
+            SoftBondParams { law: BondLaw::VoidGrowth, dilatation_sensitivity: alpha, ..SoftBondParams::table4() };
         let b = SoftBond::new(&params, RI, RJ, RI + RJ);
-        let paper = SoftBond::new(&table4(), RI, RJ, RI + RJ);
+        let paper = SoftBond::new(&SoftBondParams::table4(), RI, RJ, RI + RJ);
         // Pull both to 30 onset stretches in small steps; record the peak edge stress and where it was.
         let peak = |bond: &SoftBond, around: f64| {
             let (mut hist, mut r, mut best) = (BondHistory::default(), BondResponse::default(), (0.0f64, 0.0));
@@ -629,10 +626,10 @@ mod tests {
 
     #[test]
     fn out_of_range_extensions_are_named() {
-        assert!(table4().extensions_error().is_none());
-        assert!(!table4().has_extensions());
+        assert!(SoftBondParams::table4().extensions_error().is_none());
+        assert!(!SoftBondParams::table4().has_extensions());
         assert!(extended(5.0, 2.0).has_extensions());
-        assert_eq!(extended(5.0, 2.0).paper_law(), table4());
+        assert_eq!(extended(5.0, 2.0).paper_law(), SoftBondParams::table4());
         assert!(extended(0.0, 0.0).extensions_error().unwrap().contains("compression_ratio"));
         assert!(extended(1.0, -1.0).extensions_error().unwrap().contains("tension_stiffening"));
         assert!(extended(f64::NAN, 0.0).extensions_error().is_some());
