@@ -147,6 +147,11 @@ pub struct UtConfig {
     pub stop_fraction_of_peak: f64,
     pub max_strain: f64,
     pub sample_strain: f64,
+    /// Past this grip strain the moduli and the Poisson ratio have been read,
+    /// and the grips may speed up (`speed_up_factor`).
+    pub speed_up_from_strain: f64,
+    pub speed_up_to_strain: f64,
+    pub speed_up_factor: f64,
 }
 
 impl UtConfig {
@@ -621,6 +626,14 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
     c.within("ut.stop_fraction_of_peak", u.stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
     c.positive("ut.max_strain", u.max_strain)?;
     c.positive("ut.sample_strain", u.sample_strain)?;
+    c.rule("ut.speed_up_from_strain", u.speed_up_from_strain, u.speed_up_from_strain >= 0.0, "must be ≥ 0")?;
+    c.rule(
+        "ut.speed_up_to_strain",
+        u.speed_up_to_strain,
+        u.speed_up_to_strain > u.speed_up_from_strain,
+        "must be greater than ut.speed_up_from_strain",
+    )?;
+    c.within("ut.speed_up_factor", u.speed_up_factor, 1.0, 10.0, "must be in [1, 10] (1: constant speed)")?;
     let j = &loaded.parameters.joint;
     for (key, name) in [("joint.adherend", &j.adherend), ("joint.adherend_top", &j.adherend_top)] {
         if !(name.is_empty() && key == "joint.adherend_top") {

@@ -101,6 +101,7 @@ fn three_point_bending_of_the_aluminium_lattice_matches_timoshenko_within_3_perc
             GroupMotion { group: "supports".into(), velocity_m_s: [0.0, 0.0] },
             GroupMotion { group: "load".into(), velocity_m_s: [0.0, -speed] },
         ],
+        speed_up: None,
         initial_stretch: None,
         initial_velocity_m_s: initial,
         initial_spin_rad_s: Vec::new(),

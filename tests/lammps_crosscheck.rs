@@ -243,3 +243,8 @@ fn lost_atoms_in_an_edited_input_give_lammps_error_and_a_non_zero_exit() {
         "{screen}"
     );
 }
+
+#[test]
+fn a_speed_up_of_the_motions_follows_the_same_trajectory_on_both_engines() {
+    assert_a_speed_up_agrees_with_native("lammps");
+}

@@ -175,3 +175,8 @@ fn a_group_naming_a_missing_particle_is_an_error_not_a_crash() {
     let err = engine::create("liggghts", &options).unwrap().run(&s, &p, &mut Recorder::default()).unwrap_err();
     assert!(err.to_string().contains("group `held` names particle 5"), "{err}");
 }
+
+#[test]
+fn a_speed_up_of_the_motions_follows_the_same_trajectory_on_both_engines() {
+    assert_a_speed_up_agrees_with_native("liggghts");
+}

@@ -6,6 +6,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::records::{Frame, RunSummary, Sample};
+pub use super::speed_up::SpeedUp;
 use crate::scene::Scene;
 
 /// Prescribed rigid motion of a group: constant velocity, spin held at zero.
@@ -41,6 +42,7 @@ impl Protocol {
             bond_damping_ratio: solver.bond_damping_ratio,
             skin_m: solver.skin_fraction * scene.min_radius_m(),
             motions: Vec::new(),
+            speed_up: None,
             initial_stretch: None,
             initial_velocity_m_s: Vec::new(),
             initial_spin_rad_s: Vec::new(),
@@ -50,6 +52,11 @@ impl Protocol {
             frame_every_steps: None,
             max_steps: 0,
         }
+    }
+
+    /// The motions' speed multiple during step `step` (counted from 1).
+    pub fn speed_factor(&self, step: u64) -> f64 {
+        self.speed_up.map_or(1.0, |s| s.factor_at(step))
     }
 
     /// Initial spin of free particle `i` (rad/s).
@@ -89,6 +96,9 @@ pub struct Protocol {
     /// Neighbour-list skin (m).
     pub skin_m: f64,
     pub motions: Vec<GroupMotion>,
+    /// The motions' speed rising during the run; `None` keeps it constant.
+    #[serde(default)]
+    pub speed_up: Option<SpeedUp>,
     pub initial_stretch: Option<InitialStretch>,
     /// Per particle, an initial velocity that replaces the stretching field
     /// (e.g. a beam's deflection shape); empty for none.

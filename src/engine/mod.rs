@@ -9,11 +9,12 @@ pub mod lammps;
 pub mod liggghts;
 pub mod native;
 mod records;
+mod speed_up;
 #[cfg(any(feature = "lammps", feature = "liggghts"))]
 mod worker_process;
 
 pub use interface::{
-    BondView, Control, Engine, EngineError, EngineOptions, GroupMotion, InitialStretch, Observer, Protocol,
+    BondView, Control, Engine, EngineError, EngineOptions, GroupMotion, InitialStretch, Observer, Protocol, SpeedUp,
 };
 pub use records::{BondCounts, Frame, RunSummary, Sample, WorkerMessage};
 

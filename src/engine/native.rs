@@ -94,7 +94,7 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
             particles.turns_freely[i as usize] = true;
         }
     }
-    impose_motions(&mut particles, scene, protocol);
+    impose_motions(&mut particles, scene, protocol, 1.0);
     let contact = scene.contact.ok_or_else(|| failed("the scene has no contact material".into()))?;
     let settings = SolverSettings {
         timestep_s: protocol.timestep_s,
@@ -107,10 +107,10 @@ pub fn build_solver(scene: &Scene, protocol: &Protocol) -> Result<Solver, Engine
     Ok(Solver::new(particles, bonds, settings))
 }
 
-/// Prescribed particles move at their group's velocity throughout.
-fn impose_motions(particles: &mut Particles, scene: &Scene, protocol: &Protocol) {
+/// Prescribed particles move at their group's velocity times the protocol's speed multiple.
+fn impose_motions(particles: &mut Particles, scene: &Scene, protocol: &Protocol, speed_factor: f64) {
     for motion in &protocol.motions {
-        let v = Vect::new(motion.velocity_m_s[0], motion.velocity_m_s[1]);
+        let v = Vect::new(motion.velocity_m_s[0], motion.velocity_m_s[1]) * speed_factor;
         for &i in scene.group(&motion.group) {
             particles.velocity[i as usize] = v;
         }
@@ -200,6 +200,9 @@ impl Engine for NativeEngine {
             }
             let sample_every = protocol.sample_every_steps.max(1);
             for step in 1..=protocol.max_steps {
+                if protocol.speed_up.is_some_and(|s| step > s.from_step && step <= s.to_step) {
+                    impose_motions(&mut solver.particles, scene, protocol, protocol.speed_factor(step));
+                }
                 solver.step().map_err(|e| EngineError::Unstable { engine: "native".into(), message: e.to_string() })?;
                 let time_s = step as f64 * protocol.timestep_s;
                 if let Some(every) = protocol.frame_every_steps {

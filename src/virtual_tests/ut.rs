@@ -10,7 +10,7 @@ use super::interface::{
     Curve, PlotSeries, PlotSpec, Progress, QuasiStatic, TestContext, TestError, TestOutcome, VirtualTest,
 };
 use crate::config::Parameters;
-use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample};
+use crate::engine::{Control, Engine, GroupMotion, InitialStretch, Observer, Protocol, Sample, SpeedUp};
 use crate::scene::Scene;
 use crate::specimen;
 use crate::timestep::{self, Stepping};
@@ -89,8 +89,15 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
     let speed = ut.grip_speed_m_s;
     let strain_rate = speed / length;
     let steps_per_strain = 1.0 / (strain_rate * stepping.timestep_s);
+    let speed_up = (ut.speed_up_factor > 1.0).then(|| SpeedUp {
+        from_step: (ut.speed_up_from_strain * steps_per_strain).round() as u64,
+        to_step: (ut.speed_up_to_strain * steps_per_strain).round() as u64,
+        factor: ut.speed_up_factor,
+    });
+    let steps_for =
+        |strain: f64| speed_up.map_or(strain * steps_per_strain, |s| s.steps_for(strain * steps_per_strain) as f64);
     // The grips' strain exceeds the gauge's once the specimen necks; allow headroom.
-    let max_steps = (1.5 * ut.max_strain * steps_per_strain).ceil() as u64;
+    let max_steps = steps_for(1.5 * ut.max_strain).ceil() as u64;
     let left_end = mean_position(scene, GRIP_LEFT)[0];
     let right_end = mean_position(scene, GRIP_RIGHT)[0];
     Protocol {
@@ -98,13 +105,14 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
             GroupMotion { group: GRIP_LEFT.into(), velocity_m_s: [-0.5 * speed, 0.0] },
             GroupMotion { group: GRIP_RIGHT.into(), velocity_m_s: [0.5 * speed, 0.0] },
         ],
+        speed_up,
         initial_stretch: Some(InitialStretch {
             origin_m: [0.5 * (left_end + right_end), 0.0],
             rate_1_s: [speed / (right_end - left_end), 0.0],
         }),
         probes: [GRIP_LEFT, GRIP_RIGHT, GAUGE_LEFT, GAUGE_RIGHT, EDGE_TOP, EDGE_BOTTOM].map(String::from).to_vec(),
         sample_every_steps: ((ut.sample_strain * steps_per_strain).round() as u64).max(1),
-        frame_every_steps: frames.map(|n| ((ut.max_strain * steps_per_strain / n.max(1) as f64).round() as u64).max(1)),
+        frame_every_steps: frames.map(|n| ((steps_for(ut.max_strain) / n.max(1) as f64).round() as u64).max(1)),
         max_steps,
         ..Protocol::with_stepping("ut", &parameters.solver, scene, stepping)
     }

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use gepdem::engine::{
-    self, Control, EngineOptions, Frame, GroupMotion, InitialStretch, Observer, Protocol, RunSummary, Sample,
+    self, Control, EngineOptions, Frame, GroupMotion, InitialStretch, Observer, Protocol, RunSummary, Sample, SpeedUp,
 };
 use gepdem::scene::{ContactMaterial, Scene, SceneBond, SceneParticle};
 use native_dem::laws::{BondLaw, SoftBondParams};
@@ -85,6 +85,7 @@ pub fn protocol(
         bond_damping_ratio: 0.0,
         skin_m: 3e-5,
         motions,
+        speed_up: None,
         initial_stretch: stretch,
         initial_velocity_m_s: Vec::new(),
         initial_spin_rad_s: Vec::new(),
@@ -171,6 +172,37 @@ pub fn assert_a_freely_turning_pin_agrees_with_native(engine: &str) {
     );
     assert!(effect > 1e-6, "turning freely changed the trajectory by only {effect:e} of a radius");
     assert!(worst < 1e-9, "positions differ by {worst:e} of a radius");
+}
+
+/// `pinned_cluster` with the motions' speed tripled over steps 2000–6000 of
+/// 10⁴, turning freely and not, on native and on `engine`: the pin ends where
+/// the schedule's travel puts it, the engines agree to 1e-9 of a radius, and
+/// the speed-up moves the cluster by more than a thousand times that.
+pub fn assert_a_speed_up_agrees_with_native(engine: &str) {
+    for turning in [false, true] {
+        let (s, constant) = pinned_cluster(turning);
+        let speed_up = SpeedUp { from_step: 2000, to_step: 6000, factor: 3.0 };
+        let p = Protocol { speed_up: Some(speed_up), ..constant.clone() };
+        let (native, _) = run("native", &s, &p);
+        let (other, _) = run(engine, &s, &p);
+        let (steady, _) = run("native", &s, &constant);
+        let effect = worst_position_difference(&native, &steady, 1.0e-4);
+        let worst = worst_position_difference(&native, &other, 1.0e-4);
+        let expected_y = s.particles[0].position_m[1] + 0.01 * p.timestep_s * speed_up.travel(p.max_steps);
+        for (name, r) in [("native", &native), (engine, &other)] {
+            let y = r.frames.last().unwrap().position_m[0][1];
+            assert!(
+                ((y - expected_y) / 1.0e-4).abs() < 1e-9,
+                "{name}, turning {turning}: the pin ends at y = {y:e} m, the schedule says {expected_y:e} m"
+            );
+        }
+        println!(
+            "speed-up ×3, pin turning {turning}: worst position difference native–{engine} {worst:.2e} × r; \
+             the speed-up moved the cluster by {effect:.2e} × r"
+        );
+        assert!(effect > 1e-6, "the speed-up changed the trajectory by only {effect:e} of a radius");
+        assert!(worst < 1e-9, "positions differ by {worst:e} of a radius");
+    }
 }
 
 /// One bond pulled apart (disc 0 held, disc 1 dragged at 0.05 m/s until the

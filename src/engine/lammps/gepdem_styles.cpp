@@ -330,8 +330,60 @@ class FixGepdemDamping : public Fix {
   double alpha;
 };
 
-// fix ID group gepdem/pin alpha
-// A pin that is carried at its set velocity but turns freely, passing no
+// The group's velocity and the protocol's speed-up (gepdem's `SpeedUp`):
+// during step n it moves at factor(n) times (vx, vy), 1 up to step `from`,
+// rising linearly to `factor` at step `to`. Parsed from five arguments.
+struct CarriedVelocity {
+  double vx = 0.0, vy = 0.0, factor = 1.0;
+  bigint from = 0, to = 0;
+  CarriedVelocity() = default;
+  explicit CarriedVelocity(char **arg)
+      : vx(std::atof(arg[0])), vy(std::atof(arg[1])), factor(std::atof(arg[4])),
+        from(std::atoll(arg[2])), to(std::atoll(arg[3]))
+  {
+  }
+  double at(bigint step) const
+  {
+    if (step <= from) return 1.0;
+    if (step >= to) return factor;
+    bigint ramp = to - from > 1 ? to - from : 1;
+    return 1.0 + (factor - 1.0) * (double) (step - from) / (double) ramp;
+  }
+  // x moves by v·Δt at this step's speed, with v set to it.
+  void carry(Atom *atom, int groupbit, double dt, bigint step) const
+  {
+    double f = at(step), **x = atom->x, **v = atom->v;
+    for (int i = 0; i < atom->nlocal; i++)
+      if (atom->mask[i] & groupbit) {
+        v[i][0] = vx * f;
+        v[i][1] = vy * f;
+        for (int d = 0; d < 2; d++) x[i][d] += v[i][d] * dt;
+      }
+  }
+};
+
+// fix ID group gepdem/carry vx vy from to factor
+// A prescribed group carried at its velocity (times the speed-up), its spin
+// left as set and its force left alone, since that is the load the test reads.
+// `fix move linear` would place it at x0 + v·t, which no speed-up can follow.
+class FixGepdemCarry : public Fix {
+ public:
+  FixGepdemCarry(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
+  {
+    if (narg != 8)
+      error->all(FLERR, std::string("fix gepdem/carry expects five arguments: vx vy from_step to_step factor"));
+    velocity = CarriedVelocity(&arg[3]);
+    time_integrate = 1;
+  }
+  int setmask() override { return FixConst::INITIAL_INTEGRATE; }
+  void initial_integrate(int) override { velocity.carry(atom, groupbit, update->dt, update->ntimestep); }
+
+ private:
+  CarriedVelocity velocity;
+};
+
+// fix ID group gepdem/pin alpha vx vy from to factor
+// A pin that is carried like gepdem/carry but turns freely, passing no
 // moment (native_dem's `turns_freely`): x moves by v·Δt, and the spin follows
 // the locally damped torque over the scaled inertia. `fix move` would hold the
 // spin at its initial rate, so the pin would pass a moment once the arm turns
@@ -341,8 +393,11 @@ class FixGepdemPin : public Fix {
  public:
   FixGepdemPin(LAMMPS *lmp, int narg, char **arg) : Fix(lmp, narg, arg)
   {
-    if (narg != 4) error->all(FLERR, std::string("fix gepdem/pin expects one argument: the local damping coefficient"));
+    if (narg != 9)
+      error->all(FLERR, std::string("fix gepdem/pin expects six arguments: the local damping coefficient, "
+                                    "then vx vy from_step to_step factor"));
     alpha = std::atof(arg[3]);
+    velocity = CarriedVelocity(&arg[4]);
     time_integrate = 1;
   }
   int setmask() override { return FixConst::INITIAL_INTEGRATE | FixConst::POST_FORCE | FixConst::FINAL_INTEGRATE; }
@@ -355,10 +410,7 @@ class FixGepdemPin : public Fix {
   void initial_integrate(int) override
   {
     kick();
-    double **x = atom->x, **v = atom->v;
-    for (int i = 0; i < atom->nlocal; i++)
-      if (atom->mask[i] & groupbit)
-        for (int d = 0; d < 2; d++) x[i][d] += v[i][d] * update->dt;
+    velocity.carry(atom, groupbit, update->dt, update->ntimestep);
   }
   // The damped torque is taken here, at the spin the forces were computed
   // with, and used for this step's second half-kick and the next step's first.
@@ -373,6 +425,7 @@ class FixGepdemPin : public Fix {
 
  private:
   double alpha;
+  CarriedVelocity velocity;
   std::vector<double> drive;
 
   void kick()
@@ -538,6 +591,7 @@ Bond *create_soft_bond(LAMMPS *lmp) { return new BondGepdemSoft(lmp); }
 Pair *create_contact(LAMMPS *lmp) { return new PairGepdemContact(lmp); }
 Fix *create_damping(LAMMPS *lmp, int narg, char **arg) { return new FixGepdemDamping(lmp, narg, arg); }
 Fix *create_pin(LAMMPS *lmp, int narg, char **arg) { return new FixGepdemPin(lmp, narg, arg); }
+Fix *create_carry(LAMMPS *lmp, int narg, char **arg) { return new FixGepdemCarry(lmp, narg, arg); }
 
 }    // namespace
 
@@ -547,6 +601,7 @@ extern "C" void gepdem_register_styles(void *handle)
   (*lmp->force->bond_map)["gepdem/soft"] = &create_soft_bond;
   (*lmp->modify->fix_map)["gepdem/damping"] = &create_damping;
   (*lmp->modify->fix_map)["gepdem/pin"] = &create_pin;
+  (*lmp->modify->fix_map)["gepdem/carry"] = &create_carry;
   (*lmp->force->pair_map)["gepdem/contact"] = &create_contact;
 }
 

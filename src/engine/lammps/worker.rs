@@ -11,7 +11,7 @@ use std::path::Path;
 use anyhow::{bail, Context};
 
 use super::job::{mpi_rank, Job};
-use crate::engine::interface::Protocol;
+use crate::engine::interface::{Protocol, SpeedUp};
 use crate::engine::records::WorkerMessage as Message;
 use crate::engine::records::{BondCounts, Frame, RunSummary, Sample};
 use crate::scene::Scene;
@@ -185,7 +185,7 @@ fn initial_state(scene: &Scene, protocol: &Protocol) -> String {
         let (v, spin) = if types[i] == 1 {
             (protocol.initial_velocity(i, p.position_m), protocol.initial_spin(i))
         } else {
-            // `fix move` leaves a prescribed atom's spin as set, so it keeps its initial
+            // `gepdem/carry` leaves a prescribed atom's spin as set, so it keeps its initial
             // spin, as on the native engine; a pin that turns freely starts from it.
             (protocol.motions[types[i] - 2].velocity_m_s, protocol.initial_spin(i))
         };
@@ -261,14 +261,15 @@ fn input_script(job: &Job, data: &Path) -> anyhow::Result<String> {
         .motions
         .iter()
         .map(|m| {
+            let s = protocol.speed_up.unwrap_or(SpeedUp { from_step: 0, to_step: 0, factor: 1.0 });
+            let carried = format!(
+                "{:.17e} {:.17e} {} {} {:.17e}",
+                m.velocity_m_s[0], m.velocity_m_s[1], s.from_step, s.to_step, s.factor
+            );
             if protocol.turning_freely.contains(&m.group) {
-                // Carried at its initial velocity (set in the initial state), turning freely.
-                format!("fix             pin_{0} {0} gepdem/pin {1:.17e}", m.group, protocol.local_damping)
+                format!("fix             pin_{0} {0} gepdem/pin {1:.17e} {carried}", m.group, protocol.local_damping)
             } else {
-                format!(
-                    "fix             move_{0} {0} move linear {1:.17e} {2:.17e} 0.0",
-                    m.group, m.velocity_m_s[0], m.velocity_m_s[1]
-                )
+                format!("fix             carry_{0} {0} gepdem/carry {carried}", m.group)
             }
         })
         .collect();

@@ -19,11 +19,13 @@ use std::process::{Command, Stdio};
 use anyhow::{bail, Context};
 use native_dem::dim::Vect;
 
-use super::interface::{Engine, EngineError, EngineOptions, Observer, Protocol};
+use super::interface::{Engine, EngineError, EngineOptions, Observer, Protocol, SpeedUp};
 use super::records::RunSummary;
 use crate::scene::Scene;
 
 pub mod wire;
+// `wire` names the speed-up through its parent, here and in the worker binary.
+use super::speed_up;
 
 use wire::Job;
 
@@ -195,6 +197,31 @@ fn contact_stiffness(scene: &Scene) -> anyhow::Result<(f64, f64, f64)> {
     Ok((kn, kt, contact.friction))
 }
 
+/// `fix move variable` lines that follow `SpeedUp` (LIGGGHTS has no fix of
+/// gepdem's): each group's velocity as an equal-style variable of the step,
+/// r = min(step, to) and q = max(r − from, 0) written with the comparison
+/// operators LIGGGHTS knows. With no displacement variable, fix move advances
+/// x by v·Δt. The bond callback then sets both from `SpeedUp::factor_at`, so
+/// the bonds see the native engine's numbers to the last bit (LIGGGHTS's own
+/// evaluation of these variables can differ in it).
+fn speed_up_motion_fixes(protocol: &Protocol, s: SpeedUp) -> Vec<String> {
+    let (from, to) = (s.from_step, s.to_step);
+    let ramp = to.saturating_sub(from).max(1);
+    let mut lines = vec![
+        format!("variable        gepdem_r equal \"step*(step<={to})+{to}*(step>{to})\""),
+        format!("variable        gepdem_q equal \"(v_gepdem_r-{from})*(v_gepdem_r>{from})\""),
+        format!("variable        gepdem_speed equal \"1+{:.17e}*v_gepdem_q/{ramp}\"", s.factor - 1.0),
+    ];
+    for m in &protocol.motions {
+        let [vx, vy] = m.velocity_m_s;
+        lines.push(format!("variable        vx_{0} equal \"{1:.17e}*v_gepdem_speed\"", m.group, vx));
+        lines.push(format!("variable        vy_{0} equal \"{1:.17e}*v_gepdem_speed\"", m.group, vy));
+        lines
+            .push(format!("fix             move_{0} {0} move variable NULL NULL NULL v_vx_{0} v_vy_{0} NULL", m.group));
+    }
+    lines
+}
+
 fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::Result<String> {
     let ntypes = typing.ntypes;
     let template = BONDED_SPECIMEN;
@@ -203,16 +230,19 @@ fn input_script(scene: &Scene, protocol: &Protocol, typing: &Typing) -> anyhow::
     let groups: Vec<String> = std::iter::once(Typing::group_line("free", typing.free_type))
         .chain(protocol.motions.iter().zip(&typing.motion_type).map(|(m, &t)| Typing::group_line(&m.group, t)))
         .collect();
-    let fixes: Vec<String> = protocol
-        .motions
-        .iter()
-        .map(|m| {
-            format!(
-                "fix             move_{0} {0} move linear {1:.17e} {2:.17e} 0.0",
-                m.group, m.velocity_m_s[0], m.velocity_m_s[1]
-            )
-        })
-        .collect();
+    let fixes: Vec<String> = match protocol.speed_up {
+        None => protocol
+            .motions
+            .iter()
+            .map(|m| {
+                format!(
+                    "fix             move_{0} {0} move linear {1:.17e} {2:.17e} 0.0",
+                    m.group, m.velocity_m_s[0], m.velocity_m_s[1]
+                )
+            })
+            .collect(),
+        Some(speed_up) => speed_up_motion_fixes(protocol, speed_up),
+    };
     let values = BTreeMap::from([
         ("test", protocol.label.clone()),
         ("data_file", "scene.data".to_string()),
@@ -311,6 +341,7 @@ fn job(scene: &Scene, protocol: &Protocol, typing: &Typing, workdir: &Path, inpu
         sample_every_steps: protocol.sample_every_steps,
         frame_every_steps: protocol.frame_every_steps,
         max_steps: protocol.max_steps,
+        speed_up: protocol.speed_up,
     })
 }
 

@@ -55,4 +55,6 @@ pub struct Job {
     pub sample_every_steps: u64,
     pub frame_every_steps: Option<u64>,
     pub max_steps: u64,
+    /// The prescribed particles' speed rising during the run (`Protocol::speed_up`).
+    pub speed_up: Option<super::speed_up::SpeedUp>,
 }

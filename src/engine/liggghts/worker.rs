@@ -262,12 +262,19 @@ impl Bonds {
         let particles = &self.job.particles;
         let spin = |k: usize| *row(a.omega, self.local[k]).add(2);
         if !setup {
+            let speed = self.job.speed_up.map_or(1.0, |s| s.factor_at(step.max(0) as u64));
             for k in 0..n {
                 if !particles[k].prescribed {
                     continue;
                 }
                 let x = row(a.x, self.local[k]);
-                self.prescribed_x[k] += Vect::from(particles[k].velocity_m_s) * dt;
+                // The speed-up's velocity as the native engine computes it, for
+                // the bonds' relative velocities here and the drift below.
+                let velocity = Vect::from(particles[k].velocity_m_s) * speed;
+                let v = row(a.v, self.local[k]);
+                *v = velocity.x;
+                *v.add(1) = velocity.y;
+                self.prescribed_x[k] += velocity * dt;
                 *x = self.prescribed_x[k].x;
                 *x.add(1) = self.prescribed_x[k].y;
                 // A turning pin's first half kick (fix move leaves its spin alone).

@@ -7,6 +7,10 @@
 
 #[path = "../records.rs"]
 mod records;
+// The worker follows the speed-up step by step; the step counts are the parent's.
+#[path = "../speed_up.rs"]
+#[allow(dead_code)]
+mod speed_up;
 mod wire;
 mod worker;
 
