@@ -79,6 +79,16 @@ impl Sample {
     pub fn overrides(&self) -> Vec<String> {
         self.values.iter().map(|(k, v)| format!("{k}={v}")).collect()
     }
+
+    /// What this sample's run costs relative to the others, where the design
+    /// varies the packing's resolution: particles grow as r_min⁻² and steps
+    /// as r_min⁻¹. 1 where it does not.
+    pub fn relative_cost(&self) -> f64 {
+        self.values
+            .iter()
+            .find(|(k, _)| k == "rmin_mm" || k == "material.rmin_mm")
+            .map_or(1.0, |&(_, r)| r.powi(-3))
+    }
 }
 
 /// The whole campaign's samples: the same for every shard and every restart.

@@ -110,7 +110,10 @@ pub fn run(
     let done: BTreeSet<usize> = rows.iter().filter_map(|r| Row::sample_of(r)).collect();
     let all = super::samples(&manifest.design, manifest.samples, manifest.seed);
     let owned: Vec<&Sample> = all.iter().filter(|s| manifest.shard.owns(s.index)).collect();
-    let pending: Vec<&Sample> = owned.iter().copied().filter(|s| !done.contains(&s.index)).collect();
+    let mut pending: Vec<&Sample> = owned.iter().copied().filter(|s| !done.contains(&s.index)).collect();
+    // The costliest first, so that the last runs on the cores are short ones
+    // and no core waits long for the others; the data set is sorted at the end.
+    pending.sort_by(|a, b| b.relative_cost().total_cmp(&a.relative_cost()).then(a.index.cmp(&b.index)));
     let already_done = owned.len() - pending.len();
     virtual_tests::create(&manifest.design.test).with_context(|| {
         format!("design `{}` runs the virtual test `{}`", manifest.design_name, manifest.design.test)
