@@ -84,10 +84,7 @@ impl Sample {
     /// varies the packing's resolution: particles grow as r_min⁻² and steps
     /// as r_min⁻¹. 1 where it does not.
     pub fn relative_cost(&self) -> f64 {
-        self.values
-            .iter()
-            .find(|(k, _)| k == "rmin_mm" || k == "material.rmin_mm")
-            .map_or(1.0, |&(_, r)| r.powi(-3))
+        self.values.iter().find(|(k, _)| k == "rmin_mm" || k == "material.rmin_mm").map_or(1.0, |&(_, r)| r.powi(-3))
     }
 }
 

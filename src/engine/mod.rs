@@ -9,7 +9,7 @@ pub mod lammps;
 pub mod liggghts;
 pub mod native;
 mod records;
-mod speed_up;
+pub mod speed_up;
 #[cfg(any(feature = "lammps", feature = "liggghts"))]
 mod worker_process;
 

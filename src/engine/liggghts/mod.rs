@@ -24,8 +24,6 @@ use super::records::RunSummary;
 use crate::scene::Scene;
 
 pub mod wire;
-// `wire` names the speed-up through its parent, here and in the worker binary.
-use super::speed_up;
 
 use wire::Job;
 

@@ -56,5 +56,5 @@ pub struct Job {
     pub frame_every_steps: Option<u64>,
     pub max_steps: u64,
     /// The prescribed particles' speed rising during the run (`Protocol::speed_up`).
-    pub speed_up: Option<super::speed_up::SpeedUp>,
+    pub speed_up: Option<crate::engine::speed_up::SpeedUp>,
 }

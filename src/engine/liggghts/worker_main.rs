@@ -7,10 +7,13 @@
 
 #[path = "../records.rs"]
 mod records;
-// The worker follows the speed-up step by step; the step counts are the parent's.
-#[path = "../speed_up.rs"]
-#[allow(dead_code)]
-mod speed_up;
+// `wire` names the speed-up by the library's path, `crate::engine::speed_up`.
+// The worker follows it step by step; the step counts are the parent's.
+#[path = ".."]
+mod engine {
+    #[allow(dead_code)]
+    pub mod speed_up;
+}
 mod wire;
 mod worker;
 
