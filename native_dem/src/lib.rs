@@ -11,6 +11,7 @@
 //!
 //! Units are SI throughout (m, kg, s, N, Pa).
 
+mod affine_frame;
 pub mod dim;
 pub mod ffi;
 pub mod laws;

@@ -6,6 +6,7 @@ use std::sync::Mutex;
 
 use rayon::prelude::*;
 
+use crate::affine_frame::AffineFrame;
 use crate::dim::Vect;
 use crate::laws::{void_growth_bond, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
@@ -118,6 +119,9 @@ pub struct Solver {
     /// The threads of the parallel stages; none on one thread.
     team: Option<Team>,
     positions_at_rebuild: Vec<Vect>,
+    /// The map the discs' moves since the rebuild are measured against,
+    /// fitted after each step for the next (`affine_frame.rs`).
+    frame: AffineFrame,
     rebuild_due: bool,
     /// The grid of the last rebuild, kept to watch the free-flying particles.
     grid: Option<CellGrid>,
@@ -161,6 +165,7 @@ impl Solver {
             step: 0,
             bond_incidence,
             positions_at_rebuild: Vec::new(),
+            frame: AffineFrame::at_rest(),
             rebuild_due: true,
             grid: None,
             free_flying: Vec::new(),
@@ -229,57 +234,70 @@ impl Solver {
             drive_torque,
             at_rebuild: &self.positions_at_rebuild,
             is_free_flying: &self.is_free_flying,
+            frame: &self.frame,
             dt,
             limit_sq: limit * limit,
-            half_skin_sq: 0.25 * self.settings.skin_m * self.settings.skin_m,
         };
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
-        let rebuild = if let Some(team) = &self.team {
+        let moved = if let Some(team) = &self.team {
             let per = position.len().div_ceil(team.size());
             let runs: Vec<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>> =
                 (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
                     .enumerate()
                     .map(|(r, ((x, v), w))| Mutex::new((r * per, x, v, w)))
                     .collect();
-            let found: Vec<Mutex<(bool, Option<StepError>)>> = runs.iter().map(|_| Mutex::new((false, None))).collect();
+            let found: Vec<Mutex<(Moved, Option<StepError>)>> =
+                runs.iter().map(|_| Mutex::new((Moved::default(), None))).collect();
             team.run(runs.len(), &|member| {
                 let Some(run) = runs.get(member) else { return };
                 let (first, x, v, w) = &mut *run.lock().unwrap();
-                let (mut rebuild, mut error) = (false, None);
+                let (mut moved, mut error) = (Moved::default(), None);
                 for k in 0..x.len() {
-                    let (r, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
-                    rebuild |= r;
+                    let (m, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
+                    moved = moved.max(m);
                     if suspect && error.is_none() {
                         error = check(*first + k, &v[k], w[k]);
                     }
                 }
-                *found[member].lock().unwrap() = (rebuild, error);
+                *found[member].lock().unwrap() = (moved, error);
             });
-            let mut rebuild = false;
+            let mut moved = Moved::default();
             // Runs in index order: the particle reported is the lowest, as on one thread.
             for result in found {
                 let (r, error) = result.into_inner().unwrap();
                 if let Some(error) = error {
                     return Err(error);
                 }
-                rebuild |= r;
+                moved = moved.max(r);
             }
-            rebuild
+            moved
         } else {
-            let mut rebuild = false;
+            let mut moved = Moved::default();
             for (i, ((x, v), w)) in position.iter_mut().zip(velocity.iter_mut()).zip(spin.iter_mut()).enumerate() {
-                let (r, suspect) = drift.one(i, x, v, w);
-                rebuild |= r;
+                let (m, suspect) = drift.one(i, x, v, w);
+                moved = moved.max(m);
                 if suspect {
                     if let Some(error) = check(i, v, *w) {
                         return Err(error);
                     }
                 }
             }
-            rebuild
+            moved
         };
-        self.rebuild_due |= rebuild || self.free_flyer_within_reach();
+        // Either measure alone proves the list still holds every pair that can touch.
+        let (skin, contact) = (self.settings.skin_m, 2.0 * self.max_radius);
+        let list_may_miss = AffineFrame::at_rest().may_admit_new_pair(moved.displacement_sq, contact, skin)
+            && self.frame.may_admit_new_pair(moved.residual_sq, contact, skin);
+        self.rebuild_due |= list_may_miss || self.free_flyer_within_reach();
+        // The watch over free-flying discs reads the grid near where they are
+        // now, which holds only while every other disc is within half a skin
+        // of where it was built: with any, the frame stays at rest.
+        self.frame = if self.free_flying.is_empty() && !self.rebuild_due {
+            AffineFrame::fit(&self.positions_at_rebuild, &self.particles.position)
+        } else {
+            AffineFrame::at_rest()
+        };
         Ok(())
     }
 
@@ -434,16 +452,40 @@ impl Solver {
         if self.shares.shares.iter().all(|s| s.changes.is_empty()) {
             return;
         }
-        let mut broke = false;
+        let mut broken = Vec::new();
         for (bond, state) in self.shares.changes() {
-            broke |= state.is_broken();
+            if state.is_broken() {
+                broken.push(bond as usize);
+            }
             // Labelled with the step being completed: the state holds from its end on.
             self.events.push(BondEvent { step: self.step + (dt > 0.0) as u64, bond: bond as usize, state });
         }
-        if broke {
-            self.rebuild_due = true;
+        if !broken.is_empty() {
+            for bond in broken {
+                self.hand_to_contacts(bond);
+            }
             self.shares_stale = true;
         }
+    }
+
+    /// A broken bond's pair joins the contact list, where the rebuild that
+    /// would otherwise follow the break puts it if it is within reach: a pair
+    /// out of touch adds nothing, so the forces are the same either way, and
+    /// the list, sorted as before, is not searched again.
+    fn hand_to_contacts(&mut self, bond: usize) {
+        let [a, b] = self.bonds.pair[bond];
+        let pair = [a.min(b), a.max(b)];
+        let c = &mut self.contacts;
+        let at = c.pair.partition_point(|p| *p < pair);
+        if c.pair.get(at) == Some(&pair) {
+            return;
+        }
+        let (i, j) = (pair[0] as usize, pair[1] as usize);
+        c.pair.insert(at, pair);
+        c.law.insert(at, self.settings.contact.between(self.particles.radius[i], self.particles.radius[j]));
+        c.shear_disp.insert(at, 0.0);
+        c.overlap.insert(at, 0.0);
+        c.shear_force.insert(at, 0.0);
     }
 
     /// Each disc's dilatation J − 1 fitted to its intact bonds, for laws that
@@ -554,6 +596,24 @@ impl Solver {
     }
 }
 
+/// How far a disc has moved since the rebuild, squared: in all, and past
+/// what the solver's affine frame explains. Largest over discs by `max`,
+/// which is exact, so the same on any number of threads.
+#[derive(Clone, Copy, Default)]
+struct Moved {
+    displacement_sq: f64,
+    residual_sq: f64,
+}
+
+impl Moved {
+    fn max(self, other: Moved) -> Moved {
+        Moved {
+            displacement_sq: self.displacement_sq.max(other.displacement_sq),
+            residual_sq: self.residual_sq.max(other.residual_sq),
+        }
+    }
+}
+
 /// What the first half kick and the drift read, shared by every particle.
 struct Drift<'a> {
     inertia: Inertia<'a>,
@@ -561,25 +621,34 @@ struct Drift<'a> {
     drive_torque: &'a [f64],
     at_rebuild: &'a [Vect],
     is_free_flying: &'a [bool],
+    frame: &'a AffineFrame,
     dt: f64,
     limit_sq: f64,
-    half_skin_sq: f64,
 }
 
 impl Drift<'_> {
-    /// Kicks and drifts particle i. Returns whether it has moved far enough
-    /// to call for a rebuild, and whether its step needs the exact blow-up
-    /// check: squared lengths settle every ordinary step without a square root.
+    /// Kicks and drifts particle i. Returns how far it has moved since the
+    /// rebuild (nothing for a free flyer, which is watched apart), and whether
+    /// its step needs the exact blow-up check: squared lengths settle every
+    /// ordinary step without a square root.
     #[inline(always)]
-    fn one(&self, i: usize, x: &mut Vect, v: &mut Vect, w: &mut f64) -> (bool, bool) {
+    fn one(&self, i: usize, x: &mut Vect, v: &mut Vect, w: &mut f64) -> (Moved, bool) {
         let dt = self.dt;
         self.inertia.half_kick(i, v, w, self.drive_force[i], self.drive_torque[i], dt);
         let step = *v * dt;
         *x += step;
         let suspect = !self.inertia.prescribed[i]
             && !(step.norm_squared() <= self.limit_sq && w.abs() * dt <= MAX_ROTATION_PER_STEP_RAD);
-        let rebuild = !self.is_free_flying[i] && (*x - self.at_rebuild[i]).norm_squared() > self.half_skin_sq;
-        (rebuild, suspect)
+        let moved = if self.is_free_flying[i] {
+            Moved::default()
+        } else {
+            let displacement = *x - self.at_rebuild[i];
+            Moved {
+                displacement_sq: displacement.norm_squared(),
+                residual_sq: self.frame.residual_sq(displacement, self.at_rebuild[i]),
+            }
+        };
+        (moved, suspect)
     }
 }
 
