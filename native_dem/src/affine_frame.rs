@@ -117,7 +117,7 @@ mod tests {
     #[test]
     fn at_rest_it_is_the_half_skin_rule() {
         let frame = AffineFrame::at_rest();
-        let skin = 0.6e-4;
+        let skin: f64 = 0.6e-4;
         assert!(!frame.may_admit_new_pair((0.499 * skin).powi(2), 2e-4, skin));
         assert!(frame.may_admit_new_pair((0.501 * skin).powi(2), 2e-4, skin));
     }
