@@ -148,10 +148,11 @@ pub struct UtConfig {
     pub max_strain: f64,
     pub sample_strain: f64,
     /// Past this grip strain the moduli and the Poisson ratio have been read,
-    /// and the grips may speed up (`speed_up_factor`).
+    /// and the grips speed up, by `speed_up_to_strain`, to the loading Mach
+    /// number `speed_up_to_mach` (none where the run starts at or above it).
     pub speed_up_from_strain: f64,
     pub speed_up_to_strain: f64,
-    pub speed_up_factor: f64,
+    pub speed_up_to_mach: f64,
 }
 
 impl UtConfig {
@@ -633,7 +634,7 @@ pub fn validate(loaded: &Loaded) -> Result<(), ConfigError> {
         u.speed_up_to_strain > u.speed_up_from_strain,
         "must be greater than ut.speed_up_from_strain",
     )?;
-    c.within("ut.speed_up_factor", u.speed_up_factor, 1.0, 10.0, "must be in [1, 10] (1: constant speed)")?;
+    c.within("ut.speed_up_to_mach", u.speed_up_to_mach, 0.0, 0.5, "must be in [0, 0.5] (0: constant speed)")?;
     let j = &loaded.parameters.joint;
     for (key, name) in [("joint.adherend", &j.adherend), ("joint.adherend_top", &j.adherend_top)] {
         if !(name.is_empty() && key == "joint.adherend_top") {

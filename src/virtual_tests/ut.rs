@@ -89,10 +89,11 @@ pub fn protocol(parameters: &Parameters, scene: &Scene, stepping: &Stepping, fra
     let speed = ut.grip_speed_m_s;
     let strain_rate = speed / length;
     let steps_per_strain = 1.0 / (strain_rate * stepping.timestep_s);
-    let speed_up = (ut.speed_up_factor > 1.0).then(|| SpeedUp {
+    let factor = ut.speed_up_to_mach / timestep::loading_mach(scene, &parameters.solver, stepping, speed);
+    let speed_up = (factor > 1.0).then(|| SpeedUp {
         from_step: (ut.speed_up_from_strain * steps_per_strain).round() as u64,
         to_step: (ut.speed_up_to_strain * steps_per_strain).round() as u64,
-        factor: ut.speed_up_factor,
+        factor,
     });
     let steps_for =
         |strain: f64| speed_up.map_or(strain * steps_per_strain, |s| s.steps_for(strain * steps_per_strain) as f64);
