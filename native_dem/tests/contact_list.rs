@@ -6,9 +6,9 @@
 mod common;
 
 use native_dem::dim::{self, Vect};
-use native_dem::laws::{BondHistory, BreakRule, SoftBond, SoftBondParams};
+use native_dem::laws::{BreakRule, SoftBondParams};
 use native_dem::packing;
-use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
+use native_dem::{ContactModel, Particles, Solver, SolverSettings};
 
 const R: f64 = 1.0e-4;
 
@@ -40,23 +40,7 @@ fn stretched_block(skin_radii: f64, grip_speed: f64) -> Solver {
             p.velocity[i] = Vect::new(rate * (x - centre), 0.0);
         }
     }
-    let mut bonds = Bonds::default();
-    let mut neighbours = 0;
-    for i in 0..p.len() {
-        for j in i + 1..p.len() {
-            let distance = (p.position[j] - p.position[i]).norm();
-            if distance >= 2.01 * R {
-                continue;
-            }
-            neighbours += 1;
-            if neighbours % 7 != 3 {
-                bonds.pair.push([i as u32, j as u32]);
-                bonds.law.push(SoftBond::new(&params(), p.radius[i], p.radius[j], distance));
-                bonds.history.push(BondHistory::default());
-                bonds.dashpot.push(0.0);
-            }
-        }
-    }
+    let bonds = common::bond_most_neighbours(&p, &params(), 2.01 * R);
     let settings = SolverSettings {
         timestep_s: 2.0e-7,
         local_damping: 0.7,

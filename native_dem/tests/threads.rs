@@ -8,8 +8,8 @@
 mod common;
 
 use native_dem::dim::{self, Vect};
-use native_dem::laws::{BondHistory, BondState, BreakRule, SoftBond, SoftBondParams};
-use native_dem::{BondEvent, Bonds, ContactModel, Particles, Solver, SolverSettings};
+use native_dem::laws::{BondState, BreakRule, SoftBondParams};
+use native_dem::{BondEvent, ContactModel, Particles, Solver, SolverSettings};
 
 const COLUMNS: usize = 60;
 const ROWS: usize = 50;
@@ -34,23 +34,7 @@ fn pulled_block() -> Solver {
             p.push(Vect::new(x, y), radius, dim::particle_mass(1400.0, radius));
         }
     }
-    let mut bonds = Bonds::default();
-    let mut neighbours = 0;
-    for i in 0..p.len() {
-        for j in i + 1..p.len() {
-            let distance = (p.position[j] - p.position[i]).norm();
-            if distance >= 2.01 * r {
-                continue;
-            }
-            neighbours += 1;
-            if neighbours % 7 != 3 {
-                bonds.pair.push([i as u32, j as u32]);
-                bonds.law.push(SoftBond::new(&params(), p.radius[i], p.radius[j], distance));
-                bonds.history.push(BondHistory::default());
-                bonds.dashpot.push(0.0);
-            }
-        }
-    }
+    let bonds = common::bond_most_neighbours(&p, &params(), 2.01 * r);
     for column in 0..COLUMNS {
         let (bottom, top) = (column, (ROWS - 1) * COLUMNS + column);
         p.prescribed[bottom] = true;
