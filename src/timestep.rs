@@ -75,13 +75,18 @@ pub fn auto_mass_scale(scene: &Scene, loading_speed_m_s: f64, mach: f64) -> f64 
     ((c * mach / loading_speed_m_s).powi(2)).max(1.0)
 }
 
+/// The loading speed over the wave speed of the density-scaled scene.
+pub fn measured_mach(scene: &Scene, stepping: &Stepping, loading_speed_m_s: f64) -> f64 {
+    loading_speed_m_s / (wave_speed(scene) / stepping.mass_scale.sqrt())
+}
+
 /// The loading Mach number `stepping` gives a test loaded at `loading_speed_m_s`:
 /// the configured one where the density scale was chosen for it.
 pub fn loading_mach(scene: &Scene, solver: &SolverConfig, stepping: &Stepping, loading_speed_m_s: f64) -> f64 {
     if solver.density_scale.value().is_none() && stepping.mass_scale > 1.0 {
         solver.quasi_static_mach
     } else {
-        loading_speed_m_s * stepping.mass_scale.sqrt() / wave_speed(scene)
+        measured_mach(scene, stepping, loading_speed_m_s)
     }
 }
 

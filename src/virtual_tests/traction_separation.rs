@@ -226,12 +226,12 @@ pub fn run_scene(
         props.insert(name.to_string(), values.map(|v| v[k]));
     }
     let peak_row = traction.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).map_or(0, |(k, _)| k);
-    let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
     let (title, x_label) = match direction {
         Direction::Normal => ("Normal (mode I) interlaminar model", "opening (mm)"),
         Direction::Shear => ("Shear (mode II) interlaminar model", "slip (mm)"),
     };
-    let quasi_static = QuasiStatic::before_peak(&curve, peak_row, stepping.mass_scale, j.load_speed_m_s / wave);
+    let mach = timestep::measured_mach(&scene, &stepping, j.load_speed_m_s);
+    let quasi_static = QuasiStatic::before_peak(&curve, peak_row, stepping.mass_scale, mach);
     let outcome = TestOutcome {
         test: direction.test_name(),
         labels: BTreeMap::new(),

@@ -299,7 +299,6 @@ impl VirtualTest for UniaxialTension {
         let energy_ratios: Vec<f64> = (0..strain.len())
             .map(|k| if strain[k] > QUASI_STATIC_FROM_STRAIN && stored[k] > 0.0 { kinetic[k] / stored[k] } else { 0.0 })
             .collect();
-        let wave = timestep::wave_speed(&scene) / stepping.mass_scale.sqrt();
         Ok(TestOutcome {
             test: "ut",
             labels: BTreeMap::new(),
@@ -309,7 +308,7 @@ impl VirtualTest for UniaxialTension {
                 max_kinetic_to_strain_energy_pre_peak: energy_ratios.iter().take(pre_peak).cloned().fold(0.0, f64::max),
                 mean_kinetic_to_strain_energy: energy_ratios.iter().sum::<f64>() / energy_ratios.len().max(1) as f64,
                 mass_scale: stepping.mass_scale,
-                loading_mach: parameters.ut.grip_speed_m_s / wave,
+                loading_mach: timestep::measured_mach(&scene, &stepping, parameters.ut.grip_speed_m_s),
             },
             stepping,
             particles: scene.particles.len(),
