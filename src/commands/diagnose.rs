@@ -124,8 +124,12 @@ impl Runner for CachedRunner {
         Ok((curve, frames.into_inner().expect("frames lock"), groups))
     }
 
+    /// The longest run of the case so far, in seconds; until one has run, its
+    /// test's cost in UT runs. The first batch runs every case and is ordered
+    /// by those estimates alone, every later one by measured times.
     fn cost_hint(&self, case: &Case) -> f64 {
-        self.seconds.lock().expect("run times lock").get(&case.name).copied().unwrap_or(0.0)
+        let seconds = self.seconds.lock().expect("run times lock").get(&case.name).copied();
+        seconds.unwrap_or_else(|| virtual_tests::relative_cost(&case.test))
     }
 
     fn progress(&self, message: &str) {

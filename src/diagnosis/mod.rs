@@ -279,16 +279,11 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     };
     let seeds = &s.seeds;
     runner.progress(&format!("base model: {} tests × {} seeds", cases.len(), seeds.len()));
-    // The first seed of every test first: the time each took orders the rest.
-    let first: Vec<_> = (0..cases.len()).map(|k| (k, EffectSet::none(), seeds[0])).collect();
-    let rest: Vec<_> =
-        (0..cases.len()).flat_map(|k| seeds[1..].iter().map(move |&seed| (k, EffectSet::none(), seed))).collect();
-    let (first_runs, rest_runs) = (run_all(cases, runner, &first)?, run_all(cases, runner, &rest)?);
-    let mut rest_runs = rest_runs.into_iter();
-    let base_runs: Vec<ModelCurve> = first_runs
-        .into_iter()
-        .flat_map(|f| std::iter::once(f).chain(rest_runs.by_ref().take(seeds.len() - 1).collect::<Vec<_>>()))
-        .collect();
+    // One batch, ordered by the runner's estimates: a batch per seed would
+    // leave all but one worker idle while each batch's longest run finishes.
+    let jobs: Vec<_> =
+        (0..cases.len()).flat_map(|k| seeds.iter().map(move |&seed| (k, EffectSet::none(), seed))).collect();
+    let base_runs = run_all(cases, runner, &jobs)?;
     let base: Vec<&[ModelCurve]> = base_runs.chunks(seeds.len()).collect();
     let base_phases: Vec<Vec<PhaseValues>> =
         base.iter().map(|runs| runs.iter().filter_map(ModelCurve::phases).collect()).collect();

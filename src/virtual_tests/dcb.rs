@@ -275,6 +275,12 @@ impl VirtualTest for DoubleCantileverBeam {
         &PROPERTIES
     }
 
+    /// 10.6 s where a UT on the same packing takes 0.2 s (the quick budget of
+    /// `reproduce`).
+    fn relative_cost(&self) -> f64 {
+        50.0
+    }
+
     fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
         build_scene(parameters, seed)
     }

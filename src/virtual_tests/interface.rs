@@ -158,4 +158,9 @@ pub trait VirtualTest {
     /// The specimen the test runs, before unmodelled effects.
     fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError>;
     fn run(&self, engine: &mut dyn Engine, ctx: &mut TestContext) -> Result<TestOutcome, TestError>;
+    /// Roughly what one run costs against a UT's on the same packing: it
+    /// orders runs nobody has timed yet, so that the long ones start first.
+    fn relative_cost(&self) -> f64 {
+        1.0
+    }
 }

@@ -34,6 +34,11 @@ impl VirtualTest for Interlaminar {
         &PROPERTIES
     }
 
+    /// The normal and the shear model, one after the other.
+    fn relative_cost(&self) -> f64 {
+        1.4
+    }
+
     fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
         traction_separation::build_scene(parameters, seed)
     }

@@ -49,6 +49,11 @@ pub fn create(name: &str) -> anyhow::Result<Box<dyn VirtualTest>> {
         .ok_or_else(|| anyhow::anyhow!("--test {name}: unknown virtual test; available: {}", names().join(", ")))
 }
 
+/// [`VirtualTest::relative_cost`] of `test`; 1 for a name no test has.
+pub fn relative_cost(test: &str) -> f64 {
+    create(test).map_or(1.0, |t| t.relative_cost())
+}
+
 /// The named particle groups of the scene `test` builds (without effects),
 /// e.g. to name the fixture nearest a place in a frame.
 pub fn scene_groups(test: &str, parameters: &Parameters, seed: u64) -> anyhow::Result<BTreeMap<String, Vec<u32>>> {

@@ -21,6 +21,12 @@ impl VirtualTest for NormalInterlaminar {
         &PROPERTY_NAMES
     }
 
+    /// Its runs take 0.06–0.08 s where a UT on the same packing takes 0.2 s
+    /// (the quick budget of `reproduce`).
+    fn relative_cost(&self) -> f64 {
+        0.4
+    }
+
     fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
         traction_separation::build_scene(parameters, seed)
     }

@@ -232,6 +232,12 @@ impl VirtualTest for SingleLapJoint {
         &PROPERTIES
     }
 
+    /// 4–6 s where a UT on the same packing takes 0.2 s (the quick budget of
+    /// `reproduce`): its stiff adherends set a short timestep.
+    fn relative_cost(&self) -> f64 {
+        25.0
+    }
+
     fn build_scene(&self, parameters: &Parameters, seed: u64) -> Result<Scene, TestError> {
         build_scene(parameters, seed)
     }
