@@ -82,9 +82,10 @@ pub trait Runner: Sync {
     fn frames(&self, case: &Case, seed: u64) -> anyhow::Result<(ModelCurve, Vec<Frame>, BTreeMap<String, Vec<u32>>)>;
     /// Called as stages start and runs finish.
     fn progress(&self, _message: &str) {}
-    /// Called once per effect set before its runs are dispatched, on the
-    /// dispatching thread: work every run of the set shares is done here.
-    fn prepare(&self, _effects: &EffectSet) -> anyhow::Result<()> {
+    /// Called before a batch of runs is dispatched, with the batch's distinct
+    /// effect sets, on the dispatching thread: work every run of a set
+    /// shares is done here, for all the sets at once.
+    fn prepare(&self, _effect_sets: &[EffectSet]) -> anyhow::Result<()> {
         Ok(())
     }
     /// How long a run of `case` is expected to take, in any unit (0 when

@@ -189,23 +189,29 @@ pub fn pair_preferred(pair: &RankedEffect, single: &RankedEffect) -> bool {
     confirmed(pair) && p - q >= PAIR_MIN_GAIN && p - q > 2.0 * combined
 }
 
-/// Runs `jobs` (case index, effects, seed) in parallel; results in job order.
+/// Runs `jobs` (case index, effects, seed) in parallel, each effect set
+/// prepared first ([`Runner::prepare`]); results in job order.
+fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
+    let mut sets: Vec<EffectSet> = vec![];
+    for (_, effects, _) in jobs {
+        if !sets.iter().any(|s| s.cache_key() == effects.cache_key()) {
+            sets.push(effects.clone());
+        }
+    }
+    runner.prepare(&sets)?;
+    let jobs: Vec<(&Case, &EffectSet, u64)> = jobs.iter().map(|(k, e, seed)| (&cases[*k], e, *seed)).collect();
+    run_jobs(runner, &jobs)
+}
+
+/// Runs `jobs` (case, effects, seed) in parallel; results in job order.
 ///
 /// The jobs go longest first (by the runner's [`Runner::cost_hint`]), each
 /// to the next free worker, so that a stage's long runs (a DCB of the case
 /// study takes 36 s against 4 s for a UT) do not end up last, one at a
 /// time, with the other workers idle. The order of execution changes no result.
 /// After a failure no further job starts; finished runs stay in the runner's cache.
-fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
-    let mut prepared: Vec<String> = vec![];
-    for (_, effects, _) in jobs {
-        let key = effects.cache_key();
-        if !prepared.contains(&key) {
-            runner.prepare(effects)?;
-            prepared.push(key);
-        }
-    }
-    let cost = |j: usize| runner.cost_hint(&cases[jobs[j].0]);
+pub(crate) fn run_jobs(runner: &dyn Runner, jobs: &[(&Case, &EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
+    let cost = |j: usize| runner.cost_hint(jobs[j].0);
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
     let next = AtomicUsize::new(0);
@@ -216,12 +222,12 @@ fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]
             scope.spawn(|_| {
                 while !failed.load(AtomicOrdering::Relaxed) {
                     let Some(&j) = order.get(next.fetch_add(1, AtomicOrdering::Relaxed)) else { break };
-                    let (k, effects, seed) = &jobs[j];
-                    let result = run_case(runner, &cases[*k], effects, *seed).map_err(|e| {
+                    let (case, effects, seed) = jobs[j];
+                    let result = run_case(runner, case, effects, seed).map_err(|e| {
                         anyhow::anyhow!(
                             "{} (--test {}), effects {}, seed {seed}: {e:#}",
-                            cases[*k].name,
-                            cases[*k].test,
+                            case.name,
+                            case.test,
                             effects.describe()
                         )
                     });

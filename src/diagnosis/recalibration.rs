@@ -27,7 +27,7 @@ use std::sync::Mutex;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::case::{run_case, Case, ModelCurve, Runner};
+use super::case::{Case, ModelCurve, Runner};
 use super::phases::Phase;
 use crate::config;
 use crate::effects::EffectSet;
@@ -134,17 +134,29 @@ impl<'a> Recalibrating<'a> {
         k
     }
 
-    /// The calibrated properties with `effects` and the parameters scaled by `factors`.
-    fn properties(&self, effects: &EffectSet, factors: &[f64]) -> anyhow::Result<Vec<f64>> {
-        let mut curves: HashMap<usize, ModelCurve> = HashMap::new();
-        for k in self.calibration_cases() {
-            let case = self.scaled(&self.cases[k], factors)?;
-            curves.insert(k, run_case(self.inner, &case, effects, self.seed)?);
+    /// The calibrated properties for each request (effects, factors on the
+    /// parameters): every request's calibration-test runs go in one
+    /// parallel batch, as none depends on another.
+    fn properties(&self, requests: &[(EffectSet, Vec<f64>)]) -> anyhow::Result<Vec<Vec<f64>>> {
+        let calibration = self.calibration_cases();
+        let mut runs: Vec<(usize, usize, Case)> = Vec::new();
+        for (r, (_, factors)) in requests.iter().enumerate() {
+            for &k in &calibration {
+                runs.push((r, k, self.scaled(&self.cases[k], factors)?));
+            }
         }
-        Ok(self
-            .targets
-            .iter()
-            .map(|t| curves[&t.case].phases().and_then(|p| p.get(t.phase)).unwrap_or(f64::NAN))
+        let jobs: Vec<(&Case, &EffectSet, u64)> =
+            runs.iter().map(|(r, _, case)| (case, &requests[*r].0, self.seed)).collect();
+        let curves = super::run_jobs(self.inner, &jobs)?;
+        Ok((0..requests.len())
+            .map(|r| {
+                let of_request: HashMap<usize, &ModelCurve> =
+                    runs.iter().zip(&curves).filter(|((q, ..), _)| *q == r).map(|((_, k, _), c)| (*k, c)).collect();
+                self.targets
+                    .iter()
+                    .map(|t| of_request[&t.case].phases().and_then(|p| p.get(t.phase)).unwrap_or(f64::NAN))
+                    .collect()
+            })
             .collect())
     }
 
@@ -172,12 +184,16 @@ impl<'a> Recalibrating<'a> {
         }
         let none = EffectSet::none();
         let ones = vec![1.0; self.levers.len()];
-        let base = self.properties(&none, &ones)?;
-        let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
+        let mut requests = vec![(none.clone(), ones.clone())];
         for l in 0..self.levers.len() {
             let mut f = ones.clone();
             f[l] = 1.0 + STEP;
-            let bumped = self.properties(&none, &f)?;
+            requests.push((none.clone(), f));
+        }
+        let mut measured = self.properties(&requests)?.into_iter();
+        let base = measured.next().expect("the unscaled request");
+        let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
+        for (l, bumped) in measured.enumerate() {
             for t in 0..self.targets.len() {
                 j[(t, l)] = (bumped[t] - base[t]) / base[t] / STEP;
             }
@@ -189,38 +205,60 @@ impl<'a> Recalibrating<'a> {
     /// The factors on the calibration's parameters that bring the calibrated
     /// properties back to the experiment's with `effects` on.
     pub fn factors(&self, effects: &EffectSet) -> anyhow::Result<Vec<f64>> {
-        let key = effects.cache_key();
-        if let Some(f) = self.factors.lock().expect("recalibration lock").get(&key) {
-            return Ok(f.clone());
+        self.prepare_factors(std::slice::from_ref(effects))?;
+        Ok(self.factors.lock().expect("recalibration lock")[&effects.cache_key()].clone())
+    }
+
+    /// [`Self::factors`] of every set not yet known, their runs in one batch.
+    fn prepare_factors(&self, effect_sets: &[EffectSet]) -> anyhow::Result<()> {
+        let mut todo: Vec<&EffectSet> = Vec::new();
+        {
+            let known = self.factors.lock().expect("recalibration lock");
+            for e in effect_sets {
+                if !known.contains_key(&e.cache_key()) && !todo.iter().any(|t| t.cache_key() == e.cache_key()) {
+                    todo.push(e);
+                }
+            }
+        }
+        if todo.is_empty() {
+            return Ok(());
         }
         let (base, j) = self.jacobian()?;
         let ones = vec![1.0; self.levers.len()];
-        let with = self.properties(effects, &ones)?;
-        let r: Vec<f64> = with.iter().zip(&base).zip(&self.targets).map(|((v, b), t)| (v - t.experiment) / b).collect();
+        let requests: Vec<(EffectSet, Vec<f64>)> = todo.iter().map(|e| ((*e).clone(), ones.clone())).collect();
+        for (e, with) in todo.iter().zip(self.properties(&requests)?) {
+            let factors = self.step_back(&base, &j, &with);
+            self.factors.lock().expect("recalibration lock").insert(e.cache_key(), factors);
+        }
+        Ok(())
+    }
+
+    /// One damped Gauss–Newton step, stage by stage, from properties `with`
+    /// back to the experiment's.
+    fn step_back(&self, base: &[f64], j: &DMatrix<f64>, with: &[f64]) -> Vec<f64> {
+        let ones = vec![1.0; self.levers.len()];
+        let r: Vec<f64> = with.iter().zip(base).zip(&self.targets).map(|((v, b), t)| (v - t.experiment) / b).collect();
         // A failed run, or a property the calibrated model does not show (0),
         // leaves nothing to step on: keep the calibration as it is.
-        let factors = if r.iter().any(|v| !v.is_finite()) {
-            ones
-        } else {
-            let r = DVector::from_vec(r);
-            let mut step = DVector::zeros(self.levers.len());
-            for (rows, columns) in &self.stages {
-                // What this stage's targets miss with the earlier stages' steps taken.
-                let left = DVector::from_iterator(rows.len(), rows.iter().map(|&t| r[t] + (j.row(t) * &step)[0]));
-                let js = DMatrix::from_fn(rows.len(), columns.len(), |a, b| j[(rows[a], columns[b])]);
-                let jt = js.transpose();
-                let normal = &jt * &js;
-                let scale = normal.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
-                let damped = normal + DMatrix::identity(columns.len(), columns.len()) * (DAMPING * scale);
-                let delta = damped.lu().solve(&(-(jt * left))).unwrap_or_else(|| DVector::zeros(columns.len()));
-                for (b, &l) in columns.iter().enumerate() {
-                    step[l] += delta[b];
-                }
+        if r.iter().any(|v| !v.is_finite()) {
+            return ones;
+        }
+        let r = DVector::from_vec(r);
+        let mut step = DVector::zeros(self.levers.len());
+        for (rows, columns) in &self.stages {
+            // What this stage's targets miss with the earlier stages' steps taken.
+            let left = DVector::from_iterator(rows.len(), rows.iter().map(|&t| r[t] + (j.row(t) * &step)[0]));
+            let js = DMatrix::from_fn(rows.len(), columns.len(), |a, b| j[(rows[a], columns[b])]);
+            let jt = js.transpose();
+            let normal = &jt * &js;
+            let scale = normal.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+            let damped = normal + DMatrix::identity(columns.len(), columns.len()) * (DAMPING * scale);
+            let delta = damped.lu().solve(&(-(jt * left))).unwrap_or_else(|| DVector::zeros(columns.len()));
+            for (b, &l) in columns.iter().enumerate() {
+                step[l] += delta[b];
             }
-            step.iter().map(|s| (1.0 + s).clamp(FACTOR_RANGE.0, FACTOR_RANGE.1)).collect()
-        };
-        self.factors.lock().expect("recalibration lock").insert(key, factors.clone());
-        Ok(factors)
+        }
+        step.iter().map(|s| (1.0 + s).clamp(FACTOR_RANGE.0, FACTOR_RANGE.1)).collect()
     }
 
     /// "sb_emod_mpa × 1.12, ..." for the recalibration that goes with `effects`.
@@ -251,13 +289,11 @@ impl Runner for Recalibrating<'_> {
         self.inner.progress(message)
     }
 
-    /// The recalibration an effect set needs, made before its runs are
-    /// dispatched, so that parallel runs find it ready.
-    fn prepare(&self, effects: &EffectSet) -> anyhow::Result<()> {
-        if !effects.active.is_empty() {
-            self.factors(effects)?;
-        }
-        Ok(())
+    /// The recalibrations a batch's effect sets need, made before its runs
+    /// are dispatched, so that parallel runs find them ready.
+    fn prepare(&self, effect_sets: &[EffectSet]) -> anyhow::Result<()> {
+        let with_effects: Vec<EffectSet> = effect_sets.iter().filter(|e| !e.active.is_empty()).cloned().collect();
+        self.prepare_factors(&with_effects)
     }
 
     fn cost_hint(&self, case: &Case) -> f64 {
