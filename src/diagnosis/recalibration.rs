@@ -176,21 +176,24 @@ impl<'a> Recalibrating<'a> {
         Ok(Case { parameters: config::apply(&case.parameters, &overrides)?, ..case.clone() })
     }
 
-    /// The calibrated model's properties and the Jacobian of their relative
-    /// change against each parameter's relative change, measured once.
-    fn jacobian(&self) -> anyhow::Result<(Vec<f64>, DMatrix<f64>)> {
-        if let Some(j) = self.jacobian.lock().expect("recalibration lock").clone() {
-            return Ok(j);
-        }
-        let none = EffectSet::none();
+    /// The requests whose properties make the Jacobian: the calibrated
+    /// parameters, then each stepped by `STEP` in turn.
+    fn jacobian_requests(&self) -> Vec<(EffectSet, Vec<f64>)> {
         let ones = vec![1.0; self.levers.len()];
-        let mut requests = vec![(none.clone(), ones.clone())];
+        let mut requests = vec![(EffectSet::none(), ones.clone())];
         for l in 0..self.levers.len() {
             let mut f = ones.clone();
             f[l] = 1.0 + STEP;
-            requests.push((none.clone(), f));
+            requests.push((EffectSet::none(), f));
         }
-        let mut measured = self.properties(&requests)?.into_iter();
+        requests
+    }
+
+    /// The calibrated model's properties and the Jacobian of their relative
+    /// change against each parameter's relative change, from the properties
+    /// of [`Self::jacobian_requests`].
+    fn jacobian_from(&self, measured: Vec<Vec<f64>>) -> (Vec<f64>, DMatrix<f64>) {
+        let mut measured = measured.into_iter();
         let base = measured.next().expect("the unscaled request");
         let mut j = DMatrix::zeros(self.targets.len(), self.levers.len());
         for (l, bumped) in measured.enumerate() {
@@ -198,8 +201,7 @@ impl<'a> Recalibrating<'a> {
                 j[(t, l)] = (bumped[t] - base[t]) / base[t] / STEP;
             }
         }
-        *self.jacobian.lock().expect("recalibration lock") = Some((base.clone(), j.clone()));
-        Ok((base, j))
+        (base, j)
     }
 
     /// The factors on the calibration's parameters that bring the calibrated
@@ -223,10 +225,23 @@ impl<'a> Recalibrating<'a> {
         if todo.is_empty() {
             return Ok(());
         }
-        let (base, j) = self.jacobian()?;
+        // The Jacobian, measured once, goes in the same batch as the first sets' runs.
+        let known = self.jacobian.lock().expect("recalibration lock").clone();
+        let mut requests = if known.is_some() { vec![] } else { self.jacobian_requests() };
+        let own = requests.len();
         let ones = vec![1.0; self.levers.len()];
-        let requests: Vec<(EffectSet, Vec<f64>)> = todo.iter().map(|e| ((*e).clone(), ones.clone())).collect();
-        for (e, with) in todo.iter().zip(self.properties(&requests)?) {
+        requests.extend(todo.iter().map(|e| ((*e).clone(), ones.clone())));
+        let mut measured = self.properties(&requests)?;
+        let with_effects = measured.split_off(own);
+        let (base, j) = match known {
+            Some(known) => known,
+            None => {
+                let made = self.jacobian_from(measured);
+                *self.jacobian.lock().expect("recalibration lock") = Some(made.clone());
+                made
+            }
+        };
+        for (e, with) in todo.iter().zip(with_effects) {
             let factors = self.step_back(&base, &j, &with);
             self.factors.lock().expect("recalibration lock").insert(e.cache_key(), factors);
         }
