@@ -37,6 +37,7 @@ use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
 use std::sync::Mutex;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::effects::{self, Effect, EffectSet};
@@ -377,15 +378,20 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             && c.0.response >= MIN_RESPONSE
             && c.0.explained_fraction >= MIN_EXPLAINED.max(CANDIDATE_SHARE * best)
     });
-    let mut fitted: Vec<Fitted> = vec![];
-    for (screening, effect, delta) in leading.take(s.candidates) {
+    let chosen: Vec<_> = leading.take(s.candidates).collect();
+    for (screening, effect, _) in &chosen {
         runner.progress(&format!(
             "confirming {} (explains {:.0} % in screening)",
             effect.name(),
             100.0 * screening.explained_fraction
         ));
-        fitted.push(confirm(cases, runner, s, &cells, &base, *effect, &neutral, delta)?);
     }
+    // The candidates side by side: each fit is a chain of small batches, and
+    // one candidate's runs fill the cores the other's leave idle.
+    let mut fitted: Vec<Fitted> = chosen
+        .par_iter()
+        .map(|(_, effect, delta)| confirm(cases, runner, s, &cells, &base, *effect, &neutral, delta))
+        .collect::<anyhow::Result<_>>()?;
     let closed = |r: &RankedEffect| r.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY);
     fitted.sort_by(|a, b| closed(&b.ranked).total_cmp(&closed(&a.ranked)));
     // Two effects may be at work: when the two leading ones are each
@@ -415,8 +421,9 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     };
 
     // The verdict is fixed: only now are the held-out tests run with each candidate.
-    for r in d.ranking.iter_mut().chain(d.rejected_pair.as_mut()) {
-        held_out_check(cases, runner, s, &cells, r)?;
+    let mut candidates: Vec<&mut RankedEffect> = d.ranking.iter_mut().chain(d.rejected_pair.as_mut()).collect();
+    held_out_checks(cases, runner, s, &cells, &mut candidates)?;
+    for r in candidates {
         if let Some(re) = &recalibrating {
             r.recalibration = re.describe(&effect_set(r)?).unwrap_or_default();
         }
@@ -671,22 +678,23 @@ fn effect_set(r: &RankedEffect) -> anyhow::Result<EffectSet> {
     Ok(set)
 }
 
-/// The independent check, once the verdict is fixed: the candidate at its
+/// The independent check, once the verdict is fixed: each candidate at its
 /// fitted value on the held-out tests, every seed, and the share of their
 /// gaps it closes (bootstrapped over their specimens and seeds).
-fn held_out_check(
+fn held_out_checks(
     cases: &[Case],
     runner: &dyn Runner,
     s: &Settings,
     cells: &[Cell],
-    r: &mut RankedEffect,
+    candidates: &mut [&mut RankedEffect],
 ) -> anyhow::Result<()> {
     let held: Vec<usize> = (0..cases.len()).filter(|&k| !cases[k].role.seen_before_verdict()).collect();
-    if held.is_empty() {
+    if held.is_empty() || candidates.is_empty() {
         return Ok(());
     }
-    let set = effect_set(r)?;
-    runner.progress(&format!("checking {} on the held-out tests", set.describe()));
+    let sets: Vec<EffectSet> = candidates.iter().map(|r| effect_set(r)).collect::<anyhow::Result<_>>()?;
+    let named: Vec<String> = sets.iter().map(EffectSet::describe).collect();
+    runner.progress(&format!("checking {} on the held-out tests", named.join("; ")));
     // Their reference calibration tests too (already run, so cached): a held-out
     // test of a calibration test's kind is judged against its residual.
     let mut with_references = held.clone();
@@ -697,16 +705,30 @@ fn held_out_check(
             }
         }
     }
-    let after = runs_on_every_seed(cases, runner, s, &with_references, &set)?;
-    let values = after_cells(cells, &after, s.seeds.len());
-    let check = attribution::bootstrap(cells, &values, &|_, _| vec![], |c| c.held_out, s.bootstrap, s.bootstrap_seed);
-    r.held_out_gap_closed_fraction = check.gap_closed_fraction;
-    r.held_out_uncertainty = check.uncertainty;
-    r.gaps_after.extend(gaps_after(cases, s, &after, &held));
-    let order = |g: &PhaseGap| cases.iter().position(|c| c.name == g.test);
-    r.gaps_after.sort_by_key(order);
-    for &k in &held {
-        r.curves_after[k] = after[k].first().cloned().unwrap_or_default();
+    // Every candidate's runs in one batch: none depends on another's.
+    let jobs: Vec<_> = sets
+        .iter()
+        .flat_map(|set| {
+            with_references.iter().flat_map(move |&k| s.seeds.iter().map(move |&seed| (k, set.clone(), seed)))
+        })
+        .collect();
+    let runs = run_all(cases, runner, &jobs)?;
+    for (r, of_set) in candidates.iter_mut().zip(runs.chunks(with_references.len() * s.seeds.len())) {
+        let mut after = vec![vec![]; cases.len()];
+        for (&k, chunk) in with_references.iter().zip(of_set.chunks(s.seeds.len())) {
+            after[k] = chunk.to_vec();
+        }
+        let values = after_cells(cells, &after, s.seeds.len());
+        let check =
+            attribution::bootstrap(cells, &values, &|_, _| vec![], |c| c.held_out, s.bootstrap, s.bootstrap_seed);
+        r.held_out_gap_closed_fraction = check.gap_closed_fraction;
+        r.held_out_uncertainty = check.uncertainty;
+        r.gaps_after.extend(gaps_after(cases, s, &after, &held));
+        let order = |g: &PhaseGap| cases.iter().position(|c| c.name == g.test);
+        r.gaps_after.sort_by_key(order);
+        for &k in &held {
+            r.curves_after[k] = after[k].first().cloned().unwrap_or_default();
+        }
     }
     Ok(())
 }
