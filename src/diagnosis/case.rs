@@ -5,6 +5,8 @@
 //! among them) can use these without importing the pipeline back.
 
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
+use std::sync::Mutex;
 
 use serde::Serialize;
 
@@ -73,6 +75,44 @@ pub fn points_up_to(x: &[f64], limit: Option<f64>) -> usize {
 /// A run of `case` as the diagnosis compares it: up to the case's [`Case::x_limit`].
 pub fn run_case(runner: &dyn Runner, case: &Case, effects: &EffectSet, seed: u64) -> anyhow::Result<ModelCurve> {
     Ok(runner.run(case, effects, seed)?.up_to(case.x_limit))
+}
+
+/// Runs `jobs` (case, effects, seed) in parallel; results in job order.
+///
+/// The jobs go longest first (by the runner's [`Runner::cost_hint`]), each
+/// to the next free worker, so that a stage's long runs (a DCB of the case
+/// study takes 36 s against 4 s for a UT) do not end up last, one at a
+/// time, with the other workers idle. The order of execution changes no result.
+/// After a failure no further job starts; finished runs stay in the runner's cache.
+pub(super) fn run_jobs(runner: &dyn Runner, jobs: &[(&Case, &EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
+    let cost = |j: usize| runner.cost_hint(jobs[j].0);
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let results: Vec<Mutex<Option<anyhow::Result<ModelCurve>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    rayon::scope(|scope| {
+        for _ in 0..rayon::current_num_threads().min(jobs.len()) {
+            scope.spawn(|_| {
+                while !failed.load(AtomicOrdering::Relaxed) {
+                    let Some(&j) = order.get(next.fetch_add(1, AtomicOrdering::Relaxed)) else { break };
+                    let (case, effects, seed) = jobs[j];
+                    let result = run_case(runner, case, effects, seed).map_err(|e| {
+                        anyhow::anyhow!(
+                            "{} (--test {}), effects {}, seed {seed}: {e:#}",
+                            case.name,
+                            case.test,
+                            effects.describe()
+                        )
+                    });
+                    failed.fetch_or(result.is_err(), AtomicOrdering::Relaxed);
+                    *results[j].lock().expect("result slot") = Some(result);
+                }
+            });
+        }
+    });
+    // Jobs left unstarted after a failure have no result; the first error (in job order) is returned.
+    results.into_iter().filter_map(|slot| slot.into_inner().expect("result slot")).collect()
 }
 
 /// The simulator, as the diagnosis sees it.

@@ -34,9 +34,6 @@ pub mod twin;
 
 use std::collections::BTreeMap;
 
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
-use std::sync::Mutex;
-
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -44,6 +41,7 @@ use crate::effects::{self, Effect, EffectSet};
 use crate::engine::Frame;
 use crate::experiments::Role;
 use attribution::{Cell, Confirmation, Screening, Surrogate};
+use case::run_jobs;
 pub use case::{comparable_extent, model_curve, points_up_to, run_case, si_unit, Case, ModelCurve, Runner};
 use gaps::PhaseGap;
 use phases::{Phase, PhaseValues, PHASES};
@@ -202,44 +200,6 @@ fn run_all(cases: &[Case], runner: &dyn Runner, jobs: &[(usize, EffectSet, u64)]
     runner.prepare(&sets)?;
     let jobs: Vec<(&Case, &EffectSet, u64)> = jobs.iter().map(|(k, e, seed)| (&cases[*k], e, *seed)).collect();
     run_jobs(runner, &jobs)
-}
-
-/// Runs `jobs` (case, effects, seed) in parallel; results in job order.
-///
-/// The jobs go longest first (by the runner's [`Runner::cost_hint`]), each
-/// to the next free worker, so that a stage's long runs (a DCB of the case
-/// study takes 36 s against 4 s for a UT) do not end up last, one at a
-/// time, with the other workers idle. The order of execution changes no result.
-/// After a failure no further job starts; finished runs stay in the runner's cache.
-pub(crate) fn run_jobs(runner: &dyn Runner, jobs: &[(&Case, &EffectSet, u64)]) -> anyhow::Result<Vec<ModelCurve>> {
-    let cost = |j: usize| runner.cost_hint(jobs[j].0);
-    let mut order: Vec<usize> = (0..jobs.len()).collect();
-    order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
-    let next = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let results: Vec<Mutex<Option<anyhow::Result<ModelCurve>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
-    rayon::scope(|scope| {
-        for _ in 0..rayon::current_num_threads().min(jobs.len()) {
-            scope.spawn(|_| {
-                while !failed.load(AtomicOrdering::Relaxed) {
-                    let Some(&j) = order.get(next.fetch_add(1, AtomicOrdering::Relaxed)) else { break };
-                    let (case, effects, seed) = jobs[j];
-                    let result = run_case(runner, case, effects, seed).map_err(|e| {
-                        anyhow::anyhow!(
-                            "{} (--test {}), effects {}, seed {seed}: {e:#}",
-                            case.name,
-                            case.test,
-                            effects.describe()
-                        )
-                    });
-                    failed.fetch_or(result.is_err(), AtomicOrdering::Relaxed);
-                    *results[j].lock().expect("result slot") = Some(result);
-                }
-            });
-        }
-    });
-    // Jobs left unstarted after a failure have no result; the first error (in job order) is returned.
-    results.into_iter().filter_map(|slot| slot.into_inner().expect("result slot")).collect()
 }
 
 /// The phase value of `curve` in cell `phase`, if measurable.

@@ -27,7 +27,7 @@ use std::sync::Mutex;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::case::{Case, ModelCurve, Runner};
+use super::case::{run_jobs, Case, ModelCurve, Runner};
 use super::phases::Phase;
 use crate::config;
 use crate::effects::EffectSet;
@@ -147,7 +147,7 @@ impl<'a> Recalibrating<'a> {
         }
         let jobs: Vec<(&Case, &EffectSet, u64)> =
             runs.iter().map(|(r, _, case)| (case, &requests[*r].0, self.seed)).collect();
-        let curves = super::run_jobs(self.inner, &jobs)?;
+        let curves = run_jobs(self.inner, &jobs)?;
         Ok((0..requests.len())
             .map(|r| {
                 let of_request: HashMap<usize, &ModelCurve> =
