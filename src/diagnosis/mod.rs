@@ -347,11 +347,17 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         ));
     }
     // The candidates side by side: each fit is a chain of small batches, and
-    // one candidate's runs fill the cores the other's leave idle.
-    let mut fitted: Vec<Fitted> = chosen
-        .par_iter()
-        .map(|(_, effect, delta)| confirm(cases, runner, s, &cells, &base, *effect, &neutral, delta))
-        .collect::<anyhow::Result<_>>()?;
+    // one candidate's runs fill the cores the other's leave idle. On one
+    // worker, one after the other: a worker waiting on a run would otherwise
+    // start the other candidate and run two at once.
+    let fit = |(_, effect, delta): &&(Screening, &'static dyn Effect, Vec<Option<f64>>)| {
+        confirm(cases, runner, s, &cells, &base, *effect, &neutral, delta)
+    };
+    let mut fitted: Vec<Fitted> = if rayon::current_num_threads() > 1 {
+        chosen.par_iter().map(fit).collect::<anyhow::Result<_>>()?
+    } else {
+        chosen.iter().map(fit).collect::<anyhow::Result<_>>()?
+    };
     let closed = |r: &RankedEffect| r.gap_closed_fraction.unwrap_or(f64::NEG_INFINITY);
     fitted.sort_by(|a, b| closed(&b.ranked).total_cmp(&closed(&a.ranked)));
     // Two effects may be at work: when the two leading ones are each
