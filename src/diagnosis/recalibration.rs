@@ -228,11 +228,11 @@ impl<'a> Recalibrating<'a> {
         // The Jacobian, measured once, goes in the same batch as the first sets' runs.
         let known = self.jacobian.lock().expect("recalibration lock").clone();
         let mut requests = if known.is_some() { vec![] } else { self.jacobian_requests() };
-        let own = requests.len();
+        let for_jacobian = requests.len();
         let ones = vec![1.0; self.levers.len()];
         requests.extend(todo.iter().map(|e| ((*e).clone(), ones.clone())));
         let mut measured = self.properties(&requests)?;
-        let with_effects = measured.split_off(own);
+        let with_effects = measured.split_off(for_jacobian);
         let (base, j) = match known {
             Some(known) => known,
             None => {
