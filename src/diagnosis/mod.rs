@@ -557,17 +557,34 @@ fn runs_on_every_seed(
     which: &[usize],
     set: &EffectSet,
 ) -> anyhow::Result<Vec<Vec<ModelCurve>>> {
-    let jobs: Vec<_> = which
+    let mut of_sets = runs_of_sets_on_every_seed(cases, runner, s, which, std::slice::from_ref(set))?;
+    Ok(of_sets.remove(0))
+}
+
+/// [`runs_on_every_seed`] for each of `sets`, every set's runs in one batch:
+/// none depends on another's.
+fn runs_of_sets_on_every_seed(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    which: &[usize],
+    sets: &[EffectSet],
+) -> anyhow::Result<Vec<Vec<Vec<ModelCurve>>>> {
+    let jobs: Vec<_> = sets
         .iter()
-        .flat_map(|&k| s.seeds.iter().map(move |&seed| (k, seed)))
-        .map(|(k, seed)| (k, set.clone(), seed))
+        .flat_map(|set| which.iter().flat_map(move |&k| s.seeds.iter().map(move |&seed| (k, set.clone(), seed))))
         .collect();
     let runs = run_all(cases, runner, &jobs)?;
-    let mut by_case = vec![vec![]; cases.len()];
-    for (&k, chunk) in which.iter().zip(runs.chunks(s.seeds.len())) {
-        by_case[k] = chunk.to_vec();
-    }
-    Ok(by_case)
+    Ok(runs
+        .chunks(which.len() * s.seeds.len())
+        .map(|of_set| {
+            let mut by_case = vec![vec![]; cases.len()];
+            for (&k, chunk) in which.iter().zip(of_set.chunks(s.seeds.len())) {
+                by_case[k] = chunk.to_vec();
+            }
+            by_case
+        })
+        .collect())
 }
 
 /// Per cell, its phase value on every seed of `after` (empty unless every
@@ -671,19 +688,8 @@ fn held_out_checks(
             }
         }
     }
-    // Every candidate's runs in one batch: none depends on another's.
-    let jobs: Vec<_> = sets
-        .iter()
-        .flat_map(|set| {
-            with_references.iter().flat_map(move |&k| s.seeds.iter().map(move |&seed| (k, set.clone(), seed)))
-        })
-        .collect();
-    let runs = run_all(cases, runner, &jobs)?;
-    for (r, of_set) in candidates.iter_mut().zip(runs.chunks(with_references.len() * s.seeds.len())) {
-        let mut after = vec![vec![]; cases.len()];
-        for (&k, chunk) in with_references.iter().zip(of_set.chunks(s.seeds.len())) {
-            after[k] = chunk.to_vec();
-        }
+    let of_sets = runs_of_sets_on_every_seed(cases, runner, s, &with_references, &sets)?;
+    for (r, after) in candidates.iter_mut().zip(of_sets) {
         let values = after_cells(cells, &after, s.seeds.len());
         let check =
             attribution::bootstrap(cells, &values, &|_, _| vec![], |c| c.held_out, s.bootstrap, s.bootstrap_seed);
