@@ -31,13 +31,16 @@ const PARAMETER: EffectParameter = EffectParameter {
 /// stress. A lattice bond that broke would hand its load to the soft contact
 /// law and let the adherend's discs overlap, which a metal adherend does not do,
 /// so the plastic branch is made to last exactly as far as the elastic bond's
-/// own (unreachable) strength: see [`plastic_softening_factor`].
-const PLASTIC_CUT: f64 = 0.5;
+/// own (unreached) strength: see [`plastic_softening_factor`]. So close to 1
+/// because that strength is only a few times a metal's yield stress (the
+/// lattice's tensile strength is 0.05·E): over the whole branch the stress
+/// then falls by 1 % of the yield stress, nearly perfectly plastic.
+const PLASTIC_CUT: f64 = 0.99;
 
 /// ζ = k_n/k_u of the plastic branch that ends at the elastic bond's onset
 /// stretch: ζ = (σ_e − σ_y)/((1 − γ)·σ_y). The stress then falls by 1/ζ of
-/// the elastic slope (below 10⁻⁵ for any yield stress in range): perfectly
-/// plastic. Ending it there matters beyond breakage: the integrator bounds
+/// the elastic slope, 1 − γ of σ_y in all. Ending it there matters beyond
+/// breakage: the integrator bounds
 /// each disc's rotational inertia by the longest stretch its bonds can reach
 /// intact, and a shorter plastic branch would change that bound, and with
 /// it the run's dynamics, even at a yield stress the test never reaches.
@@ -62,9 +65,11 @@ impl Effect for AdherendPlasticity {
     }
 
     /// 2: the plastic branch ends at the elastic bond's onset stretch, so the
-    /// effect no longer changes the rotational inertia factors.
+    /// effect no longer changes the rotational inertia factors. 3: the
+    /// lattice's strength is 0.1·E, and the branch falls by 1 % of the yield
+    /// stress over its length.
     fn revision(&self) -> u32 {
-        2
+        3
     }
 
     fn apply(&self, value: f64, scene: &mut Scene, _site: &EffectSite) {
@@ -76,6 +81,10 @@ impl Effect for AdherendPlasticity {
             let elastic_tensile_strength = 0.5 * bond.ref_strength_pa;
             let cohesion = elastic_tensile_strength / bond.beta;
             let yield_stress = value * 1e6;
+            if yield_stress >= elastic_tensile_strength {
+                // The lattice lets go before it would yield: nothing to add.
+                continue;
+            }
             bond.ref_strength_pa = 2.0 * yield_stress;
             // Shear keeps its (elastic) strength: only the yield in tension and bending is added.
             bond.beta = yield_stress / cohesion;
@@ -92,9 +101,10 @@ mod tests {
 
     #[test]
     fn the_plastic_branch_is_flat_and_ends_where_the_elastic_bond_would_have_started_to_soften() {
-        let (elastic, yield_stress) = (3.5e13, 1.2e8);
+        // Aluminium's lattice (tensile strength 0.05·70 GPa) at 120 MPa.
+        let (elastic, yield_stress) = (3.5e9, 1.2e8);
         let zeta = plastic_softening_factor(elastic, yield_stress);
-        assert!(1.0 / zeta < 1e-5, "the plastic branch falls by {:e} of the elastic slope", 1.0 / zeta);
+        assert!(1.0 / zeta < 1e-3, "the plastic branch falls by {:e} of the elastic slope", 1.0 / zeta);
         // onset + ζ(1 − γ)σ_y, in units of 1/k_n, equals the elastic onset σ_e.
         let end = yield_stress + zeta * (1.0 - PLASTIC_CUT) * yield_stress;
         assert!((end / elastic - 1.0).abs() < 1e-12);

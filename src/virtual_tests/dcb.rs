@@ -101,11 +101,11 @@ pub const PIN_BOTTOM: &str = "pin_bottom";
 const LOAD_PERIODS: f64 = 20.0;
 /// The elastic window must last at least this many bending periods, a guard
 /// for layers whose estimated initiation comes late. The start-up transient
-/// still rings through the window: for the default specimen C₀ is 0.808,
-/// 0.858, 0.803 and 0.666 mm per N/mm at density scales 231, 574, 925 and
-/// 1645 (3.2, 2.0, 1.6 and 1.2 periods), so the default stays at the
-/// initiation-limited 925.
-const WINDOW_PERIODS: f64 = 1.5;
+/// rings through a shorter window: for the default specimen (seed 1, run to
+/// 1.3 mm) C₀ is +5.9, +1.8, −0.6 and −1.4 % off beam theory at 1.5, 2.0,
+/// 2.5 and 3.0 periods (density scales 382, 215, 137.5 and 95.5; 52 272 to
+/// 104 544 steps). 2.5 is within 1 % of the longest window's.
+const WINDOW_PERIODS: f64 = 2.5;
 /// The elastic window for the initial compliance: loads at which the crack-tip
 /// traction of the beam-on-foundation estimate stays below this fraction of
 /// the layer's peak traction (where its traction–separation is still linear).

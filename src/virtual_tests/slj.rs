@@ -45,6 +45,7 @@ pub struct SljConfig {
     pub slj_max_displacement_mm: f64,
     pub slj_stop_fraction_of_peak: f64,
     pub slj_sample_displacement_mm: f64,
+    pub slj_adherend_mass_factor: f64,
 }
 
 impl config::SectionConfig for SljConfig {
@@ -63,6 +64,7 @@ slj_adherend_rows = 4              # disc rows through each adherend
 slj_max_displacement_mm = 8.0      # stop at this grip displacement regardless
 slj_stop_fraction_of_peak = 0.2    # stop once the load has fallen below this fraction of the peak
 slj_sample_displacement_mm = 0.01  # grip-displacement increment between recorded curve points
+slj_adherend_mass_factor = 4.0     # adherend discs this many times heavier than the density scale makes them (cohesive interfaces only; 1 = off)
 "#;
 
     fn check(&self, rules: &config::Check) -> Result<(), config::ConfigError> {
@@ -80,6 +82,12 @@ slj_sample_displacement_mm = 0.01  # grip-displacement increment between recorde
         rules.positive("slj.slj_max_displacement_mm", self.slj_max_displacement_mm)?;
         rules.within("slj.slj_stop_fraction_of_peak", self.slj_stop_fraction_of_peak, 0.0, 1.0, "must be in [0, 1]")?;
         rules.positive("slj.slj_sample_displacement_mm", self.slj_sample_displacement_mm)?;
+        rules.rule(
+            "slj.slj_adherend_mass_factor",
+            self.slj_adherend_mass_factor,
+            self.slj_adherend_mass_factor >= 1.0 && self.slj_adherend_mass_factor.is_finite(),
+            "must be a finite number ≥ 1",
+        )?;
         Ok(())
     }
 }
@@ -171,7 +179,8 @@ pub fn build_scene(p: &Parameters, seed: u64) -> Result<Scene, TestError> {
 }
 
 /// Density scale that keeps `LOAD_TRANSITS` axial-wave round trips along
-/// the joint (2·L_total/c, c = √(E/ρ)) within the time to the peak. The peak
+/// the joint (2·L_total/c, c = √(E/ρ) of the catalogue density, before
+/// `slj_adherend_mass_factor`) within the time to the peak. The peak
 /// is expected where the `shear` interlaminar model of the same layer and
 /// interfaces peaks: the soft adhesive takes nearly all of the grip
 /// displacement as slip.
@@ -182,6 +191,20 @@ fn density_scale(p: &Parameters, stiffer: &adherend::AdherendMaterial, peak_disp
     let transit = 2.0 * length / c;
     let load_time = peak_displacement_m / p.joint.load_speed_m_s;
     ((load_time / LOAD_TRANSITS / transit).powi(2)).max(1.0)
+}
+
+/// The stiff adherends set the timestep and the soft layer the load, so
+/// heavier adherend discs buy a longer step at little cost: measured on the
+/// quick AL–AL joint, ×4 halved the steps (67 488 → 33 858) and moved the
+/// peak by +0.6 %, against 2.0 % for the same steps saved by a four times
+/// larger density scale of the whole joint (docs/joints.md). Not on a brittle
+/// (parallel-bond) interface, whose peak rises with any extra mass.
+fn make_adherends_heavier(scene: &mut Scene, factor: f64) {
+    for group in [ADHEREND_BOTTOM, ADHEREND_TOP] {
+        for i in scene.group(group).to_vec() {
+            scene.particles[i as usize].density_kg_m3 *= factor;
+        }
+    }
 }
 
 struct LoadGauge<'a, 'b> {
@@ -273,6 +296,9 @@ impl VirtualTest for SingleLapJoint {
                 density_scale(&parameters, &stiffer, peak_m)
             };
             solver.density_scale = AutoOr::Value(scale);
+        }
+        if !adhesion_bonds.iter().any(|&b| b) {
+            make_adherends_heavier(&mut scene, l.slj_adherend_mass_factor);
         }
         let speed = parameters.joint.load_speed_m_s;
         let stepping = timestep::choose(&scene, &solver, speed);
