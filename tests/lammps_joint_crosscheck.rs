@@ -109,8 +109,11 @@ fn enf_elastic_start_agrees_between_native_and_lammps() {
 
 /// The DCB past its peak on every engine built, from the identical scene: a
 /// coarse, short joint (r_min 0.2 mm, three layers through the bond line,
-/// 50 mm long, a0 15 mm, four rows per arm, opened to 6 mm at loading Mach
-/// 0.05), so that LAMMPS reaches the peak within CI's time. The peak load and
+/// 50 mm long, a0 15 mm, four rows per arm, opened to 8 mm at loading Mach
+/// 0.05), so that LAMMPS reaches the peak within CI's time. The native arms
+/// peak near 4.9 mm; opened to only 6 mm, the G of LIGGGHTS, which peaks
+/// 0.4 mm later, rested on a propagation too short to average (+5.5 %,
+/// against +3.3 % to 8 mm). The peak load and
 /// the CBBM fracture energy within 5 % of native (the joints and LIGGGHTS
 /// issues), and the initial compliance too. The pins turn freely on every
 /// engine: once the crack-tip zone softens, the arms turn faster than their
@@ -124,13 +127,13 @@ fn dcb_peak_load_and_fracture_energy_agree_across_engines() {
         "dcb.dcb_length_mm=50",
         "dcb.dcb_crack_length_mm=15",
         "dcb.dcb_adherend_rows=4",
-        "dcb.dcb_max_opening_mm=6",
+        "dcb.dcb_max_opening_mm=8",
     ];
     let native = run("dcb", "native", &set);
     let opening = native.curve.column("opening_mm").unwrap();
     let load = native.curve.column("load_n_per_mm").unwrap();
     let peak_at = opening[load.iter().enumerate().fold(0, |best, (k, &f)| if f > load[best] { k } else { best })];
-    assert!(peak_at < 5.0, "the native DCB peaks at {peak_at} mm, too near the end of the run to compare post-peak");
+    assert!(peak_at < 6.0, "the native DCB peaks at {peak_at} mm, too near the end of the run to compare post-peak");
     for engine in external_engines() {
         let other = run("dcb", engine, &set);
         assert_eq!(native.particles, other.particles);
