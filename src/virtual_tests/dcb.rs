@@ -102,9 +102,9 @@ const LOAD_PERIODS: f64 = 20.0;
 /// The elastic window must last at least this many bending periods, a guard
 /// for layers whose estimated initiation comes late. The start-up transient
 /// rings through a shorter window: for the default specimen (seed 1, run to
-/// 1.3 mm) C₀ is +5.9, +1.8, −0.6 and −1.4 % off beam theory at 1.5, 2.0,
-/// 2.5 and 3.0 periods (density scales 382, 215, 137.5 and 95.5; 52 272 to
-/// 104 544 steps). 2.5 is within 1 % of the longest window's.
+/// 1.3 mm) C₀ is +5.9, +1.8, −0.6 and −1.4 % off beam theory at 1.9, 2.5,
+/// 3.1 and 3.8 periods (density scales 382, 215, 137.5 and 95.5; 52 272 to
+/// 104 544 steps). 2.5 is the fewest periods within 2 %.
 const WINDOW_PERIODS: f64 = 2.5;
 /// The elastic window for the initial compliance: loads at which the crack-tip
 /// traction of the beam-on-foundation estimate stays below this fraction of
