@@ -156,7 +156,7 @@ mod tests {
     fn the_cache_key_carries_a_revision_past_the_first_and_the_description_does_not() {
         let set = EffectSet::parse("compression_stiffening=8,adherend_plasticity=60").unwrap();
         assert_eq!(set.describe(), "compression_stiffening=8,adherend_plasticity=60");
-        assert_eq!(set.cache_key(), "compression_stiffening=8,adherend_plasticity=60@r2");
+        assert_eq!(set.cache_key(), "compression_stiffening=8,adherend_plasticity=60@r3");
         assert_eq!(EffectSet::none().cache_key(), "none");
     }
 
