@@ -11,7 +11,7 @@ use crate::commands::Failure;
 
 #[derive(clap::Args)]
 pub struct ReproduceArgs {
-    /// Small campaigns, coarse packings and short joints: about two minutes on two cores.
+    /// Small campaigns, coarse packings and short joints: about a minute on two cores.
     #[arg(long)]
     pub quick: bool,
     #[arg(long, default_value = "native")]
