@@ -76,9 +76,10 @@ pub fn joint_material(joint: &impl AdherendOverrides, name: &str) -> Result<Adhe
 /// half of it, a 5 % stretch: far beyond any strain an elastic adherend
 /// reaches in a joint test, so the adherend never breaks. It must not be
 /// larger: the integrator bounds each disc's rotational inertia by the
-/// longest stretch its bonds can reach intact, and at 1000·E the arms'
-/// discs were some 10⁵ times too slow to turn, so a DCB or ENF bent as a
-/// stiff, ringing structure, far from quasi-static (docs/joints.md).
+/// longest stretch its bonds can reach intact: at 1000·E that scaled the
+/// arms' discs' inertia some 10⁵ times, they could not turn in time, and a
+/// DCB or ENF bent as a stiff, ringing structure, far from quasi-static
+/// (docs/joints.md).
 const ELASTIC_STRENGTH_FACTOR: f64 = 0.1;
 
 /// Bond parameters (radius multiplier 1) that give a hexagonal packing the
