@@ -109,4 +109,22 @@ mod tests {
         let end = yield_stress + zeta * (1.0 - PLASTIC_CUT) * yield_stress;
         assert!((end / elastic - 1.0).abs() < 1e-12);
     }
+
+    /// PPA's lattice (17.6 GPa) lets go at 0.05·E = 880 MPa: a 990 MPa yield
+    /// stress leaves it as it is, while aluminium's (3.5 GPa) yields there.
+    #[test]
+    fn a_yield_stress_above_the_lattice_strength_leaves_the_bond_alone() {
+        let parameters = crate::config::defaults();
+        let materials = crate::adherend::materials();
+        let ppa = materials["ppa"].lattice_bond().unwrap();
+        let aluminium = materials["aluminium"].lattice_bond().unwrap();
+        let mut scene = Scene::default();
+        scene.bond_materials = vec![aluminium; crate::specimen::ADHEREND_TOP_BOND as usize + 1];
+        scene.bond_materials[crate::specimen::ADHEREND_BOTTOM_BOND as usize] = ppa;
+        let site = EffectSite { test: "slj", parameters: &parameters, seed: 1, strain_rate_1_s: 1.0 };
+        AdherendPlasticity.apply(990.0, &mut scene, &site);
+        assert_eq!(scene.bond_materials[crate::specimen::ADHEREND_BOTTOM_BOND as usize], ppa);
+        let yielded = scene.bond_materials[crate::specimen::ADHEREND_TOP_BOND as usize];
+        assert!((yielded.ref_strength_pa - 2.0 * 990e6).abs() < 1.0, "{}", yielded.ref_strength_pa);
+    }
 }
