@@ -281,6 +281,7 @@ impl VirtualTest for SingleLapJoint {
             .expect("two adherends");
         let adhesion_bonds = [bottom_name, top_name]
             .map(|n| adherend::material(n).is_ok_and(|m| matches!(m.interface, adherend::Interface::Adhesive { .. })));
+        let brittle = adhesion_bonds.iter().any(|&b| b);
         let mut scene = build_scene(&parameters, ctx.seed)?;
         ctx.apply_effects(&mut scene, "slj", super::interface::joint_strain_rate(&parameters));
         let mut solver = parameters.solver.clone();
@@ -288,7 +289,7 @@ impl VirtualTest for SingleLapJoint {
             // A brittle (parallel-bond) interface lets go suddenly, and extra
             // mass then holds the crack shut: measured on PPA–PPA, the peak
             // rises 8 % at ×2.3 and 24 % at ×12.7 over the unscaled run.
-            let scale = if adhesion_bonds.iter().any(|&b| b) {
+            let scale = if brittle {
                 1.0
             } else {
                 let (_, shear) = traction_separation::run(Direction::Shear, engine, ctx)?;
@@ -297,7 +298,7 @@ impl VirtualTest for SingleLapJoint {
             };
             solver.density_scale = AutoOr::Value(scale);
         }
-        if !adhesion_bonds.iter().any(|&b| b) {
+        if !brittle {
             make_adherends_heavier(&mut scene, l.slj_adherend_mass_factor);
         }
         let speed = parameters.joint.load_speed_m_s;
