@@ -19,6 +19,12 @@ use crate::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond}
 /// `owner` of a halo disc: no share writes it directly.
 pub(crate) const HALO: u32 = u32::MAX;
 
+/// Bonds whose kinematics are computed ahead of their laws at a time: enough
+/// for one bond's square root and division to overlap the next ones', few
+/// enough that the kinematics stay in L1 between the two loops instead of
+/// streaming 112 bytes per bond through the outer caches.
+const KINEMATICS_CHUNK: usize = 64;
+
 /// Where a contact's kick sorts among all kicks: after every bond.
 const CONTACT_ORDER: u64 = 1 << 32;
 
@@ -40,8 +46,10 @@ pub(crate) struct PairKinematics {
 }
 
 impl PairKinematics {
+    /// # Safety
+    /// `i` and `j` are below the length of all three slices.
     #[inline(always)]
-    pub fn between(
+    pub unsafe fn between(
         position: &[Vect],
         velocity: &[Vect],
         spin: &[f64],
@@ -49,24 +57,39 @@ impl PairKinematics {
         lever_fraction: f64,
     ) -> PairKinematics {
         let (i, j) = (i as usize, j as usize);
-        let d = position[j] - position[i];
+        // SAFETY: i and j are in bounds by the caller's contract.
+        let (xi, xj, vi, vj, wi, wj) = unsafe {
+            (
+                *unchecked(position, i),
+                *unchecked(position, j),
+                *unchecked(velocity, i),
+                *unchecked(velocity, j),
+                *unchecked(spin, i),
+                *unchecked(spin, j),
+            )
+        };
+        let d = xj - xi;
         let distance = d.norm();
         let n = d / distance;
         let t = dim::perp(n);
         let lever_i = lever_fraction * distance;
         let lever_j = distance - lever_i;
-        let relative = velocity[j] - velocity[i];
-        let slip = relative.dot(&t) - (spin[i] * lever_i + spin[j] * lever_j);
-        PairKinematics {
-            n,
-            distance,
-            lever_i,
-            lever_j,
-            normal_velocity: relative.dot(&n),
-            slip,
-            spin: spin[j] - spin[i],
-        }
+        let relative = vj - vi;
+        let slip = relative.dot(&t) - (wi * lever_i + wj * lever_j);
+        PairKinematics { n, distance, lever_i, lever_j, normal_velocity: relative.dot(&n), slip, spin: wj - wi }
     }
+}
+
+/// `slice[k]` without the bounds check: the force stages' indices are
+/// checked once when the work is shared out, not on every step.
+///
+/// # Safety
+/// `k < slice.len()`.
+#[inline(always)]
+unsafe fn unchecked<T>(slice: &[T], k: usize) -> &T {
+    debug_assert!(k < slice.len());
+    // SAFETY: in bounds by the caller's contract.
+    unsafe { slice.get_unchecked(k) }
 }
 
 /// A slice several threads write at once, each only at indices no other
@@ -87,13 +110,18 @@ impl<'a, T> Disjoint<'a, T> {
         Disjoint { ptr: slice.as_mut_ptr(), len: slice.len(), _borrow: PhantomData }
     }
 
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
     /// # Safety
-    /// No other thread may read or write index `k` while the reference lives.
+    /// `k < self.len()`, and no other thread may read or write index `k`
+    /// while the reference lives.
     #[inline(always)]
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn at(&self, k: usize) -> &mut T {
-        assert!(k < self.len);
-        // SAFETY: in bounds (checked), and exclusive by the caller's contract.
+        debug_assert!(k < self.len);
+        // SAFETY: in bounds and exclusive, both by the caller's contract.
         unsafe { &mut *self.ptr.add(k) }
     }
 }
@@ -155,6 +183,9 @@ pub(crate) struct Share {
     pub halo: Vec<HaloKick>,
     /// Bonds that changed state this step, in bond order.
     pub changes: Vec<(u32, BondState)>,
+    /// Particles, bonds and contacts when the work was shared out: every
+    /// index the share holds was checked against them.
+    checked_lengths: [usize; 3],
 }
 
 impl Share {
@@ -162,6 +193,19 @@ impl Share {
     /// other shares run at the same time, so kicks onto discs this one does
     /// not own go to its halo list.
     pub fn run<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+        // The stages index without bounds checks. `share_out` checked every
+        // index against these lengths; here the slices are held to them.
+        let [particles, bonds, contacts] = self.checked_lengths;
+        let per_particle = [input.position.len(), input.velocity.len(), input.spin.len(), input.radius.len()];
+        let per_bond = [input.bond_law.len(), input.dashpot.len(), out.history.len()];
+        let per_contact = [input.contact_pair.len(), input.contact_law.len(), out.shear_disp.len()];
+        assert!(
+            per_particle.iter().chain(&[out.force.len(), out.torque.len(), input.owner.len()]).all(|&n| n == particles)
+                && per_bond.iter().all(|&n| n == bonds)
+                && per_contact.iter().chain(&[out.overlap.len(), out.shear_force.len()]).all(|&n| n == contacts),
+            "the force stages' inputs changed length since the work was shared out"
+        );
+        assert!(input.dilatation.is_empty() || input.dilatation.len() == particles);
         for &p in &self.owned {
             // SAFETY: this share owns p.
             unsafe {
@@ -198,15 +242,49 @@ impl Share {
     }
 
     fn bond_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
-        let StageInputs { position, velocity, spin, bond_law: law, dashpot, dilatation, dt, .. } = *input;
-        self.kinematics.clear();
-        self.kinematics.extend(
-            self.bond_pair
-                .iter()
-                .zip(&self.bond_lever)
-                .map(|(&ij, &lever)| PairKinematics::between(position, velocity, spin, ij, lever)),
-        );
-        for ((&k, &[i, j]), kin) in self.bonds.iter().zip(&self.bond_pair).zip(&self.kinematics) {
+        let StageInputs { position, velocity, spin, .. } = *input;
+        for ((bonds, pairs), levers) in self
+            .bonds
+            .chunks(KINEMATICS_CHUNK)
+            .zip(self.bond_pair.chunks(KINEMATICS_CHUNK))
+            .zip(self.bond_lever.chunks(KINEMATICS_CHUNK))
+        {
+            self.kinematics.clear();
+            self.kinematics.extend(
+                // SAFETY: `run` checked the slices' lengths against the pair
+                // indices `share_out` checked.
+                pairs
+                    .iter()
+                    .zip(levers)
+                    .map(|(&ij, &lever)| unsafe { PairKinematics::between(position, velocity, spin, ij, lever) }),
+            );
+            Self::bond_laws::<SHARED>(
+                &mut self.halo,
+                &mut self.changes,
+                me,
+                input,
+                out,
+                bonds,
+                pairs,
+                &self.kinematics,
+            );
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn bond_laws<const SHARED: bool>(
+        halo: &mut Vec<HaloKick>,
+        changes: &mut Vec<(u32, BondState)>,
+        me: u32,
+        input: &StageInputs,
+        out: &StageOutputs,
+        bonds: &[u32],
+        pairs: &[[u32; 2]],
+        kinematics: &[PairKinematics],
+    ) {
+        let StageInputs { bond_law: law, dashpot, dilatation, dt, .. } = *input;
+        for ((&k, &[i, j]), kin) in bonds.iter().zip(pairs).zip(kinematics) {
             let order = k as u64;
             let k = k as usize;
             // SAFETY: bond k belongs to this share alone.
@@ -217,20 +295,22 @@ impl Share {
             let resp = &mut response;
             let local_dilatation =
                 if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i as usize] + dilatation[j as usize]) };
-            let change = law[k].update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
+            // SAFETY: k < the bond count `share_out` checked and `run` held these to.
+            let (law, dashpot) = unsafe { (unchecked(law, k), *unchecked(dashpot, k)) };
+            let change = law.update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
             if let Some(state) = change {
-                self.changes.push((k as u32, state));
+                changes.push((k as u32, state));
                 if state.is_broken() {
                     continue;
                 }
             }
-            let normal = resp.normal_force + dashpot[k] * kin.normal_velocity;
+            let normal = resp.normal_force + dashpot * kin.normal_velocity;
             let shear = resp.shear_force;
             let on_j = -kin.n * normal + dim::perp(kin.n) * shear;
             let torque_i = -kin.lever_i * shear - resp.moment;
             let torque_j = -kin.lever_j * shear + resp.moment;
-            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, torque_i);
-            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, torque_j);
+            Self::kick::<SHARED>(halo, me, input, out, order, i, -on_j, torque_i);
+            Self::kick::<SHARED>(halo, me, input, out, order, j, on_j, torque_j);
         }
     }
 
@@ -254,7 +334,8 @@ impl Share {
                 (*shear_disp, *overlap, *shear_force) = (0.0, 0.0, 0.0);
                 continue;
             }
-            let kin = PairKinematics::between(position, velocity, spin, pair[k], law.lever_i);
+            // SAFETY: as in the bond stage.
+            let kin = unsafe { PairKinematics::between(position, velocity, spin, pair[k], law.lever_i) };
             let r = law.update(touching_distance - kin.distance, shear_disp, kin.slip * dt);
             (*overlap, *shear_force) = (r.overlap, r.shear_force);
             if r.overlap <= 0.0 {
@@ -292,6 +373,12 @@ impl Shares {
         contact_pair: &[[u32; 2]],
     ) {
         let n = position.len();
+        let in_bounds = |&[i, j]: &[u32; 2]| (i as usize) < n && (j as usize) < n;
+        assert!(
+            bond_pair.iter().all(in_bounds) && contact_pair.iter().all(in_bounds),
+            "an interaction names a particle past the last of {n}"
+        );
+        assert!(bond_law.len() == bond_pair.len() && bond_history.len() == bond_pair.len());
         if self.shares.len() != threads || self.slab.len() != n {
             self.shares = (0..threads).map(|_| Share::default()).collect();
             self.slab = slabs(position, threads);
@@ -305,6 +392,7 @@ impl Shares {
             share.bond_lever.clear();
             share.contacts.clear();
             share.owned.clear();
+            share.checked_lengths = [n, bond_pair.len(), contact_pair.len()];
         }
         let (owner, slab) = (&mut self.owner, &self.slab);
         let mut claim = |p: u32, s: u32| {

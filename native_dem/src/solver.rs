@@ -141,6 +141,11 @@ pub struct Solver {
     /// dilatation around it, and each disc's dilatation J − 1 this step.
     rest_vectors: Vec<Vect>,
     dilatation: Vec<f64>,
+    /// Each particle's ½Δt/m and ½Δt/I, and the Δt they were taken at: set
+    /// at the first step, again whenever the timestep changes. Masses and
+    /// inertias are read then, so they may be changed before the first step only.
+    half_kick: Vec<[f64; 2]>,
+    half_kick_dt: f64,
 }
 
 impl Solver {
@@ -177,6 +182,8 @@ impl Solver {
             rebuilds: 0,
             rest_vectors,
             dilatation: Vec::new(),
+            half_kick: Vec::new(),
+            half_kick_dt: f64::NAN,
         };
         solver.update_neighbours();
         solver.assemble_team();
@@ -203,10 +210,11 @@ impl Solver {
     pub fn step(&mut self) -> Result<(), StepError> {
         let dt = self.settings.timestep_s;
         self.assemble_team();
+        self.refresh_half_kick_factors(dt);
         self.kick_and_drift(dt)?;
         self.update_neighbours();
         self.compute_forces(dt);
-        self.damp_and_kick(dt);
+        self.damp_and_kick();
         self.account_external_work(dt);
         self.step += 1;
         if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0 {
@@ -222,11 +230,24 @@ impl Solver {
         Ok(())
     }
 
+    fn refresh_half_kick_factors(&mut self, dt: f64) {
+        if dt.to_bits() != self.half_kick_dt.to_bits() || self.half_kick.len() != self.particles.len() {
+            self.particles.half_kick_factors(dt, &mut self.half_kick);
+            self.half_kick_dt = dt;
+        }
+        #[cfg(debug_assertions)]
+        if self.step % 1024 == 0 {
+            let mut now = Vec::new();
+            self.particles.half_kick_factors(dt, &mut now);
+            debug_assert!(now == self.half_kick, "a mass or inertia changed after the first step");
+        }
+    }
+
     /// First half of velocity Verlet: v(t+½Δt) and x(t+Δt). Also the cheapest
     /// place to notice a blow-up and a need to rebuild the neighbour list.
     fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
         let (Motion { position, velocity, spin, drive_force, drive_torque, .. }, inertia) =
-            self.particles.motion_and_inertia();
+            self.particles.motion_and_inertia(&self.half_kick);
         let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
         let drift = Drift {
             inertia,
@@ -517,19 +538,20 @@ impl Solver {
 
     /// Cundall's local damping: each force component is reduced by α|F| against the motion.
     fn apply_local_damping(&mut self) {
-        self.damp_and_maybe_kick(None);
+        self.damp_and_maybe_kick(false);
     }
 
     /// Local damping, then the second half kick of velocity Verlet: v(t+Δt).
-    fn damp_and_kick(&mut self, dt: f64) {
-        self.damp_and_maybe_kick(Some(dt));
+    fn damp_and_kick(&mut self) {
+        self.damp_and_maybe_kick(true);
     }
 
-    fn damp_and_maybe_kick(&mut self, kick_dt: Option<f64>) {
+    /// `kick` false: damping only (the set-up, before the first step).
+    fn damp_and_maybe_kick(&mut self, kick: bool) {
         let alpha = self.settings.local_damping;
         let (Motion { velocity, spin, force, torque, drive_force, drive_torque, .. }, inertia) =
-            self.particles.motion_and_inertia();
-        let kick = DampAndKick { inertia, force, torque, alpha, kick_dt };
+            self.particles.motion_and_inertia(&self.half_kick);
+        let kick = DampAndKick { inertia, force, torque, alpha, kick };
         if let Some(team) = &self.team {
             let per = velocity.len().div_ceil(team.size());
             let runs: Vec<Mutex<(usize, &mut [Vect], &mut [f64], &mut [Vect], &mut [f64])>> = (velocity
@@ -634,7 +656,7 @@ impl Drift<'_> {
     #[inline(always)]
     fn one(&self, i: usize, x: &mut Vect, v: &mut Vect, w: &mut f64) -> (Moved, bool) {
         let dt = self.dt;
-        self.inertia.half_kick(i, v, w, self.drive_force[i], self.drive_torque[i], dt);
+        self.inertia.half_kick(i, v, w, self.drive_force[i], self.drive_torque[i]);
         let step = *v * dt;
         *x += step;
         let suspect = !self.inertia.prescribed[i]
@@ -658,8 +680,8 @@ struct DampAndKick<'a> {
     force: &'a [Vect],
     torque: &'a [f64],
     alpha: f64,
-    /// None: damping only (the set-up, before the first step).
-    kick_dt: Option<f64>,
+    /// False: damping only (the set-up, before the first step).
+    kick: bool,
 }
 
 impl DampAndKick<'_> {
@@ -668,8 +690,8 @@ impl DampAndKick<'_> {
         let f = self.force[i];
         *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
         *drive_torque = locally_damped(self.torque[i], self.alpha, *w);
-        if let Some(dt) = self.kick_dt {
-            self.inertia.half_kick(i, v, w, *drive, *drive_torque, dt);
+        if self.kick {
+            self.inertia.half_kick(i, v, w, *drive, *drive_torque);
         }
     }
 }

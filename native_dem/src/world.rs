@@ -53,8 +53,9 @@ impl Particles {
 /// How each particle answers a force: its mass and inertia, and whether it
 /// is prescribed (held on its path) or a pin that still turns freely.
 pub(crate) struct Inertia<'a> {
-    pub mass: &'a [f64],
-    pub inertia: &'a [f64],
+    /// Each particle's ½Δt/m and ½Δt/I for this step's Δt
+    /// ([`Particles::half_kick_factors`]).
+    pub half_kick: &'a [[f64; 2]],
     pub prescribed: &'a [bool],
     pub turns_freely: &'a [bool],
 }
@@ -62,12 +63,13 @@ pub(crate) struct Inertia<'a> {
 impl Inertia<'_> {
     /// Half a velocity-Verlet kick of particle i under `force` and `torque`.
     #[inline(always)]
-    pub fn half_kick(&self, i: usize, v: &mut Vect, w: &mut f64, force: Vect, torque: f64, dt: f64) {
+    pub fn half_kick(&self, i: usize, v: &mut Vect, w: &mut f64, force: Vect, torque: f64) {
+        let [linear, angular] = self.half_kick[i];
         if !self.prescribed[i] {
-            *v += force * (0.5 * dt / self.mass[i]);
+            *v += force * linear;
         }
         if !self.prescribed[i] || self.turns_freely[i] {
-            *w += torque * (0.5 * dt / self.inertia[i]);
+            *w += torque * angular;
         }
     }
 }
@@ -84,8 +86,16 @@ pub(crate) struct Motion<'a> {
 }
 
 impl Particles {
+    /// Each particle's half-kick factors ½Δt/m and ½Δt/I. Kept from step to
+    /// step, they spare the integrator four divisions per particle and step,
+    /// and give the same bits: the same expression, evaluated once.
+    pub(crate) fn half_kick_factors(&self, dt: f64, factors: &mut Vec<[f64; 2]>) {
+        factors.clear();
+        factors.extend(self.mass.iter().zip(&self.inertia).map(|(&m, &i)| [0.5 * dt / m, 0.5 * dt / i]));
+    }
+
     /// The state a step changes and the constants it reads, borrowed at once.
-    pub(crate) fn motion_and_inertia(&mut self) -> (Motion<'_>, Inertia<'_>) {
+    pub(crate) fn motion_and_inertia<'a>(&'a mut self, half_kick: &'a [[f64; 2]]) -> (Motion<'a>, Inertia<'a>) {
         (
             Motion {
                 position: &mut self.position,
@@ -96,12 +106,7 @@ impl Particles {
                 drive_force: &mut self.drive_force,
                 drive_torque: &mut self.drive_torque,
             },
-            Inertia {
-                mass: &self.mass,
-                inertia: &self.inertia,
-                prescribed: &self.prescribed,
-                turns_freely: &self.turns_freely,
-            },
+            Inertia { half_kick, prescribed: &self.prescribed, turns_freely: &self.turns_freely },
         )
     }
 }

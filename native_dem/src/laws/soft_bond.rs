@@ -395,9 +395,10 @@ impl SoftBond {
             edge_stretch /= self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
         }
         let previous = history.state;
-        if edge_stretch > history.max_edge_stretch {
-            history.max_edge_stretch = edge_stretch;
-        }
+        // Whether a bond stretches further this step is a coin toss across a
+        // loaded specimen: a jump here would mispredict often, a select never.
+        let reached = history.max_edge_stretch;
+        history.max_edge_stretch = if edge_stretch > reached { edge_stretch } else { reached };
         let umax = history.max_edge_stretch;
         if umax >= self.break_stretch && umax > self.onset_stretch {
             history.state = BondState::BrokenTension;
@@ -414,11 +415,11 @@ impl SoftBond {
         // Stresses first: F_n/A and |M|·r̄/I follow without dividing by A or I.
         // The optional extensions act on the mean stress only: κ in compression,
         // (1 + h·u_n/d₀) in tension (both exactly 1 for the paper's law).
-        let mean_stress = if stretch > 0.0 {
-            secant * self.kn * stretch * (1.0 + self.tension_stiffening_per_m * stretch)
-        } else {
-            self.compression_ratio * self.kn * stretch
-        };
+        // Both branches are computed and one is selected: about half the bonds
+        // of a loaded specimen are in compression, so a jump would mispredict.
+        let tension_stress = secant * self.kn * stretch * (1.0 + self.tension_stiffening_per_m * stretch);
+        let compression_stress = self.compression_ratio * self.kn * stretch;
+        let mean_stress = if stretch > 0.0 { tension_stress } else { compression_stress };
         let bending_stress = secant * self.kn * history.rotation.abs() * self.rbar;
         let edge_stress = mean_stress + bending_stress;
         let shear_stress = self.ks * history.shear_disp.abs();
