@@ -12,7 +12,7 @@ use crate::laws::{void_growth_bond, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
 use crate::team::Team;
-use crate::world::{Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
+use crate::world::{unchecked, Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
 
 /// Below this many particles a step runs on the calling thread: handing its
 /// stages out costs more than it saves.
@@ -249,16 +249,21 @@ impl Solver {
         let (Motion { position, velocity, spin, drive_force, drive_torque, .. }, inertia) =
             self.particles.motion_and_inertia(&self.half_kick);
         let limit = self.settings.max_step_fraction_of_radius * self.min_radius;
-        let drift = Drift {
-            inertia,
-            drive_force,
-            drive_torque,
-            at_rebuild: &self.positions_at_rebuild,
-            is_free_flying: &self.is_free_flying,
-            frame: &self.frame,
-            dt,
-            limit_sq: limit * limit,
-        };
+        let n = position.len();
+        assert!(velocity.len() == n && spin.len() == n, "positions, velocities and spins disagree in number");
+        let drift = Drift::new(
+            n,
+            Drift {
+                inertia,
+                drive_force,
+                drive_torque,
+                at_rebuild: &self.positions_at_rebuild,
+                is_free_flying: &self.is_free_flying,
+                frame: &self.frame,
+                dt,
+                limit_sq: limit * limit,
+            },
+        );
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
         let moved = if let Some(team) = &self.team {
@@ -551,7 +556,9 @@ impl Solver {
         let alpha = self.settings.local_damping;
         let (Motion { velocity, spin, force, torque, drive_force, drive_torque, .. }, inertia) =
             self.particles.motion_and_inertia(&self.half_kick);
-        let kick = DampAndKick { inertia, force, torque, alpha, kick };
+        let n = velocity.len();
+        assert!(spin.len() == n && drive_force.len() == n && drive_torque.len() == n);
+        let kick = DampAndKick::new(n, DampAndKick { inertia, force, torque, alpha, kick });
         if let Some(team) = &self.team {
             let per = velocity.len().div_ceil(team.size());
             let runs: Vec<Mutex<(usize, &mut [Vect], &mut [f64], &mut [Vect], &mut [f64])>> = (velocity
@@ -648,26 +655,46 @@ struct Drift<'a> {
     limit_sq: f64,
 }
 
-impl Drift<'_> {
-    /// Kicks and drifts particle i. Returns how far it has moved since the
+impl<'a> Drift<'a> {
+    /// `drift`, checked to hold `n` particles: [`one`](Self::one) reads its
+    /// slices without bounds checks.
+    fn new(n: usize, drift: Drift<'a>) -> Drift<'a> {
+        let lengths = [drift.drive_force.len(), drift.drive_torque.len(), drift.at_rebuild.len(), drift.is_free_flying.len()];
+        assert!(drift.inertia.holds(n) && lengths.iter().all(|&l| l == n), "the integrator's inputs disagree in number");
+        drift
+    }
+
+    /// Kicks and drifts particle i < n. Returns how far it has moved since the
     /// rebuild (nothing for a free flyer, which is watched apart), and whether
     /// its step needs the exact blow-up check: squared lengths settle every
     /// ordinary step without a square root.
     #[inline(always)]
     fn one(&self, i: usize, x: &mut Vect, v: &mut Vect, w: &mut f64) -> (Moved, bool) {
+        assert!(i < self.at_rebuild.len());
         let dt = self.dt;
-        self.inertia.half_kick(i, v, w, self.drive_force[i], self.drive_torque[i]);
+        // SAFETY: i < n, and `new` checked every slice to hold n.
+        let (drive_force, drive_torque, at_rebuild, is_free_flying, prescribed) = unsafe {
+            (
+                unchecked(self.drive_force, i),
+                unchecked(self.drive_torque, i),
+                unchecked(self.at_rebuild, i),
+                unchecked(self.is_free_flying, i),
+                self.inertia.is_prescribed(i),
+            )
+        };
+        // SAFETY: as above.
+        unsafe { self.inertia.half_kick(i, v, w, drive_force, drive_torque) };
         let step = *v * dt;
         *x += step;
-        let suspect = !self.inertia.prescribed[i]
-            && !(step.norm_squared() <= self.limit_sq && w.abs() * dt <= MAX_ROTATION_PER_STEP_RAD);
-        let moved = if self.is_free_flying[i] {
+        let suspect =
+            !prescribed && !(step.norm_squared() <= self.limit_sq && w.abs() * dt <= MAX_ROTATION_PER_STEP_RAD);
+        let moved = if is_free_flying {
             Moved::default()
         } else {
-            let displacement = *x - self.at_rebuild[i];
+            let displacement = *x - at_rebuild;
             Moved {
                 displacement_sq: displacement.norm_squared(),
-                residual_sq: self.frame.residual_sq(displacement, self.at_rebuild[i]),
+                residual_sq: self.frame.residual_sq(displacement, at_rebuild),
             }
         };
         (moved, suspect)
@@ -684,14 +711,25 @@ struct DampAndKick<'a> {
     kick: bool,
 }
 
-impl DampAndKick<'_> {
+impl<'a> DampAndKick<'a> {
+    /// `kick`, checked to hold `n` particles (the half-kick factors only if
+    /// it kicks): [`one`](Self::one) reads its slices without bounds checks.
+    fn new(n: usize, kick: DampAndKick<'a>) -> DampAndKick<'a> {
+        assert!(kick.force.len() == n && kick.torque.len() == n, "the integrator's inputs disagree in number");
+        assert!(!kick.kick || kick.inertia.holds(n), "the half-kick factors are not set for every particle");
+        kick
+    }
+
     #[inline(always)]
     fn one(&self, i: usize, v: &mut Vect, w: &mut f64, drive: &mut Vect, drive_torque: &mut f64) {
-        let f = self.force[i];
+        assert!(i < self.force.len());
+        // SAFETY: i < n, and `new` checked both slices to hold n.
+        let (f, torque) = unsafe { (unchecked(self.force, i), unchecked(self.torque, i)) };
         *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
-        *drive_torque = locally_damped(self.torque[i], self.alpha, *w);
+        *drive_torque = locally_damped(torque, self.alpha, *w);
         if self.kick {
-            self.inertia.half_kick(i, v, w, *drive, *drive_torque);
+            // SAFETY: `new` checked the inertia to hold n when it kicks.
+            unsafe { self.inertia.half_kick(i, v, w, *drive, *drive_torque) };
         }
     }
 }

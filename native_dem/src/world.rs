@@ -61,17 +61,48 @@ pub(crate) struct Inertia<'a> {
 }
 
 impl Inertia<'_> {
+    /// Whether every slice holds `n` particles: what makes
+    /// [`half_kick`](Self::half_kick) and [`is_prescribed`](Self::is_prescribed) safe.
+    pub fn holds(&self, n: usize) -> bool {
+        self.half_kick.len() == n && self.prescribed.len() == n && self.turns_freely.len() == n
+    }
+
     /// Half a velocity-Verlet kick of particle i under `force` and `torque`.
+    ///
+    /// # Safety
+    /// `self.holds(n)` for some n > i.
     #[inline(always)]
-    pub fn half_kick(&self, i: usize, v: &mut Vect, w: &mut f64, force: Vect, torque: f64) {
-        let [linear, angular] = self.half_kick[i];
-        if !self.prescribed[i] {
+    pub unsafe fn half_kick(&self, i: usize, v: &mut Vect, w: &mut f64, force: Vect, torque: f64) {
+        // SAFETY: i is in bounds of all three slices by the caller's contract.
+        let ([linear, angular], prescribed, turns_freely) =
+            unsafe { (unchecked(self.half_kick, i), unchecked(self.prescribed, i), unchecked(self.turns_freely, i)) };
+        if !prescribed {
             *v += force * linear;
         }
-        if !self.prescribed[i] || self.turns_freely[i] {
+        if !prescribed || turns_freely {
             *w += torque * angular;
         }
     }
+
+    /// # Safety
+    /// As for [`half_kick`](Self::half_kick).
+    #[inline(always)]
+    pub unsafe fn is_prescribed(&self, i: usize) -> bool {
+        // SAFETY: by the caller's contract.
+        unsafe { unchecked(self.prescribed, i) }
+    }
+}
+
+/// `slice[i]` without the bounds check, for the per-particle loops of a
+/// step, whose slices are checked to one length once per stage.
+///
+/// # Safety
+/// `i < slice.len()`.
+#[inline(always)]
+pub(crate) unsafe fn unchecked<T: Copy>(slice: &[T], i: usize) -> T {
+    debug_assert!(i < slice.len());
+    // SAFETY: by the caller's contract.
+    unsafe { *slice.get_unchecked(i) }
 }
 
 /// The particles' state a step changes, borrowed apart from their [`Inertia`].

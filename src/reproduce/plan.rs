@@ -118,15 +118,15 @@ impl Budget {
 
     /// The paper's resolution (Table 4 packings, five layers through the
     /// bond line) for the campaigns, calibrations and validation runs, its
-    /// 100-sample interlaminar campaign, 120 of its 300 bulk samples, the
+    /// campaign sizes (300 bulk and 100 interlaminar samples), the
     /// DCB and ENF shortened to where their peaks lie, shorter free adherends
     /// in the thickness study's joints, and the diagnosis on a coarser
-    /// packing of the calibrated model, so that the whole run fits in half
-    /// an hour on two cores.
+    /// packing of the calibrated model, so that the whole run fits in
+    /// twenty minutes on two cores.
     pub fn full() -> Budget {
         Budget {
-            label: "full (paper resolution; 120 of the paper's 300 bulk samples; the diagnosis on a coarser packing)",
-            bulk_samples: 120,
+            label: "full (paper resolution and campaign sizes; the diagnosis on a coarser packing)",
+            bulk_samples: 300,
             interlaminar_samples: 100,
             gep_preset: "thorough",
             gep_generations: 400,
