@@ -659,8 +659,12 @@ impl<'a> Drift<'a> {
     /// `drift`, checked to hold `n` particles: [`one`](Self::one) reads its
     /// slices without bounds checks.
     fn new(n: usize, drift: Drift<'a>) -> Drift<'a> {
-        let lengths = [drift.drive_force.len(), drift.drive_torque.len(), drift.at_rebuild.len(), drift.is_free_flying.len()];
-        assert!(drift.inertia.holds(n) && lengths.iter().all(|&l| l == n), "the integrator's inputs disagree in number");
+        let lengths =
+            [drift.drive_force.len(), drift.drive_torque.len(), drift.at_rebuild.len(), drift.is_free_flying.len()];
+        assert!(
+            drift.inertia.holds(n) && lengths.iter().all(|&l| l == n),
+            "the integrator's inputs disagree in number"
+        );
         drift
     }
 
