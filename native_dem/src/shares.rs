@@ -15,6 +15,7 @@ use std::marker::PhantomData;
 
 use crate::dim::{self, Vect};
 use crate::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond};
+use crate::world::unchecked;
 
 /// `owner` of a halo disc: no share writes it directly.
 pub(crate) const HALO: u32 = u32::MAX;
@@ -78,18 +79,6 @@ impl PairKinematics {
         let slip = relative.dot(&t) - (wi * lever_i + wj * lever_j);
         PairKinematics { n, distance, lever_i, lever_j, normal_velocity: relative.dot(&n), slip, spin: wj - wi }
     }
-}
-
-/// `slice[k]` without the bounds check: the force stages' indices are
-/// checked once when the work is shared out, not on every step.
-///
-/// # Safety
-/// `k < slice.len()`.
-#[inline(always)]
-unsafe fn unchecked<T>(slice: &[T], k: usize) -> &T {
-    debug_assert!(k < slice.len());
-    // SAFETY: in bounds by the caller's contract.
-    unsafe { slice.get_unchecked(k) }
 }
 
 /// A slice several threads write at once, each only at indices no other

@@ -679,10 +679,10 @@ impl<'a> Drift<'a> {
         // SAFETY: i < n, and `new` checked every slice to hold n.
         let (drive_force, drive_torque, at_rebuild, is_free_flying, prescribed) = unsafe {
             (
-                unchecked(self.drive_force, i),
-                unchecked(self.drive_torque, i),
-                unchecked(self.at_rebuild, i),
-                unchecked(self.is_free_flying, i),
+                *unchecked(self.drive_force, i),
+                *unchecked(self.drive_torque, i),
+                *unchecked(self.at_rebuild, i),
+                *unchecked(self.is_free_flying, i),
                 self.inertia.is_prescribed(i),
             )
         };
@@ -728,7 +728,7 @@ impl<'a> DampAndKick<'a> {
     fn one(&self, i: usize, v: &mut Vect, w: &mut f64, drive: &mut Vect, drive_torque: &mut f64) {
         assert!(i < self.force.len());
         // SAFETY: i < n, and `new` checked both slices to hold n.
-        let (f, torque) = unsafe { (unchecked(self.force, i), unchecked(self.torque, i)) };
+        let (f, torque) = unsafe { (*unchecked(self.force, i), *unchecked(self.torque, i)) };
         *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
         *drive_torque = locally_damped(torque, self.alpha, *w);
         if self.kick {

@@ -74,8 +74,9 @@ impl Inertia<'_> {
     #[inline(always)]
     pub unsafe fn half_kick(&self, i: usize, v: &mut Vect, w: &mut f64, force: Vect, torque: f64) {
         // SAFETY: i is in bounds of all three slices by the caller's contract.
-        let ([linear, angular], prescribed, turns_freely) =
-            unsafe { (unchecked(self.half_kick, i), unchecked(self.prescribed, i), unchecked(self.turns_freely, i)) };
+        let ([linear, angular], prescribed, turns_freely) = unsafe {
+            (*unchecked(self.half_kick, i), *unchecked(self.prescribed, i), *unchecked(self.turns_freely, i))
+        };
         if !prescribed {
             *v += force * linear;
         }
@@ -89,20 +90,21 @@ impl Inertia<'_> {
     #[inline(always)]
     pub unsafe fn is_prescribed(&self, i: usize) -> bool {
         // SAFETY: by the caller's contract.
-        unsafe { unchecked(self.prescribed, i) }
+        unsafe { *unchecked(self.prescribed, i) }
     }
 }
 
-/// `slice[i]` without the bounds check, for the per-particle loops of a
-/// step, whose slices are checked to one length once per stage.
+/// `slice[i]` without the bounds check, for a step's loops: their indices
+/// and slices are checked once per stage (or when the work is shared out),
+/// not on every access.
 ///
 /// # Safety
 /// `i < slice.len()`.
 #[inline(always)]
-pub(crate) unsafe fn unchecked<T: Copy>(slice: &[T], i: usize) -> T {
+pub(crate) unsafe fn unchecked<T>(slice: &[T], i: usize) -> &T {
     debug_assert!(i < slice.len());
     // SAFETY: by the caller's contract.
-    unsafe { *slice.get_unchecked(i) }
+    unsafe { slice.get_unchecked(i) }
 }
 
 /// The particles' state a step changes, borrowed apart from their [`Inertia`].
