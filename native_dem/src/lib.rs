@@ -12,6 +12,7 @@
 //! Units are SI throughout (m, kg, s, N, Pa).
 
 mod affine_frame;
+mod bond_lanes;
 pub mod dim;
 pub mod ffi;
 pub mod laws;

@@ -13,18 +13,13 @@
 
 use std::marker::PhantomData;
 
+use crate::bond_lanes::{ConstantColumns, Lanes, CHUNK};
 use crate::dim::{self, Vect};
-use crate::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond};
+use crate::laws::{BondHistory, BondLaw, BondState, LinearContact, SoftBond};
 use crate::world::unchecked;
 
 /// `owner` of a halo disc: no share writes it directly.
 pub(crate) const HALO: u32 = u32::MAX;
-
-/// Bonds whose kinematics are computed ahead of their laws at a time: enough
-/// for one bond's square root and division to overlap the next ones', few
-/// enough that the kinematics stay in L1 between the two loops instead of
-/// streaming 112 bytes per bond through the outer caches.
-const KINEMATICS_CHUNK: usize = 64;
 
 /// Where a contact's kick sorts among all kicks: after every bond.
 const CONTACT_ORDER: u64 = 1 << 32;
@@ -38,12 +33,8 @@ pub(crate) struct PairKinematics {
     pub distance: f64,
     pub lever_i: f64,
     pub lever_j: f64,
-    /// Normal component of v_j − v_i (m/s), for the bond dashpot.
-    pub normal_velocity: f64,
     /// Tangential velocity at the contact point (m/s).
     pub slip: f64,
-    /// ω_j − ω_i (rad/s).
-    pub spin: f64,
 }
 
 impl PairKinematics {
@@ -77,7 +68,7 @@ impl PairKinematics {
         let lever_j = distance - lever_i;
         let relative = vj - vi;
         let slip = relative.dot(&t) - (wi * lever_i + wj * lever_j);
-        PairKinematics { n, distance, lever_i, lever_j, normal_velocity: relative.dot(&n), slip, spin: wj - wi }
+        PairKinematics { n, distance, lever_i, lever_j, slip }
     }
 }
 
@@ -124,7 +115,6 @@ pub(crate) struct StageInputs<'a> {
     /// Each disc's dilatation J − 1, empty when no bond reads it.
     pub dilatation: &'a [f64],
     pub bond_law: &'a [SoftBond],
-    pub dashpot: &'a [f64],
     pub contact_pair: &'a [[u32; 2]],
     pub contact_law: &'a [LinearContact],
     /// Each disc's share, or [`HALO`].
@@ -157,18 +147,18 @@ pub(crate) struct HaloKick {
 pub(crate) struct Share {
     /// Intact bonds and contact candidates of this share, in list order.
     pub bonds: Vec<u32>,
-    /// Each of `bonds`' discs and lever fraction, side by side: the
-    /// kinematics loop then reads no bond's law, whose constants fill three
-    /// cache lines and would be fetched again by the law loop.
+    /// Each of `bonds`' discs, side by side, and their constants in columns
+    /// of [`CHUNK`] bonds (`bond_lanes.rs`), copied when the work is shared
+    /// out: bond constants and dashpots do not change once stepping starts.
     bond_pair: Vec<[u32; 2]>,
-    bond_lever: Vec<f64>,
+    bond_constants: Vec<ConstantColumns>,
+    /// Whether some bond of the share follows a law with a strength scale.
+    scaled: bool,
     pub contacts: Vec<u32>,
     /// Discs only this share's interactions touch.
     pub owned: Vec<u32>,
-    /// This step's kinematics of `bonds`, in a loop of their own: one bond's
-    /// square root and division then overlap the next one's, instead of
-    /// stalling the law that waits for them.
-    kinematics: Vec<PairKinematics>,
+    /// The chunk of bonds in flight.
+    lanes: Box<Lanes>,
     pub halo: Vec<HaloKick>,
     /// Bonds that changed state this step, in bond order.
     pub changes: Vec<(u32, BondState)>,
@@ -186,7 +176,7 @@ impl Share {
         // index against these lengths; here the slices are held to them.
         let [particles, bonds, contacts] = self.checked_lengths;
         let per_particle = [input.position.len(), input.velocity.len(), input.spin.len(), input.radius.len()];
-        let per_bond = [input.bond_law.len(), input.dashpot.len(), out.history.len()];
+        let per_bond = [input.bond_law.len(), out.history.len()];
         let per_contact = [input.contact_pair.len(), input.contact_law.len(), out.shear_disp.len()];
         assert!(
             per_particle.iter().chain(&[out.force.len(), out.torque.len(), input.owner.len()]).all(|&n| n == particles)
@@ -231,75 +221,62 @@ impl Share {
     }
 
     fn bond_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
-        let StageInputs { position, velocity, spin, .. } = *input;
-        for ((bonds, pairs), levers) in self
-            .bonds
-            .chunks(KINEMATICS_CHUNK)
-            .zip(self.bond_pair.chunks(KINEMATICS_CHUNK))
-            .zip(self.bond_lever.chunks(KINEMATICS_CHUNK))
-        {
-            self.kinematics.clear();
-            self.kinematics.extend(
-                // SAFETY: `run` checked the slices' lengths against the pair
-                // indices `share_out` checked.
-                pairs
-                    .iter()
-                    .zip(levers)
-                    .map(|(&ij, &lever)| unsafe { PairKinematics::between(position, velocity, spin, ij, lever) }),
-            );
-            Self::bond_laws::<SHARED>(
-                &mut self.halo,
-                &mut self.changes,
-                me,
-                input,
-                out,
-                bonds,
-                pairs,
-                &self.kinematics,
-            );
+        if self.scaled {
+            self.bond_chunks::<SHARED, true>(me, input, out);
+        } else {
+            self.bond_chunks::<SHARED, false>(me, input, out);
         }
     }
 
-    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn bond_laws<const SHARED: bool>(
-        halo: &mut Vec<HaloKick>,
-        changes: &mut Vec<(u32, BondState)>,
+    fn bond_chunks<const SHARED: bool, const SCALED: bool>(
+        &mut self,
         me: u32,
         input: &StageInputs,
         out: &StageOutputs,
-        bonds: &[u32],
-        pairs: &[[u32; 2]],
-        kinematics: &[PairKinematics],
     ) {
-        let StageInputs { bond_law: law, dashpot, dilatation, dt, .. } = *input;
-        for ((&k, &[i, j]), kin) in bonds.iter().zip(pairs).zip(kinematics) {
-            let order = k as u64;
-            let k = k as usize;
-            // SAFETY: bond k belongs to this share alone.
-            let hist = unsafe { out.history.at(k) };
-            // Only the forces leave the loop; the solver evaluates the rest
-            // of a response when asked, which saves a 48-byte store per bond.
-            let mut response = BondResponse::default();
-            let resp = &mut response;
-            let local_dilatation =
-                if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i as usize] + dilatation[j as usize]) };
-            // SAFETY: k < the bond count `share_out` checked and `run` held these to.
-            let (law, dashpot) = unsafe { (unchecked(law, k), *unchecked(dashpot, k)) };
-            let change = law.update(hist, kin.distance, kin.slip * dt, kin.spin * dt, local_dilatation, resp);
-            if let Some(state) = change {
-                changes.push((k as u32, state));
-                if state.is_broken() {
-                    continue;
+        let StageInputs { position, velocity, spin, dilatation, bond_law, dt, .. } = *input;
+        let lanes = &mut *self.lanes;
+        for ((bonds, pairs), constants) in
+            self.bonds.chunks(CHUNK).zip(self.bond_pair.chunks(CHUNK)).zip(&self.bond_constants)
+        {
+            for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
+                let (i, j) = (i as usize, j as usize);
+                // SAFETY: `run` checked the slices' lengths against the pair
+                // indices `share_out` checked, and bond k belongs to this share alone.
+                unsafe {
+                    let (xi, xj) = (*unchecked(position, i), *unchecked(position, j));
+                    let (vi, vj) = (*unchecked(velocity, i), *unchecked(velocity, j));
+                    let (wi, wj) = (*unchecked(spin, i), *unchecked(spin, j));
+                    lanes.gather(l, xi, xj, vi, vj, wi, wj, out.history.at(k as usize));
+                    if SCALED {
+                        let law = unchecked(bond_law, k as usize);
+                        let around = if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) };
+                        let scale = match law.law {
+                            BondLaw::Soft => 1.0,
+                            other => other.strength_scale(law.dilatation_sensitivity, around),
+                        };
+                        lanes.set_strength_scale(l, scale);
+                    }
                 }
             }
-            let normal = resp.normal_force + dashpot * kin.normal_velocity;
-            let shear = resp.shear_force;
-            let on_j = -kin.n * normal + dim::perp(kin.n) * shear;
-            let torque_i = -kin.lever_i * shear - resp.moment;
-            let torque_j = -kin.lever_j * shear + resp.moment;
-            Self::kick::<SHARED>(halo, me, input, out, order, i, -on_j, torque_i);
-            Self::kick::<SHARED>(halo, me, input, out, order, j, on_j, torque_j);
+            lanes.run_laws::<SCALED>(constants, dt);
+            for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
+                // SAFETY: bond k belongs to this share alone.
+                let hist = unsafe { out.history.at(k as usize) };
+                let previous = hist.state;
+                *hist = lanes.history(l);
+                if hist.state != previous {
+                    self.changes.push((k, hist.state));
+                    if hist.state.is_broken() {
+                        continue;
+                    }
+                }
+                let (on_j, torque_i, torque_j) = lanes.kick(l);
+                let order = k as u64;
+                Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, torque_i);
+                Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, torque_j);
+            }
         }
     }
 
@@ -358,6 +335,7 @@ impl Shares {
         position: &[Vect],
         bond_pair: &[[u32; 2]],
         bond_law: &[SoftBond],
+        bond_dashpot: &[f64],
         bond_history: &[BondHistory],
         contact_pair: &[[u32; 2]],
     ) {
@@ -367,7 +345,8 @@ impl Shares {
             bond_pair.iter().all(in_bounds) && contact_pair.iter().all(in_bounds),
             "an interaction names a particle past the last of {n}"
         );
-        assert!(bond_law.len() == bond_pair.len() && bond_history.len() == bond_pair.len());
+        let bonds = bond_pair.len();
+        assert!(bond_law.len() == bonds && bond_dashpot.len() == bonds && bond_history.len() == bonds);
         if self.shares.len() != threads || self.slab.len() != n {
             self.shares = (0..threads).map(|_| Share::default()).collect();
             self.slab = slabs(position, threads);
@@ -378,7 +357,8 @@ impl Shares {
         for share in &mut self.shares {
             share.bonds.clear();
             share.bond_pair.clear();
-            share.bond_lever.clear();
+            share.bond_constants.clear();
+            share.scaled = false;
             share.contacts.clear();
             share.owned.clear();
             share.checked_lengths = [n, bond_pair.len(), contact_pair.len()];
@@ -398,9 +378,14 @@ impl Shares {
             }
             let s = slab[i as usize];
             let share = &mut self.shares[s as usize];
+            let lane = share.bonds.len() % CHUNK;
+            if lane == 0 {
+                share.bond_constants.push(ConstantColumns::default());
+            }
+            share.bond_constants.last_mut().unwrap().set(lane, &bond_law[k], bond_dashpot[k]);
+            share.scaled |= bond_law[k].law != BondLaw::Soft;
             share.bonds.push(k as u32);
             share.bond_pair.push([i, j]);
-            share.bond_lever.push(bond_law[k].lever_i);
             claim(i, s);
             claim(j, s);
         }
@@ -519,7 +504,15 @@ mod tests {
         let laws = vec![SoftBond::new(&crate::laws::SoftBondParams::table4(), 1.0, 1.0, 2.0); bond_pair.len()];
         for threads in [1, 2, 3] {
             let mut shares = Shares::default();
-            shares.share_out(threads, &position, &bond_pair, &laws, &history, &contact_pair);
+            shares.share_out(
+                threads,
+                &position,
+                &bond_pair,
+                &laws,
+                &vec![0.0; bond_pair.len()],
+                &history,
+                &contact_pair,
+            );
             let mut bonds: Vec<u32> = shares.shares.iter().flat_map(|s| s.bonds.iter().copied()).collect();
             bonds.sort_unstable();
             assert_eq!(bonds, intact, "{threads} threads: each intact bond in exactly one share");

@@ -440,11 +440,11 @@ impl Solver {
         let threads = self.team.as_ref().map_or(1, Team::size);
         if self.shares_stale || self.shares.shares.len() != threads {
             let (position, b) = (&self.particles.position, &self.bonds);
-            self.shares.share_out(threads, position, &b.pair, &b.law, &b.history, &self.contacts.pair);
+            self.shares.share_out(threads, position, &b.pair, &b.law, &b.dashpot, &b.history, &self.contacts.pair);
             self.shares_stale = false;
         }
         let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
-        let Bonds { law, history, dashpot, .. } = &mut self.bonds;
+        let Bonds { law, history, .. } = &mut self.bonds;
         let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
         let Shares { shares, owner, .. } = &mut self.shares;
         let input = StageInputs {
@@ -454,7 +454,6 @@ impl Solver {
             radius,
             dilatation: &self.dilatation,
             bond_law: law,
-            dashpot,
             contact_pair,
             contact_law,
             owner,

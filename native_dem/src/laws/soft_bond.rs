@@ -359,6 +359,12 @@ impl SoftBond {
         if u <= self.onset_stretch {
             return self.tensile_strength;
         }
+        self.envelope_past_onset(u)
+    }
+
+    /// [`envelope`](Self::envelope) for `u` past the onset, without the jump.
+    #[inline(always)]
+    fn envelope_past_onset(&self, u: f64) -> f64 {
         let travelled = (u - self.onset_stretch) / (self.break_stretch - self.onset_stretch);
         self.tensile_strength - (self.tensile_strength - self.break_strength) * travelled.min(1.0)
     }
@@ -384,56 +390,85 @@ impl SoftBond {
             *response = BondResponse::default();
             return None;
         }
-        history.shear_disp += shear_increment;
-        history.rotation += rotation_increment;
-        let stretch = distance - self.rest_length_m;
-        // A law scales the envelope by s in stress and stretch: damage runs on
-        // the edge stretch over s. The soft bond skips the division (s = 1):
-        // it sits on the hot path of every bond and every step.
-        let mut edge_stretch = stretch + history.rotation.abs() * self.rbar;
-        if self.law != BondLaw::Soft {
-            edge_stretch /= self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
-        }
         let previous = history.state;
-        // Whether a bond stretches further this step is a coin toss across a
-        // loaded specimen: a jump here would mispredict often, a select never.
-        let reached = history.max_edge_stretch;
-        history.max_edge_stretch = if edge_stretch > reached { edge_stretch } else { reached };
-        let umax = history.max_edge_stretch;
-        if umax >= self.break_stretch && umax > self.onset_stretch {
-            history.state = BondState::BrokenTension;
-            *response = BondResponse::default();
-            return Some(history.state);
-        }
-        // Secant damage: the stiffness that takes the largest stretch to the softened envelope.
-        let secant = if umax > self.onset_stretch {
-            history.state = BondState::Softening;
-            self.envelope(umax) / (self.kn * umax)
+        // A law scales the envelope by s in stress and stretch. The soft bond
+        // skips the division (s = 1): it sits on the hot path of every bond.
+        (*history, *response) = if self.law == BondLaw::Soft {
+            self.advance::<false>(*history, distance, shear_increment, rotation_increment, 1.0)
         } else {
-            1.0
+            let scale = self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
+            self.advance::<true>(*history, distance, shear_increment, rotation_increment, scale)
         };
+        (history.state != previous).then_some(history.state)
+    }
+
+    /// One step of a bond that is not broken yet: the history after it and
+    /// the response, zero if the bond broke. `SCALED`: damage runs on the
+    /// edge stretch over `strength_scale` (laws other than the soft bond).
+    ///
+    /// Every choice in it is a select, not a jump: whether a bond stretches
+    /// further, softens, is in tension or breaks is a coin toss across a
+    /// loaded specimen. A loop of it over bonds laid out in columns then
+    /// compiles to packed instructions, several bonds at a time, with the
+    /// bits of one bond at a time (`bond_lanes.rs`).
+    #[inline(always)]
+    pub fn advance<const SCALED: bool>(
+        &self,
+        history: BondHistory,
+        distance: f64,
+        shear_increment: f64,
+        rotation_increment: f64,
+        strength_scale: f64,
+    ) -> (BondHistory, BondResponse) {
+        let shear_disp = history.shear_disp + shear_increment;
+        let rotation = history.rotation + rotation_increment;
+        let stretch = distance - self.rest_length_m;
+        let mut edge_stretch = stretch + rotation.abs() * self.rbar;
+        if SCALED {
+            edge_stretch /= strength_scale;
+        }
+        let reached = history.max_edge_stretch;
+        let umax = if edge_stretch > reached { edge_stretch } else { reached };
+        let softening = umax > self.onset_stretch;
+        let broken_in_tension = umax >= self.break_stretch && softening;
+        // Secant damage: the stiffness that takes the largest stretch to the softened envelope.
+        let secant = if softening { self.envelope_past_onset(umax) / (self.kn * umax) } else { 1.0 };
         // Stresses first: F_n/A and |M|·r̄/I follow without dividing by A or I.
         // The optional extensions act on the mean stress only: κ in compression,
         // (1 + h·u_n/d₀) in tension (both exactly 1 for the paper's law).
-        // Both branches are computed and one is selected: about half the bonds
-        // of a loaded specimen are in compression, so a jump would mispredict.
         let tension_stress = secant * self.kn * stretch * (1.0 + self.tension_stiffening_per_m * stretch);
         let compression_stress = self.compression_ratio * self.kn * stretch;
         let mean_stress = if stretch > 0.0 { tension_stress } else { compression_stress };
-        let bending_stress = secant * self.kn * history.rotation.abs() * self.rbar;
+        let bending_stress = secant * self.kn * rotation.abs() * self.rbar;
         let edge_stress = mean_stress + bending_stress;
-        let shear_stress = self.ks * history.shear_disp.abs();
+        let shear_stress = self.ks * shear_disp.abs();
         let normal_force = mean_stress * self.area;
-        let moment = -secant * self.kn * self.inertia * history.rotation;
-        let shear_force = -self.ks * self.area * history.shear_disp;
+        let moment = -secant * self.kn * self.inertia * rotation;
+        let shear_force = -self.ks * self.area * shear_disp;
         let shear_strength = (self.cohesion - mean_stress * self.tan_friction).max(0.0);
-        if shear_stress > shear_strength {
-            history.state = BondState::BrokenShear;
-            *response = BondResponse::default();
-            return Some(history.state);
-        }
-        *response = BondResponse { normal_force, shear_force, moment, edge_stress, shear_stress, stretch };
-        (history.state != previous).then_some(history.state)
+        // Tension is checked first: a bond past its break stretch broke in tension.
+        let broken_in_shear = shear_stress > shear_strength && !broken_in_tension;
+        let state = if broken_in_tension {
+            BondState::BrokenTension
+        } else if broken_in_shear {
+            BondState::BrokenShear
+        } else if softening {
+            BondState::Softening
+        } else {
+            history.state
+        };
+        let intact = |x: f64| if broken_in_tension || broken_in_shear { 0.0 } else { x };
+        (
+            BondHistory { shear_disp, rotation, max_edge_stretch: umax, state },
+            BondResponse {
+                normal_force: intact(normal_force),
+                shear_force: intact(shear_force),
+                moment: intact(moment),
+                edge_stress: intact(edge_stress),
+                shear_stress: intact(shear_stress),
+                stretch: intact(stretch),
+            },
+        )
     }
 }
 

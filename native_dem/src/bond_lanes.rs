@@ -1,0 +1,352 @@
+//! The bond stage's arithmetic, several bonds per instruction.
+//!
+//! A share's bonds run in chunks of [`CHUNK`], each in three loops:
+//! - **gather** reads every bond's two discs and its history, wherever they
+//!   sit in memory, into columns (one bond at a time: scattered reads do not
+//!   pack);
+//! - **laws** works on columns only: the pair's kinematics, the bond law
+//!   ([`SoftBond::advance`], which has no jump on the data) and the kicks.
+//!   Every lane is independent, so the compiler packs the loop into vector
+//!   instructions, four bonds at a time with AVX2 and two without;
+//! - **scatter** writes the histories back and adds the kicks in bond order.
+//!
+//! Each lane does the operations one bond at a time did, in the same order,
+//! and packed IEEE arithmetic rounds exactly as scalar arithmetic does (no
+//! fused multiply-add), so every force keeps its bits on any CPU.
+
+use crate::dim::Vect;
+use crate::laws::{BondHistory, BondLaw, BondState, SoftBond};
+
+/// Bonds per chunk: the columns of one chunk (about 14 kB) stay in L1
+/// between the three loops.
+pub(crate) const CHUNK: usize = 64;
+
+/// The constants of up to [`CHUNK`] bonds, one column each: what the law
+/// loop reads. Lanes past the chunk's bonds hold zeros, and the loop runs
+/// over them too (their results are never read): a fixed trip count packs
+/// without a remainder loop.
+#[derive(Clone)]
+pub(crate) struct ConstantColumns {
+    rest_length_m: [f64; CHUNK],
+    kn: [f64; CHUNK],
+    ks: [f64; CHUNK],
+    rbar: [f64; CHUNK],
+    area: [f64; CHUNK],
+    inertia: [f64; CHUNK],
+    tensile_strength: [f64; CHUNK],
+    cohesion: [f64; CHUNK],
+    tan_friction: [f64; CHUNK],
+    onset_stretch: [f64; CHUNK],
+    break_stretch: [f64; CHUNK],
+    break_strength: [f64; CHUNK],
+    compression_ratio: [f64; CHUNK],
+    tension_stiffening_per_m: [f64; CHUNK],
+    lever_i: [f64; CHUNK],
+    dashpot: [f64; CHUNK],
+}
+
+impl Default for ConstantColumns {
+    fn default() -> Self {
+        let zero = [0.0; CHUNK];
+        ConstantColumns {
+            rest_length_m: zero,
+            kn: zero,
+            ks: zero,
+            rbar: zero,
+            area: zero,
+            inertia: zero,
+            tensile_strength: zero,
+            cohesion: zero,
+            tan_friction: zero,
+            onset_stretch: zero,
+            break_stretch: zero,
+            break_strength: zero,
+            compression_ratio: zero,
+            tension_stiffening_per_m: zero,
+            lever_i: zero,
+            dashpot: zero,
+        }
+    }
+}
+
+impl ConstantColumns {
+    /// Puts `law` and its dashpot in lane `l`.
+    pub fn set(&mut self, l: usize, law: &SoftBond, dashpot: f64) {
+        self.rest_length_m[l] = law.rest_length_m;
+        self.kn[l] = law.kn;
+        self.ks[l] = law.ks;
+        self.rbar[l] = law.rbar;
+        self.area[l] = law.area;
+        self.inertia[l] = law.inertia;
+        self.tensile_strength[l] = law.tensile_strength;
+        self.cohesion[l] = law.cohesion;
+        self.tan_friction[l] = law.tan_friction;
+        self.onset_stretch[l] = law.onset_stretch;
+        self.break_stretch[l] = law.break_stretch;
+        self.break_strength[l] = law.break_strength;
+        self.compression_ratio[l] = law.compression_ratio;
+        self.tension_stiffening_per_m[l] = law.tension_stiffening_per_m;
+        self.lever_i[l] = law.lever_i;
+        self.dashpot[l] = dashpot;
+    }
+
+    /// The bond in lane `l`, as far as [`SoftBond::advance`] reads it.
+    #[inline(always)]
+    fn bond(&self, l: usize) -> SoftBond {
+        SoftBond {
+            rest_length_m: self.rest_length_m[l],
+            kn: self.kn[l],
+            ks: self.ks[l],
+            rbar: self.rbar[l],
+            area: self.area[l],
+            inertia: self.inertia[l],
+            tensile_strength: self.tensile_strength[l],
+            cohesion: self.cohesion[l],
+            tan_friction: self.tan_friction[l],
+            onset_stretch: self.onset_stretch[l],
+            break_stretch: self.break_stretch[l],
+            break_strength: self.break_strength[l],
+            lever_i: self.lever_i[l],
+            compression_ratio: self.compression_ratio[l],
+            tension_stiffening_per_m: self.tension_stiffening_per_m[l],
+            law: BondLaw::Soft,
+            dilatation_sensitivity: 0.0,
+        }
+    }
+}
+
+/// One chunk's bonds in flight: what gather reads, the laws loop turns into
+/// kicks and new histories, and scatter writes out.
+#[derive(Clone)]
+pub(crate) struct Lanes {
+    /// x_j − x_i and v_j − v_i.
+    dx: [f64; CHUNK],
+    dy: [f64; CHUNK],
+    dvx: [f64; CHUNK],
+    dvy: [f64; CHUNK],
+    spin_i: [f64; CHUNK],
+    spin_j: [f64; CHUNK],
+    /// The strength scale of laws other than the soft bond (1 for the soft bond).
+    strength_scale: [f64; CHUNK],
+    /// The history before the step, then after it.
+    shear_disp: [f64; CHUNK],
+    rotation: [f64; CHUNK],
+    max_edge_stretch: [f64; CHUNK],
+    state: [BondState; CHUNK],
+    /// The kick on j (i gets its opposite) and the torques on i and j.
+    force_x: [f64; CHUNK],
+    force_y: [f64; CHUNK],
+    torque_i: [f64; CHUNK],
+    torque_j: [f64; CHUNK],
+}
+
+impl Default for Lanes {
+    fn default() -> Self {
+        let zero = [0.0; CHUNK];
+        Lanes {
+            dx: zero,
+            dy: zero,
+            dvx: zero,
+            dvy: zero,
+            spin_i: zero,
+            spin_j: zero,
+            strength_scale: [1.0; CHUNK],
+            shear_disp: zero,
+            rotation: zero,
+            max_edge_stretch: zero,
+            state: [BondState::Intact; CHUNK],
+            force_x: zero,
+            force_y: zero,
+            torque_i: zero,
+            torque_j: zero,
+        }
+    }
+}
+
+impl Lanes {
+    /// Lane `l` takes the pair's relative motion and the bond's history.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn gather(&mut self, l: usize, xi: Vect, xj: Vect, vi: Vect, vj: Vect, wi: f64, wj: f64, h: &BondHistory) {
+        let (d, relative) = (xj - xi, vj - vi);
+        (self.dx[l], self.dy[l], self.dvx[l], self.dvy[l]) = (d.x, d.y, relative.x, relative.y);
+        (self.spin_i[l], self.spin_j[l]) = (wi, wj);
+        (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
+            (h.shear_disp, h.rotation, h.max_edge_stretch);
+        self.state[l] = h.state;
+    }
+
+    pub fn set_strength_scale(&mut self, l: usize, scale: f64) {
+        self.strength_scale[l] = scale;
+    }
+
+    /// Lane `l`'s history after the step.
+    #[inline(always)]
+    pub fn history(&self, l: usize) -> BondHistory {
+        BondHistory {
+            shear_disp: self.shear_disp[l],
+            rotation: self.rotation[l],
+            max_edge_stretch: self.max_edge_stretch[l],
+            state: self.state[l],
+        }
+    }
+
+    /// Lane `l`'s kick on j, and its torques on i and j.
+    #[inline(always)]
+    pub fn kick(&self, l: usize) -> (Vect, f64, f64) {
+        (Vect::new(self.force_x[l], self.force_y[l]), self.torque_i[l], self.torque_j[l])
+    }
+
+    /// Every lane's kinematics, law and kicks over a step of `dt`. `SCALED`:
+    /// some bond of the chunk follows a law with a strength scale.
+    pub fn run_laws<const SCALED: bool>(&mut self, constants: &ConstantColumns, dt: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: this CPU has AVX2.
+            return unsafe { self.run_laws_avx2::<SCALED>(constants, dt) };
+        }
+        self.laws::<SCALED>(constants, dt)
+    }
+
+    /// [`laws`](Self::laws), compiled for four f64 lanes per instruction.
+    /// AVX2 brings no fused multiply-add (that is a feature of its own), so
+    /// the results are the same as without it.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_laws_avx2<const SCALED: bool>(&mut self, constants: &ConstantColumns, dt: f64) {
+        self.laws::<SCALED>(constants, dt)
+    }
+
+    #[inline(always)]
+    fn laws<const SCALED: bool>(&mut self, c: &ConstantColumns, dt: f64) {
+        for l in 0..CHUNK {
+            let (dx, dy, dvx, dvy) = (self.dx[l], self.dy[l], self.dvx[l], self.dvy[l]);
+            // The pair's kinematics at the bond point, as `PairKinematics` has them.
+            let distance = (dx * dx + dy * dy).sqrt();
+            let (nx, ny) = (dx / distance, dy / distance);
+            let (tx, ty) = (-ny, nx);
+            let lever_i = c.lever_i[l] * distance;
+            let lever_j = distance - lever_i;
+            let (wi, wj) = (self.spin_i[l], self.spin_j[l]);
+            let slip = (dvx * tx + dvy * ty) - (wi * lever_i + wj * lever_j);
+            let normal_velocity = dvx * nx + dvy * ny;
+            let before = BondHistory {
+                shear_disp: self.shear_disp[l],
+                rotation: self.rotation[l],
+                max_edge_stretch: self.max_edge_stretch[l],
+                state: self.state[l],
+            };
+            let (after, response) =
+                c.bond(l).advance::<SCALED>(before, distance, slip * dt, (wj - wi) * dt, self.strength_scale[l]);
+            (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
+                (after.shear_disp, after.rotation, after.max_edge_stretch);
+            self.state[l] = after.state;
+            let normal = response.normal_force + c.dashpot[l] * normal_velocity;
+            let shear = response.shear_force;
+            self.force_x[l] = -nx * normal + tx * shear;
+            self.force_y[l] = -ny * normal + ty * shear;
+            self.torque_i[l] = -lever_i * shear - response.moment;
+            self.torque_j[l] = -lever_j * shear + response.moment;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::*;
+    use crate::dim;
+    use crate::laws::{BondResponse, SoftBondParams};
+
+    /// A chunk of bonds in every regime the law has (intact, softening,
+    /// compressed, about to break in tension or in shear, with and without
+    /// the extensions and the void-growth law), each stepped in its lane and
+    /// one at a time with [`SoftBond::update`].
+    #[test]
+    fn every_lane_gives_the_bits_of_one_bond_at_a_time() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for scaled in [false, true] {
+            let mut constants = ConstantColumns::default();
+            let mut lanes = Lanes::default();
+            let mut expected = Vec::new();
+            let dt = 1.3e-6;
+            for l in 0..CHUNK {
+                let params = SoftBondParams {
+                    compression_ratio: if l % 3 == 0 { 1.0 } else { rng.random_range(0.5..8.0) },
+                    tension_stiffening: if l % 4 == 0 { 0.0 } else { rng.random_range(0.0..3.0) },
+                    law: if scaled && l % 2 == 1 { BondLaw::VoidGrowth } else { BondLaw::Soft },
+                    dilatation_sensitivity: 0.6,
+                    ..SoftBondParams::table4()
+                };
+                let (ri, rj) = (rng.random_range(0.8e-4..1.2e-4), rng.random_range(0.8e-4..1.2e-4));
+                let law = SoftBond::new(&params, ri, rj, ri + rj);
+                let dashpot = if l % 5 == 0 { 0.0 } else { rng.random_range(0.0..1e-3) };
+                constants.set(l, &law, dashpot);
+                // Stretches from deep compression to past the break stretch.
+                let reach = if l % 4 < 2 { law.onset_stretch } else { law.break_stretch };
+                let stretch = rng.random_range(-2.0..1.2) * reach;
+                let angle = rng.random_range(0.0..std::f64::consts::TAU);
+                let xi = Vect::new(rng.random_range(-1e-3..1e-3), rng.random_range(-1e-3..1e-3));
+                let xj = xi + Vect::new(angle.cos(), angle.sin()) * (law.rest_length_m + stretch);
+                let (vi, vj) = (Vect::new(0.01, -0.02), Vect::new(rng.random_range(-0.1..0.1), 0.03));
+                let (wi, wj) = (rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0));
+                let history = BondHistory {
+                    shear_disp: rng.random_range(-1.0..1.0) * law.onset_stretch,
+                    rotation: rng.random_range(-0.05..0.05),
+                    max_edge_stretch: if l % 2 == 0 {
+                        rng.random_range(0.0..0.9) * law.onset_stretch
+                    } else {
+                        rng.random_range(law.onset_stretch..law.break_stretch)
+                    },
+                    state: if l % 2 == 0 { BondState::Intact } else { BondState::Softening },
+                };
+                lanes.gather(l, xi, xj, vi, vj, wi, wj, &history);
+                let around = rng.random_range(-0.2..0.9);
+                lanes.set_strength_scale(l, law.law.strength_scale(law.dilatation_sensitivity, around));
+
+                // One bond at a time, as the bond stage did it.
+                let d = xj - xi;
+                let distance = d.norm();
+                let n = d / distance;
+                let t = dim::perp(n);
+                let lever_i = law.lever_i * distance;
+                let lever_j = distance - lever_i;
+                let relative = vj - vi;
+                let slip = relative.dot(&t) - (wi * lever_i + wj * lever_j);
+                let (mut h, mut r) = (history, BondResponse::default());
+                law.update(&mut h, distance, slip * dt, (wj - wi) * dt, around, &mut r);
+                let normal = r.normal_force + dashpot * relative.dot(&n);
+                let on_j = -n * normal + t * r.shear_force;
+                let torques = (-lever_i * r.shear_force - r.moment, -lever_j * r.shear_force + r.moment);
+                expected.push((h, on_j, torques));
+            }
+            let mut each = [lanes.clone(), lanes.clone()];
+            if scaled {
+                each[0].laws::<true>(&constants, dt);
+                each[1].run_laws::<true>(&constants, dt);
+            } else {
+                each[0].laws::<false>(&constants, dt);
+                each[1].run_laws::<false>(&constants, dt);
+            }
+            for lanes in &each {
+                let mut states = [0usize; 4];
+                for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
+                    let got = lanes.history(l);
+                    states[got.state as usize] += 1;
+                    let bits = |h: &BondHistory| {
+                        (h.shear_disp.to_bits(), h.rotation.to_bits(), h.max_edge_stretch.to_bits(), h.state)
+                    };
+                    assert_eq!(bits(&got), bits(h), "lane {l}: history");
+                    if !h.state.is_broken() {
+                        let (kick, torque_i, torque_j) = lanes.kick(l);
+                        assert_eq!((kick.x.to_bits(), kick.y.to_bits()), (on_j.x.to_bits(), on_j.y.to_bits()));
+                        assert_eq!((torque_i.to_bits(), torque_j.to_bits()), (ti.to_bits(), tj.to_bits()));
+                    }
+                }
+                assert!(states.iter().all(|&n| n > 0), "every state is exercised: {states:?}");
+            }
+        }
+    }
+}
