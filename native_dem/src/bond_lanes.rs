@@ -7,7 +7,8 @@
 //! - **laws** works on columns only: the pair's kinematics, the bond law
 //!   ([`SoftBond::advance`], which has no jump on the data) and the kicks.
 //!   Every lane is independent, so the compiler packs the loop into vector
-//!   instructions, four bonds at a time with AVX2 and two without;
+//!   instructions: four bonds at a time in the step compiled for AVX2
+//!   (`Solver::step`), two in the portable one;
 //! - **scatter** writes the histories back and adds the kicks in bond order.
 //!
 //! Each lane does the operations one bond at a time did, in the same order,
@@ -199,26 +200,11 @@ impl Lanes {
 
     /// Every lane's kinematics, law and kicks over a step of `dt`. `SCALED`:
     /// some bond of the chunk follows a law with a strength scale.
-    pub fn run_laws<const SCALED: bool>(&mut self, constants: &ConstantColumns, dt: f64) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: this CPU has AVX2.
-            return unsafe { self.run_laws_avx2::<SCALED>(constants, dt) };
-        }
-        self.laws::<SCALED>(constants, dt)
-    }
-
-    /// [`laws`](Self::laws), compiled for four f64 lanes per instruction.
-    /// AVX2 brings no fused multiply-add (that is a feature of its own), so
-    /// the results are the same as without it.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn run_laws_avx2<const SCALED: bool>(&mut self, constants: &ConstantColumns, dt: f64) {
-        self.laws::<SCALED>(constants, dt)
-    }
-
+    ///
+    /// Inlined into the step, which is compiled for AVX2 where the CPU has
+    /// it (`Solver::step`): four lanes per instruction then, two without.
     #[inline(always)]
-    fn laws<const SCALED: bool>(&mut self, c: &ConstantColumns, dt: f64) {
+    pub fn run_laws<const SCALED: bool>(&mut self, c: &ConstantColumns, dt: f64) {
         for l in 0..CHUNK {
             let (dx, dy, dvx, dvy) = (self.dx[l], self.dy[l], self.dvx[l], self.dvy[l]);
             // The pair's kinematics at the bond point, as `PairKinematics` has them.
@@ -322,15 +308,12 @@ mod tests {
                 let torques = (-lever_i * r.shear_force - r.moment, -lever_j * r.shear_force + r.moment);
                 expected.push((h, on_j, torques));
             }
-            let mut each = [lanes.clone(), lanes.clone()];
             if scaled {
-                each[0].laws::<true>(&constants, dt);
-                each[1].run_laws::<true>(&constants, dt);
+                lanes.run_laws::<true>(&constants, dt);
             } else {
-                each[0].laws::<false>(&constants, dt);
-                each[1].run_laws::<false>(&constants, dt);
+                lanes.run_laws::<false>(&constants, dt);
             }
-            for lanes in &each {
+            {
                 let mut states = [0usize; 4];
                 for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
                     let got = lanes.history(l);

@@ -168,9 +168,28 @@ pub(crate) struct Share {
 }
 
 impl Share {
+    /// [`run`](Self::run), compiled for AVX2 if `avx2` (which the caller
+    /// has checked this CPU to have).
+    pub fn run_for_cpu<const SHARED: bool>(&mut self, avx2: bool, me: u32, input: &StageInputs, out: &StageOutputs) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the caller checked that this CPU has AVX2.
+            return unsafe { self.run_avx2::<SHARED>(me, input, out) };
+        }
+        let _ = avx2;
+        self.run::<SHARED>(me, input, out)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+        self.run::<SHARED>(me, input, out)
+    }
+
     /// Runs the bond and then the contact stage over this share. `SHARED`:
     /// other shares run at the same time, so kicks onto discs this one does
     /// not own go to its halo list.
+    #[inline(always)]
     pub fn run<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
         // The stages index without bounds checks. `share_out` checked every
         // index against these lengths; here the slices are held to them.
@@ -220,6 +239,7 @@ impl Share {
         }
     }
 
+    #[inline(always)]
     fn bond_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
         if self.scaled {
             self.bond_chunks::<SHARED, true>(me, input, out);
@@ -281,6 +301,7 @@ impl Share {
     }
 
     /// A pair out of touch adds nothing: its kick would be zero.
+    #[inline(always)]
     fn contact_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
         let StageInputs { position, velocity, spin, radius, contact_pair: pair, contact_law, dt, .. } = *input;
         for &k in &self.contacts {

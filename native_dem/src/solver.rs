@@ -118,6 +118,8 @@ pub struct Solver {
     shares_stale: bool,
     /// The threads of the parallel stages; none on one thread.
     team: Option<Team>,
+    /// Whether steps run compiled for AVX2 ([`step`](Self::step)).
+    avx2: bool,
     positions_at_rebuild: Vec<Vect>,
     /// The map the discs' moves since the rebuild are measured against,
     /// fitted after each step for the next (`affine_frame.rs`).
@@ -162,6 +164,7 @@ impl Solver {
         let mut solver = Solver {
             shares: Shares::default(),
             shares_stale: true,
+            avx2: cpu_has_avx2(),
             team: None,
             particles,
             bonds,
@@ -207,7 +210,34 @@ impl Solver {
         std::mem::take(&mut self.events)
     }
 
+    /// One velocity-Verlet step. On a CPU with AVX2 it runs compiled for
+    /// it: the bond stage four bonds per instruction (`bond_lanes.rs`), and
+    /// three-operand forms of every other instruction. AVX2 brings no fused
+    /// multiply-add (a feature of its own), so a step gives the same bits
+    /// with it as without it.
     pub fn step(&mut self) -> Result<(), StepError> {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is set only on a CPU that has AVX2.
+            return unsafe { self.step_avx2() };
+        }
+        self.step_stages()
+    }
+
+    /// Every later step runs as every CPU of this architecture runs it,
+    /// whatever this one has: what the AVX2 step is checked against.
+    pub fn use_portable_instructions(&mut self) {
+        self.avx2 = false;
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self) -> Result<(), StepError> {
+        self.step_stages()
+    }
+
+    #[inline(always)]
+    fn step_stages(&mut self) -> Result<(), StepError> {
         let dt = self.settings.timestep_s;
         self.assemble_team();
         self.refresh_half_kick_factors(dt);
@@ -245,6 +275,7 @@ impl Solver {
 
     /// First half of velocity Verlet: v(t+½Δt) and x(t+Δt). Also the cheapest
     /// place to notice a blow-up and a need to rebuild the neighbour list.
+    #[inline(always)]
     fn kick_and_drift(&mut self, dt: f64) -> Result<(), StepError> {
         let (Motion { position, velocity, spin, drive_force, drive_torque, .. }, inertia) =
             self.particles.motion_and_inertia(&self.half_kick);
@@ -344,6 +375,7 @@ impl Solver {
 
     /// A prescribed particle is held on its path against the interaction force,
     /// so whatever holds it does work −F·v.
+    #[inline(always)]
     fn account_external_work(&mut self, dt: f64) {
         let p = &self.particles;
         let mut work = 0.0;
@@ -435,6 +467,7 @@ impl Solver {
     /// The bond and contact stages, each thread over its share. Every disc's
     /// force is the sum of its kicks in interaction order, bonds first, on
     /// any number of threads (`shares.rs`).
+    #[inline(always)]
     fn compute_forces(&mut self, dt: f64) {
         self.dilatation_from_bonds();
         let threads = self.team.as_ref().map_or(1, Team::size);
@@ -469,7 +502,10 @@ impl Solver {
         };
         if let Some(team) = &self.team {
             let shares: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
-            team.run(shares.len(), &|s| shares[s].lock().unwrap().run::<true>(s as u32, &input, &out));
+            // A closure is compiled once, for the portable instruction set:
+            // the shares choose again.
+            let avx2 = self.avx2;
+            team.run(shares.len(), &|s| shares[s].lock().unwrap().run_for_cpu::<true>(avx2, s as u32, &input, &out));
             self.shares.add_halo(&mut self.particles.force, &mut self.particles.torque);
         } else {
             shares[0].run::<false>(0, &input, &out);
@@ -546,11 +582,13 @@ impl Solver {
     }
 
     /// Local damping, then the second half kick of velocity Verlet: v(t+Δt).
+    #[inline(always)]
     fn damp_and_kick(&mut self) {
         self.damp_and_maybe_kick(true);
     }
 
     /// `kick` false: damping only (the set-up, before the first step).
+    #[inline(always)]
     fn damp_and_maybe_kick(&mut self, kick: bool) {
         let alpha = self.settings.local_damping;
         let (Motion { velocity, spin, force, torque, drive_force, drive_torque, .. }, inertia) =
@@ -753,6 +791,14 @@ fn blow_up(step_number: u64, particle: usize, step: Vect, rotation: f64, limit: 
         step_displacement_m: moved,
         limit_m: limit,
     })
+}
+
+/// Whether this CPU has AVX2.
+fn cpu_has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx2");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
 }
 
 /// Cundall's local damping of one force (or torque) component: reduced by

@@ -53,14 +53,20 @@ fn pulled_block() -> Solver {
     Solver::new(p, bonds, settings)
 }
 
-fn run_on(threads: usize, steps: usize) -> (Vec<Vect>, Vec<f64>, Vec<BondEvent>, usize, usize) {
+type Run = (Vec<Vect>, Vec<f64>, Vec<BondEvent>, usize, usize);
+
+fn run_on(threads: usize, steps: usize) -> Run {
+    run_with(threads, steps, Solver::step)
+}
+
+fn run_with(threads: usize, steps: usize, step: fn(&mut Solver) -> Result<(), native_dem::StepError>) -> Run {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mut solver = pulled_block();
         let mut events = Vec::new();
         let (mut most_contacts, mut most_touching) = (0, 0);
         for _ in 0..steps {
-            solver.step().expect("stable step");
+            step(&mut solver).expect("stable step");
             events.extend(solver.take_events());
             most_contacts = most_contacts.max(solver.contacts.pair.len());
             most_touching = most_touching.max(solver.contacts.overlap.iter().filter(|&&o| o > 0.0).count());
@@ -96,4 +102,26 @@ fn a_pulled_block_follows_the_same_trajectory_on_one_two_and_three_threads() {
     let differ =
         x1.iter().zip(&x3).filter(|(a, b)| a != b).count() + w1.iter().zip(&w3).filter(|(a, b)| a != b).count();
     assert_eq!(differ, 0, "{differ} positions or spins differ between one and three threads");
+}
+
+/// The step this CPU runs (with AVX2 where it has it: the bond stage four
+/// bonds per instruction) against the step any x86-64 CPU runs, on one
+/// thread and on two (whose shares choose their instructions apart).
+#[test]
+fn the_step_for_this_cpu_follows_the_portable_step_bit_for_bit() {
+    let steps = 3000;
+    for threads in [1, 2] {
+        let (x1, w1, e1, ..) = run_on(threads, steps);
+        let (x0, w0, e0, ..) = run_with(threads, steps, portable_step);
+        assert!(e0.iter().any(|e| e.state.is_broken()), "the pull should break bonds");
+        assert_eq!(e0, e1, "{threads} threads: bond events differ");
+        let differ =
+            x0.iter().zip(&x1).filter(|(a, b)| a != b).count() + w0.iter().zip(&w1).filter(|(a, b)| a != b).count();
+        assert_eq!(differ, 0, "{threads} threads: {differ} positions or spins differ");
+    }
+}
+
+fn portable_step(solver: &mut Solver) -> Result<(), native_dem::StepError> {
+    solver.use_portable_instructions();
+    solver.step()
 }
