@@ -145,7 +145,8 @@ pub(crate) struct HaloKick {
 /// One thread's part of the force stages.
 #[derive(Default)]
 pub(crate) struct Share {
-    /// Intact bonds and contact candidates of this share, in list order.
+    /// The bonds of this share (broken ones too: the bond stage skips them)
+    /// and its contact candidates, in list order.
     pub bonds: Vec<u32>,
     /// Each of `bonds`' discs, side by side, and their constants in columns
     /// of [`CHUNK`] bonds (`bond_lanes.rs`), copied when the work is shared
@@ -285,6 +286,10 @@ impl Share {
                 // SAFETY: bond k belongs to this share alone.
                 let hist = unsafe { out.history.at(k as usize) };
                 let previous = hist.state;
+                // A bond broken before this step keeps its lane but is done with.
+                if previous.is_broken() {
+                    continue;
+                }
                 *hist = lanes.history(l);
                 if hist.state != previous {
                     self.changes.push((k, hist.state));
@@ -345,11 +350,34 @@ pub(crate) struct Shares {
     /// Each disc's slab, fixed when the thread count was: a slab of material
     /// stays together while the specimen deforms.
     slab: Vec<u32>,
+    /// Each disc's owner as the bonds alone make it, and how many bonds were shared out.
+    owner_by_bonds: Vec<u32>,
+    bonds_shared: usize,
+}
+
+/// `owner` of a disc no interaction has claimed yet.
+const UNCLAIMED: u32 = u32::MAX - 1;
+
+/// Disc p is touched by an interaction of share s: its owner, unless
+/// another share touches it too.
+fn claim(owner: &mut [u32], p: u32, s: u32) {
+    let o = &mut owner[p as usize];
+    if *o == UNCLAIMED {
+        *o = s;
+    } else if *o != s {
+        *o = HALO;
+    }
 }
 
 impl Shares {
-    /// Shares the intact bonds and every contact out among `threads`
-    /// shares, the discs cut into slabs as they sit at `position`.
+    /// Shares the bonds and every contact out among `threads` shares, the
+    /// discs cut into slabs as they sit at `position`.
+    ///
+    /// The bonds are shared out once (and again only for another thread
+    /// count or another set of bonds): a bond that breaks keeps its lane,
+    /// and the bond stage skips it. A rebuilt contact list or a break then
+    /// re-shares the contacts alone, without copying the bonds' constants.
+    #[allow(clippy::too_many_arguments)]
     pub fn share_out(
         &mut self,
         threads: usize,
@@ -362,59 +390,26 @@ impl Shares {
     ) {
         let n = position.len();
         let in_bounds = |&[i, j]: &[u32; 2]| (i as usize) < n && (j as usize) < n;
-        assert!(
-            bond_pair.iter().all(in_bounds) && contact_pair.iter().all(in_bounds),
-            "an interaction names a particle past the last of {n}"
-        );
+        assert!(contact_pair.iter().all(in_bounds), "a contact names a particle past the last of {n}");
         let bonds = bond_pair.len();
         assert!(bond_law.len() == bonds && bond_dashpot.len() == bonds && bond_history.len() == bonds);
-        if self.shares.len() != threads || self.slab.len() != n {
+        if self.shares.len() != threads || self.slab.len() != n || self.bonds_shared != bonds {
+            assert!(bond_pair.iter().all(in_bounds), "a bond names a particle past the last of {n}");
             self.shares = (0..threads).map(|_| Share::default()).collect();
             self.slab = slabs(position, threads);
+            self.share_bonds(bond_pair, bond_law, bond_dashpot);
         }
-        const UNCLAIMED: u32 = u32::MAX - 1;
-        self.owner.clear();
-        self.owner.resize(n, UNCLAIMED);
+        self.owner.clone_from(&self.owner_by_bonds);
         for share in &mut self.shares {
-            share.bonds.clear();
-            share.bond_pair.clear();
-            share.bond_constants.clear();
-            share.scaled = false;
             share.contacts.clear();
             share.owned.clear();
-            share.checked_lengths = [n, bond_pair.len(), contact_pair.len()];
-        }
-        let (owner, slab) = (&mut self.owner, &self.slab);
-        let mut claim = |p: u32, s: u32| {
-            let o = &mut owner[p as usize];
-            if *o == UNCLAIMED {
-                *o = s;
-            } else if *o != s {
-                *o = HALO;
-            }
-        };
-        for (k, &[i, j]) in bond_pair.iter().enumerate() {
-            if bond_history[k].state.is_broken() {
-                continue;
-            }
-            let s = slab[i as usize];
-            let share = &mut self.shares[s as usize];
-            let lane = share.bonds.len() % CHUNK;
-            if lane == 0 {
-                share.bond_constants.push(ConstantColumns::default());
-            }
-            share.bond_constants.last_mut().unwrap().set(lane, &bond_law[k], bond_dashpot[k]);
-            share.scaled |= bond_law[k].law != BondLaw::Soft;
-            share.bonds.push(k as u32);
-            share.bond_pair.push([i, j]);
-            claim(i, s);
-            claim(j, s);
+            share.checked_lengths = [n, bonds, contact_pair.len()];
         }
         for (k, &[i, j]) in contact_pair.iter().enumerate() {
-            let s = slab[i as usize];
+            let s = self.slab[i as usize];
             self.shares[s as usize].contacts.push(k as u32);
-            claim(i, s);
-            claim(j, s);
+            claim(&mut self.owner, i, s);
+            claim(&mut self.owner, j, s);
         }
         self.halo.clear();
         for p in 0..n {
@@ -428,6 +423,28 @@ impl Shares {
                 self.shares[*o as usize].owned.push(p as u32);
             }
         }
+    }
+
+    /// Every bond to the share of its first disc's slab, its constants into
+    /// that share's columns, and the discs' owners as the bonds alone make them.
+    fn share_bonds(&mut self, bond_pair: &[[u32; 2]], bond_law: &[SoftBond], bond_dashpot: &[f64]) {
+        self.owner_by_bonds.clear();
+        self.owner_by_bonds.resize(self.slab.len(), UNCLAIMED);
+        for (k, &[i, j]) in bond_pair.iter().enumerate() {
+            let s = self.slab[i as usize];
+            let share = &mut self.shares[s as usize];
+            let lane = share.bonds.len() % CHUNK;
+            if lane == 0 {
+                share.bond_constants.push(ConstantColumns::default());
+            }
+            share.bond_constants.last_mut().unwrap().set(lane, &bond_law[k], bond_dashpot[k]);
+            share.scaled |= bond_law[k].law != BondLaw::Soft;
+            share.bonds.push(k as u32);
+            share.bond_pair.push([i, j]);
+            claim(&mut self.owner_by_bonds, i, s);
+            claim(&mut self.owner_by_bonds, j, s);
+        }
+        self.bonds_shared = bond_pair.len();
     }
 
     /// Adds the halo kicks of every share onto their discs, in the order one
@@ -521,7 +538,7 @@ mod tests {
         let broken = BondHistory { state: BondState::BrokenTension, ..BondHistory::default() };
         let history: Vec<BondHistory> =
             (0..bond_pair.len()).map(|k| if k % 5 == 0 { broken } else { BondHistory::default() }).collect();
-        let intact: Vec<u32> = (0..bond_pair.len() as u32).filter(|k| k % 5 != 0).collect();
+        let every_bond: Vec<u32> = (0..bond_pair.len() as u32).collect();
         let laws = vec![SoftBond::new(&crate::laws::SoftBondParams::table4(), 1.0, 1.0, 2.0); bond_pair.len()];
         for threads in [1, 2, 3] {
             let mut shares = Shares::default();
@@ -536,7 +553,7 @@ mod tests {
             );
             let mut bonds: Vec<u32> = shares.shares.iter().flat_map(|s| s.bonds.iter().copied()).collect();
             bonds.sort_unstable();
-            assert_eq!(bonds, intact, "{threads} threads: each intact bond in exactly one share");
+            assert_eq!(bonds, every_bond, "{threads} threads: each bond, broken or not, in exactly one share");
             let contacts: usize = shares.shares.iter().map(|s| s.contacts.len()).sum();
             assert_eq!(contacts, contact_pair.len());
             let mut discs: Vec<u32> =

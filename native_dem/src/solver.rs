@@ -111,8 +111,7 @@ pub struct Solver {
     pub settings: SolverSettings,
     step: u64,
     bond_incidence: Incidence,
-    /// The force stages' work, one share per thread. A share visits only
-    /// bonds not yet broken, so its loops carry no state test.
+    /// The force stages' work, one share per thread.
     shares: Shares,
     /// A contact list was rebuilt or a bond broke since the work was shared out.
     shares_stale: bool,
