@@ -129,11 +129,18 @@ pub(crate) struct Lanes {
     spin_j: [f64; CHUNK],
     /// The strength scale of laws other than the soft bond (1 for the soft bond).
     strength_scale: [f64; CHUNK],
-    /// The history before the step, then after it.
+    /// The history before the step, and after it.
     shear_disp: [f64; CHUNK],
     rotation: [f64; CHUNK],
     max_edge_stretch: [f64; CHUNK],
     state: [BondState; CHUNK],
+    new_shear_disp: [f64; CHUNK],
+    new_rotation: [f64; CHUNK],
+    new_max_edge_stretch: [f64; CHUNK],
+    new_state: [BondState; CHUNK],
+    /// The chunk's bonds, and whether every one of them was intact.
+    len: usize,
+    all_intact: bool,
     /// The kick on j (i gets its opposite) and the torques on i and j.
     force_x: [f64; CHUNK],
     force_y: [f64; CHUNK],
@@ -156,6 +163,12 @@ impl Default for Lanes {
             rotation: zero,
             max_edge_stretch: zero,
             state: [BondState::Intact; CHUNK],
+            new_shear_disp: zero,
+            new_rotation: zero,
+            new_max_edge_stretch: zero,
+            new_state: [BondState::Intact; CHUNK],
+            len: 0,
+            all_intact: true,
             force_x: zero,
             force_y: zero,
             torque_i: zero,
@@ -165,6 +178,12 @@ impl Default for Lanes {
 }
 
 impl Lanes {
+    /// The next `len` ≤ [`CHUNK`] bonds are about to be gathered.
+    pub fn start_chunk(&mut self, len: usize) {
+        assert!(len <= CHUNK);
+        (self.len, self.all_intact) = (len, true);
+    }
+
     /// Lane `l` takes the pair's relative motion and the bond's history.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
@@ -175,6 +194,7 @@ impl Lanes {
         (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
             (h.shear_disp, h.rotation, h.max_edge_stretch);
         self.state[l] = h.state;
+        self.all_intact &= h.state == BondState::Intact;
     }
 
     pub fn set_strength_scale(&mut self, l: usize, scale: f64) {
@@ -185,10 +205,10 @@ impl Lanes {
     #[inline(always)]
     pub fn history(&self, l: usize) -> BondHistory {
         BondHistory {
-            shear_disp: self.shear_disp[l],
-            rotation: self.rotation[l],
-            max_edge_stretch: self.max_edge_stretch[l],
-            state: self.state[l],
+            shear_disp: self.new_shear_disp[l],
+            rotation: self.new_rotation[l],
+            max_edge_stretch: self.new_max_edge_stretch[l],
+            state: self.new_state[l],
         }
     }
 
@@ -203,8 +223,24 @@ impl Lanes {
     ///
     /// Inlined into the step, which is compiled for AVX2 where the CPU has
     /// it (`Solver::step`): four lanes per instruction then, two without.
+    ///
+    /// Most chunks are intact, and stay so: their step skips the secant
+    /// damage's two divisions (of the four and a square root per bond that
+    /// bound the loop), and is done again in full if some bond softened in it.
     #[inline(always)]
     pub fn run_laws<const SCALED: bool>(&mut self, c: &ConstantColumns, dt: f64) {
+        if SCALED || !self.all_intact {
+            return self.laws::<SCALED, true>(c, dt);
+        }
+        self.laws::<false, false>(c, dt);
+        let softened = |s: &BondState| matches!(s, BondState::Softening | BondState::BrokenTension);
+        if self.new_state[..self.len].iter().any(softened) {
+            self.laws::<false, true>(c, dt);
+        }
+    }
+
+    #[inline(always)]
+    fn laws<const SCALED: bool, const MAY_SOFTEN: bool>(&mut self, c: &ConstantColumns, dt: f64) {
         for l in 0..CHUNK {
             let (dx, dy, dvx, dvy) = (self.dx[l], self.dy[l], self.dvx[l], self.dvy[l]);
             // The pair's kinematics at the bond point, as `PairKinematics` has them.
@@ -222,11 +258,16 @@ impl Lanes {
                 max_edge_stretch: self.max_edge_stretch[l],
                 state: self.state[l],
             };
-            let (after, response) =
-                c.bond(l).advance::<SCALED>(before, distance, slip * dt, (wj - wi) * dt, self.strength_scale[l]);
-            (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
+            let (after, response) = c.bond(l).advance::<SCALED, MAY_SOFTEN>(
+                before,
+                distance,
+                slip * dt,
+                (wj - wi) * dt,
+                self.strength_scale[l],
+            );
+            (self.new_shear_disp[l], self.new_rotation[l], self.new_max_edge_stretch[l]) =
                 (after.shear_disp, after.rotation, after.max_edge_stretch);
-            self.state[l] = after.state;
+            self.new_state[l] = after.state;
             let normal = response.normal_force + c.dashpot[l] * normal_velocity;
             let shear = response.shear_force;
             self.force_x[l] = -nx * normal + tx * shear;
@@ -246,18 +287,39 @@ mod tests {
     use crate::dim;
     use crate::laws::{BondResponse, SoftBondParams};
 
-    /// A chunk of bonds in every regime the law has (intact, softening,
-    /// compressed, about to break in tension or in shear, with and without
-    /// the extensions and the void-growth law), each stepped in its lane and
-    /// one at a time with [`SoftBond::update`].
+    /// Which bonds a test chunk holds.
+    #[derive(Clone, Copy, PartialEq, Debug)]
+    enum Chunk {
+        /// Intact and softening bonds, from deep compression to past the
+        /// break stretch: every state the law has.
+        Mixed { scaled: bool },
+        /// Intact bonds only, some of which soften in the step: the step
+        /// without the secant damage, then in full.
+        IntactSomeSoften,
+        /// Intact bonds that stay so: the step without the secant damage alone.
+        IntactStayIntact,
+    }
+
+    /// A chunk of bonds (with and without the extensions and the
+    /// void-growth law), each stepped in its lane and one at a time with
+    /// [`SoftBond::update`].
     #[test]
     fn every_lane_gives_the_bits_of_one_bond_at_a_time() {
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for scaled in [false, true] {
+        let chunks = [
+            Chunk::Mixed { scaled: false },
+            Chunk::Mixed { scaled: true },
+            Chunk::IntactSomeSoften,
+            Chunk::IntactStayIntact,
+        ];
+        for chunk in chunks {
+            let scaled = chunk == Chunk::Mixed { scaled: true };
+            let intact = chunk != Chunk::Mixed { scaled };
             let mut constants = ConstantColumns::default();
             let mut lanes = Lanes::default();
             let mut expected = Vec::new();
             let dt = 1.3e-6;
+            lanes.start_chunk(CHUNK);
             for l in 0..CHUNK {
                 let params = SoftBondParams {
                     compression_ratio: if l % 3 == 0 { 1.0 } else { rng.random_range(0.5..8.0) },
@@ -270,23 +332,28 @@ mod tests {
                 let law = SoftBond::new(&params, ri, rj, ri + rj);
                 let dashpot = if l % 5 == 0 { 0.0 } else { rng.random_range(0.0..1e-3) };
                 constants.set(l, &law, dashpot);
-                // Stretches from deep compression to past the break stretch.
-                let reach = if l % 4 < 2 { law.onset_stretch } else { law.break_stretch };
-                let stretch = rng.random_range(-2.0..1.2) * reach;
+                let (reach, most) = match chunk {
+                    Chunk::Mixed { .. } if l % 4 < 2 => (law.onset_stretch, 1.2),
+                    Chunk::Mixed { .. } => (law.break_stretch, 1.2),
+                    Chunk::IntactSomeSoften => (law.onset_stretch, 1.1),
+                    Chunk::IntactStayIntact => (law.onset_stretch, 0.7),
+                };
+                let stretch = rng.random_range(-2.0..most) * reach;
                 let angle = rng.random_range(0.0..std::f64::consts::TAU);
                 let xi = Vect::new(rng.random_range(-1e-3..1e-3), rng.random_range(-1e-3..1e-3));
                 let xj = xi + Vect::new(angle.cos(), angle.sin()) * (law.rest_length_m + stretch);
                 let (vi, vj) = (Vect::new(0.01, -0.02), Vect::new(rng.random_range(-0.1..0.1), 0.03));
                 let (wi, wj) = (rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0));
+                let softening = !intact && l % 2 == 1;
                 let history = BondHistory {
                     shear_disp: rng.random_range(-1.0..1.0) * law.onset_stretch,
-                    rotation: rng.random_range(-0.05..0.05),
-                    max_edge_stretch: if l % 2 == 0 {
-                        rng.random_range(0.0..0.9) * law.onset_stretch
-                    } else {
+                    rotation: rng.random_range(-0.001..0.001),
+                    max_edge_stretch: if softening {
                         rng.random_range(law.onset_stretch..law.break_stretch)
+                    } else {
+                        rng.random_range(0.0..0.9) * law.onset_stretch
                     },
-                    state: if l % 2 == 0 { BondState::Intact } else { BondState::Softening },
+                    state: if softening { BondState::Softening } else { BondState::Intact },
                 };
                 lanes.gather(l, xi, xj, vi, vj, wi, wj, &history);
                 let around = rng.random_range(-0.2..0.9);
@@ -313,23 +380,27 @@ mod tests {
             } else {
                 lanes.run_laws::<false>(&constants, dt);
             }
-            {
-                let mut states = [0usize; 4];
-                for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
-                    let got = lanes.history(l);
-                    states[got.state as usize] += 1;
-                    let bits = |h: &BondHistory| {
-                        (h.shear_disp.to_bits(), h.rotation.to_bits(), h.max_edge_stretch.to_bits(), h.state)
-                    };
-                    assert_eq!(bits(&got), bits(h), "lane {l}: history");
-                    if !h.state.is_broken() {
-                        let (kick, torque_i, torque_j) = lanes.kick(l);
-                        assert_eq!((kick.x.to_bits(), kick.y.to_bits()), (on_j.x.to_bits(), on_j.y.to_bits()));
-                        assert_eq!((torque_i.to_bits(), torque_j.to_bits()), (ti.to_bits(), tj.to_bits()));
-                    }
+            let mut states = [0usize; 4];
+            for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
+                let got = lanes.history(l);
+                states[got.state as usize] += 1;
+                let bits = |h: &BondHistory| {
+                    (h.shear_disp.to_bits(), h.rotation.to_bits(), h.max_edge_stretch.to_bits(), h.state)
+                };
+                assert_eq!(bits(&got), bits(h), "{chunk:?}, lane {l}: history");
+                if !h.state.is_broken() {
+                    let (kick, torque_i, torque_j) = lanes.kick(l);
+                    assert_eq!((kick.x.to_bits(), kick.y.to_bits()), (on_j.x.to_bits(), on_j.y.to_bits()));
+                    assert_eq!((torque_i.to_bits(), torque_j.to_bits()), (ti.to_bits(), tj.to_bits()));
                 }
-                assert!(states.iter().all(|&n| n > 0), "every state is exercised: {states:?}");
             }
+            let [intact, softening, broken_in_tension, broken_in_shear] = states;
+            let exercised = match chunk {
+                Chunk::Mixed { .. } => states.iter().all(|&n| n > 0),
+                Chunk::IntactSomeSoften => intact > 0 && softening > 0,
+                Chunk::IntactStayIntact => intact > 0 && softening + broken_in_tension == 0,
+            };
+            assert!(exercised, "{chunk:?}: states {states:?} (broken in shear {broken_in_shear})");
         }
     }
 }

@@ -261,6 +261,7 @@ impl Share {
         for ((bonds, pairs), constants) in
             self.bonds.chunks(CHUNK).zip(self.bond_pair.chunks(CHUNK)).zip(&self.bond_constants)
         {
+            lanes.start_chunk(bonds.len());
             for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
                 let (i, j) = (i as usize, j as usize);
                 // SAFETY: `run` checked the slices' lengths against the pair

@@ -394,10 +394,10 @@ impl SoftBond {
         // A law scales the envelope by s in stress and stretch. The soft bond
         // skips the division (s = 1): it sits on the hot path of every bond.
         (*history, *response) = if self.law == BondLaw::Soft {
-            self.advance::<false>(*history, distance, shear_increment, rotation_increment, 1.0)
+            self.advance::<false, true>(*history, distance, shear_increment, rotation_increment, 1.0)
         } else {
             let scale = self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
-            self.advance::<true>(*history, distance, shear_increment, rotation_increment, scale)
+            self.advance::<true, true>(*history, distance, shear_increment, rotation_increment, scale)
         };
         (history.state != previous).then_some(history.state)
     }
@@ -405,6 +405,10 @@ impl SoftBond {
     /// One step of a bond that is not broken yet: the history after it and
     /// the response, zero if the bond broke. `SCALED`: damage runs on the
     /// edge stretch over `strength_scale` (laws other than the soft bond).
+    /// `MAY_SOFTEN` false skips the two divisions of the secant damage: for
+    /// a bond that was intact, whose step is done again with `MAY_SOFTEN`
+    /// if its state says it softened in it. Every other bond gets the bits
+    /// it gets with `MAY_SOFTEN`.
     ///
     /// Every choice in it is a select, not a jump: whether a bond stretches
     /// further, softens, is in tension or breaks is a coin toss across a
@@ -412,7 +416,7 @@ impl SoftBond {
     /// compiles to packed instructions, several bonds at a time, with the
     /// bits of one bond at a time (`bond_lanes.rs`).
     #[inline(always)]
-    pub fn advance<const SCALED: bool>(
+    pub fn advance<const SCALED: bool, const MAY_SOFTEN: bool>(
         &self,
         history: BondHistory,
         distance: f64,
@@ -432,7 +436,7 @@ impl SoftBond {
         let softening = umax > self.onset_stretch;
         let broken_in_tension = umax >= self.break_stretch && softening;
         // Secant damage: the stiffness that takes the largest stretch to the softened envelope.
-        let secant = if softening { self.envelope_past_onset(umax) / (self.kn * umax) } else { 1.0 };
+        let secant = if MAY_SOFTEN && softening { self.envelope_past_onset(umax) / (self.kn * umax) } else { 1.0 };
         // Stresses first: F_n/A and |M|·r̄/I follow without dividing by A or I.
         // The optional extensions act on the mean stress only: κ in compression,
         // (1 + h·u_n/d₀) in tension (both exactly 1 for the paper's law).
