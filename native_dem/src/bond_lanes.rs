@@ -233,8 +233,10 @@ impl Lanes {
             return self.laws::<SCALED, true>(c, dt);
         }
         self.laws::<false, false>(c, dt);
-        let softened = |s: &BondState| matches!(s, BondState::Softening | BondState::BrokenTension);
-        if self.new_state[..self.len].iter().any(softened) {
+        // Whether a bond softened is its stretch's to say, not its state's:
+        // one that broke in shear at the intact stiffness may have held softened.
+        let new_max = &self.new_max_edge_stretch[..self.len];
+        if new_max.iter().zip(&c.onset_stretch).any(|(umax, onset)| umax > onset) {
             self.laws::<false, true>(c, dt);
         }
     }
@@ -298,6 +300,10 @@ mod tests {
         IntactSomeSoften,
         /// Intact bonds that stay so: the step without the secant damage alone.
         IntactStayIntact,
+        /// Intact bonds, one in eight of which softens in the step while
+        /// sheared close to its strength, which falls with the mean stress:
+        /// at the intact stiffness it would break in shear, softened it holds.
+        IntactSoftenNearShearStrength,
     }
 
     /// A chunk of bonds (with and without the extensions and the
@@ -311,6 +317,7 @@ mod tests {
             Chunk::Mixed { scaled: true },
             Chunk::IntactSomeSoften,
             Chunk::IntactStayIntact,
+            Chunk::IntactSoftenNearShearStrength,
         ];
         for chunk in chunks {
             let scaled = chunk == Chunk::Mixed { scaled: true };
@@ -321,9 +328,14 @@ mod tests {
             let dt = 1.3e-6;
             lanes.start_chunk(CHUNK);
             for l in 0..CHUNK {
+                let near_shear_strength = chunk == Chunk::IntactSoftenNearShearStrength && l % 8 == 3;
                 let params = SoftBondParams {
                     compression_ratio: if l % 3 == 0 { 1.0 } else { rng.random_range(0.5..8.0) },
-                    tension_stiffening: if l % 4 == 0 { 0.0 } else { rng.random_range(0.0..3.0) },
+                    tension_stiffening: if l % 4 == 0 || near_shear_strength {
+                        0.0
+                    } else {
+                        rng.random_range(0.0..3.0)
+                    },
                     law: if scaled && l % 2 == 1 { BondLaw::VoidGrowth } else { BondLaw::Soft },
                     dilatation_sensitivity: 0.6,
                     ..SoftBondParams::table4()
@@ -336,9 +348,10 @@ mod tests {
                     Chunk::Mixed { .. } if l % 4 < 2 => (law.onset_stretch, 1.2),
                     Chunk::Mixed { .. } => (law.break_stretch, 1.2),
                     Chunk::IntactSomeSoften => (law.onset_stretch, 1.1),
-                    Chunk::IntactStayIntact => (law.onset_stretch, 0.7),
+                    Chunk::IntactStayIntact | Chunk::IntactSoftenNearShearStrength => (law.onset_stretch, 0.7),
                 };
-                let stretch = rng.random_range(-2.0..most) * reach;
+                let stretch =
+                    if near_shear_strength { 3.0 * law.onset_stretch } else { rng.random_range(-2.0..most) * reach };
                 let angle = rng.random_range(0.0..std::f64::consts::TAU);
                 let xi = Vect::new(rng.random_range(-1e-3..1e-3), rng.random_range(-1e-3..1e-3));
                 let xj = xi + Vect::new(angle.cos(), angle.sin()) * (law.rest_length_m + stretch);
@@ -346,7 +359,11 @@ mod tests {
                 let (wi, wj) = (rng.random_range(-50.0..50.0), rng.random_range(-50.0..50.0));
                 let softening = !intact && l % 2 == 1;
                 let history = BondHistory {
-                    shear_disp: rng.random_range(-1.0..1.0) * law.onset_stretch,
+                    shear_disp: if near_shear_strength {
+                        10.0 * law.onset_stretch
+                    } else {
+                        rng.random_range(-1.0..1.0) * law.onset_stretch
+                    },
                     rotation: rng.random_range(-0.001..0.001),
                     max_edge_stretch: if softening {
                         rng.random_range(law.onset_stretch..law.break_stretch)
@@ -383,6 +400,9 @@ mod tests {
             let mut states = [0usize; 4];
             for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
                 let got = lanes.history(l);
+                if l % 8 == 3 {
+                    eprintln!("{chunk:?} lane {l}: expected {:?} got {:?}", h.state, got.state);
+                }
                 states[got.state as usize] += 1;
                 let bits = |h: &BondHistory| {
                     (h.shear_disp.to_bits(), h.rotation.to_bits(), h.max_edge_stretch.to_bits(), h.state)
@@ -399,6 +419,7 @@ mod tests {
                 Chunk::Mixed { .. } => states.iter().all(|&n| n > 0),
                 Chunk::IntactSomeSoften => intact > 0 && softening > 0,
                 Chunk::IntactStayIntact => intact > 0 && softening + broken_in_tension == 0,
+                Chunk::IntactSoftenNearShearStrength => intact > 0 && softening == CHUNK / 8,
             };
             assert!(exercised, "{chunk:?}: states {states:?} (broken in shear {broken_in_shear})");
         }

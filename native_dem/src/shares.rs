@@ -145,8 +145,8 @@ pub(crate) struct HaloKick {
 /// One thread's part of the force stages.
 #[derive(Default)]
 pub(crate) struct Share {
-    /// The bonds of this share (broken ones too: the bond stage skips them)
-    /// and its contact candidates, in list order.
+    /// The bonds of this share, broken ones too (the bond stage skips
+    /// them), in list order.
     pub bonds: Vec<u32>,
     /// Each of `bonds`' discs, side by side, and their constants in columns
     /// of [`CHUNK`] bonds (`bond_lanes.rs`), copied when the work is shared

@@ -148,6 +148,8 @@ impl Particles {
 #[derive(Clone, Debug, Default)]
 pub struct Bonds {
     pub pair: Vec<[u32; 2]>,
+    /// Fixed, with `dashpot`, once the solver has stepped: the bond stage
+    /// keeps its own copy in columns.
     pub law: Vec<SoftBond>,
     pub history: Vec<BondHistory>,
     /// Viscous normal dashpot coefficient of each bond (N·s/m); zero when off.
