@@ -130,12 +130,58 @@ impl RunStore {
     }
 }
 
+/// Runs jobs `0..order.len()` side by side on `workers` threads, each
+/// taking the next job of `order` when it is free; every job's result in job
+/// order, `None` for a job left unstarted after another failed.
+///
+/// Plain threads, not a rayon pool's: every engine steps on a pool of its
+/// own, and a rayon worker that waits for another pool takes on more of its
+/// own jobs meanwhile. The runs then nest, a run's worker cannot return
+/// before every run it took on since has finished, and a two-core machine
+/// ran the diagnosis case study's twin on about one core.
+pub fn side_by_side<T: Send>(
+    workers: usize,
+    order: &[usize],
+    run: impl Fn(usize) -> anyhow::Result<T> + Sync,
+) -> Vec<Option<anyhow::Result<T>>> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
+    let results: Vec<Mutex<Option<anyhow::Result<T>>>> = order.iter().map(|_| Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers.clamp(1, order.len().max(1)) {
+            scope.spawn(|| {
+                while !failed.load(Ordering::Relaxed) {
+                    let Some(&j) = order.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                    let result = run(j);
+                    failed.fetch_or(result.is_err(), Ordering::Relaxed);
+                    *results[j].lock().expect("result slot") = Some(result);
+                }
+            });
+        }
+    });
+    results.into_iter().map(|slot| slot.into_inner().expect("result slot")).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn key(seed: u64) -> RunKey {
         RunKey::new("ut", "native", &crate::config::defaults(), &EffectSet::none(), seed)
+    }
+
+    #[test]
+    fn jobs_side_by_side_come_back_in_job_order_and_stop_after_a_failure() {
+        let order = [3, 0, 2, 1, 4];
+        let all = side_by_side(2, &order, |j| Ok(j * 10));
+        let values: Vec<usize> = all.into_iter().map(|r| r.unwrap().unwrap()).collect();
+        assert_eq!(values, vec![0, 10, 20, 30, 40]);
+        // One worker takes the jobs in `order`: job 0 fails, so 2, 1 and 4 never start.
+        let one = side_by_side(1, &order, |j| if j == 0 { anyhow::bail!("job {j}") } else { Ok(j) });
+        let started: Vec<bool> = one.iter().map(Option::is_some).collect();
+        assert_eq!(started, vec![true, false, false, true, false]);
+        assert!(one[0].as_ref().unwrap().is_err() && one[3].as_ref().unwrap().is_ok());
     }
 
     #[test]

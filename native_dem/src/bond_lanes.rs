@@ -15,6 +15,8 @@
 //! and packed IEEE arithmetic rounds exactly as scalar arithmetic does (no
 //! fused multiply-add), so every force keeps its bits on any CPU.
 
+use std::ops::{Deref, DerefMut};
+
 use crate::dim::Vect;
 use crate::laws::{BondHistory, BondLaw, BondState, SoftBond};
 
@@ -22,52 +24,51 @@ use crate::laws::{BondHistory, BondLaw, BondState, SoftBond};
 /// between the three loops.
 pub(crate) const CHUNK: usize = 64;
 
+/// One value per lane.
+#[derive(Clone, Copy)]
+struct Column<T>([T; CHUNK]);
+
+impl<T: Copy + Default> Default for Column<T> {
+    fn default() -> Self {
+        Column([T::default(); CHUNK])
+    }
+}
+
+impl<T> Deref for Column<T> {
+    type Target = [T; CHUNK];
+    fn deref(&self) -> &[T; CHUNK] {
+        &self.0
+    }
+}
+
+impl<T> DerefMut for Column<T> {
+    fn deref_mut(&mut self) -> &mut [T; CHUNK] {
+        &mut self.0
+    }
+}
+
 /// The constants of up to [`CHUNK`] bonds, one column each: what the law
 /// loop reads. Lanes past the chunk's bonds hold zeros, and the loop runs
 /// over them too (their results are never read): a fixed trip count packs
 /// without a remainder loop.
-#[derive(Clone)]
+#[derive(Clone, Default)]
 pub(crate) struct ConstantColumns {
-    rest_length_m: [f64; CHUNK],
-    kn: [f64; CHUNK],
-    ks: [f64; CHUNK],
-    rbar: [f64; CHUNK],
-    area: [f64; CHUNK],
-    inertia: [f64; CHUNK],
-    tensile_strength: [f64; CHUNK],
-    cohesion: [f64; CHUNK],
-    tan_friction: [f64; CHUNK],
-    onset_stretch: [f64; CHUNK],
-    break_stretch: [f64; CHUNK],
-    break_strength: [f64; CHUNK],
-    compression_ratio: [f64; CHUNK],
-    tension_stiffening_per_m: [f64; CHUNK],
-    lever_i: [f64; CHUNK],
-    dashpot: [f64; CHUNK],
-}
-
-impl Default for ConstantColumns {
-    fn default() -> Self {
-        let zero = [0.0; CHUNK];
-        ConstantColumns {
-            rest_length_m: zero,
-            kn: zero,
-            ks: zero,
-            rbar: zero,
-            area: zero,
-            inertia: zero,
-            tensile_strength: zero,
-            cohesion: zero,
-            tan_friction: zero,
-            onset_stretch: zero,
-            break_stretch: zero,
-            break_strength: zero,
-            compression_ratio: zero,
-            tension_stiffening_per_m: zero,
-            lever_i: zero,
-            dashpot: zero,
-        }
-    }
+    rest_length_m: Column<f64>,
+    kn: Column<f64>,
+    ks: Column<f64>,
+    rbar: Column<f64>,
+    area: Column<f64>,
+    inertia: Column<f64>,
+    tensile_strength: Column<f64>,
+    cohesion: Column<f64>,
+    tan_friction: Column<f64>,
+    onset_stretch: Column<f64>,
+    break_stretch: Column<f64>,
+    break_strength: Column<f64>,
+    compression_ratio: Column<f64>,
+    tension_stiffening_per_m: Column<f64>,
+    lever_i: Column<f64>,
+    dashpot: Column<f64>,
 }
 
 impl ConstantColumns {
@@ -118,63 +119,34 @@ impl ConstantColumns {
 
 /// One chunk's bonds in flight: what gather reads, the laws loop turns into
 /// kicks and new histories, and scatter writes out.
-#[derive(Clone)]
+#[derive(Clone, Default)]
 pub(crate) struct Lanes {
     /// x_j − x_i and v_j − v_i.
-    dx: [f64; CHUNK],
-    dy: [f64; CHUNK],
-    dvx: [f64; CHUNK],
-    dvy: [f64; CHUNK],
-    spin_i: [f64; CHUNK],
-    spin_j: [f64; CHUNK],
+    dx: Column<f64>,
+    dy: Column<f64>,
+    dvx: Column<f64>,
+    dvy: Column<f64>,
+    spin_i: Column<f64>,
+    spin_j: Column<f64>,
     /// The strength scale of laws other than the soft bond (1 for the soft bond).
-    strength_scale: [f64; CHUNK],
+    strength_scale: Column<f64>,
     /// The history before the step, and after it.
-    shear_disp: [f64; CHUNK],
-    rotation: [f64; CHUNK],
-    max_edge_stretch: [f64; CHUNK],
-    state: [BondState; CHUNK],
-    new_shear_disp: [f64; CHUNK],
-    new_rotation: [f64; CHUNK],
-    new_max_edge_stretch: [f64; CHUNK],
-    new_state: [BondState; CHUNK],
+    shear_disp: Column<f64>,
+    rotation: Column<f64>,
+    max_edge_stretch: Column<f64>,
+    state: Column<BondState>,
+    new_shear_disp: Column<f64>,
+    new_rotation: Column<f64>,
+    new_max_edge_stretch: Column<f64>,
+    new_state: Column<BondState>,
     /// The chunk's bonds, and whether every one of them was intact.
     len: usize,
     all_intact: bool,
     /// The kick on j (i gets its opposite) and the torques on i and j.
-    force_x: [f64; CHUNK],
-    force_y: [f64; CHUNK],
-    torque_i: [f64; CHUNK],
-    torque_j: [f64; CHUNK],
-}
-
-impl Default for Lanes {
-    fn default() -> Self {
-        let zero = [0.0; CHUNK];
-        Lanes {
-            dx: zero,
-            dy: zero,
-            dvx: zero,
-            dvy: zero,
-            spin_i: zero,
-            spin_j: zero,
-            strength_scale: [1.0; CHUNK],
-            shear_disp: zero,
-            rotation: zero,
-            max_edge_stretch: zero,
-            state: [BondState::Intact; CHUNK],
-            new_shear_disp: zero,
-            new_rotation: zero,
-            new_max_edge_stretch: zero,
-            new_state: [BondState::Intact; CHUNK],
-            len: 0,
-            all_intact: true,
-            force_x: zero,
-            force_y: zero,
-            torque_i: zero,
-            torque_j: zero,
-        }
-    }
+    force_x: Column<f64>,
+    force_y: Column<f64>,
+    torque_i: Column<f64>,
+    torque_j: Column<f64>,
 }
 
 impl Lanes {
@@ -236,7 +208,7 @@ impl Lanes {
         // Whether a bond softened is its stretch's to say, not its state's:
         // one that broke in shear at the intact stiffness may have held softened.
         let new_max = &self.new_max_edge_stretch[..self.len];
-        if new_max.iter().zip(&c.onset_stretch).any(|(umax, onset)| umax > onset) {
+        if new_max.iter().zip(c.onset_stretch.iter()).any(|(umax, onset)| umax > onset) {
             self.laws::<false, true>(c, dt);
         }
     }

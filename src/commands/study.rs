@@ -5,7 +5,6 @@
 use std::path::{Path, PathBuf};
 
 use indicatif::{ProgressBar, ProgressStyle};
-use rayon::prelude::*;
 use serde_json::json;
 
 use gepdem::effects::EffectSet;
@@ -142,17 +141,23 @@ fn resumable<T: serde::Serialize + serde::de::DeserializeOwned>(
     Ok(kept.value)
 }
 
+/// Runs points `0..count` of a study side by side, one per core
+/// (`gepdem::runs::side_by_side`); their results in point order.
+fn side_by_side<T: Send>(count: usize, run: impl Fn(usize) -> Result<T, Failure> + Sync) -> Vec<Result<T, Failure>> {
+    let order: Vec<usize> = (0..count).collect();
+    let results = gepdem::runs::side_by_side(rayon::current_num_threads(), &order, |k| Ok(run(k)));
+    // Every point starts: `run` returns its failure inside `Ok`.
+    results.into_iter().map(|r| r.expect("every point starts").expect("the failure is inside")).collect()
+}
+
 fn run_fracture(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
     let thicknesses = args.fracture_thicknesses();
     let bar = progress(thicknesses.len(), "thickness study, interlaminar models");
-    let points: Vec<Result<ThicknessPoint, Failure>> = thicknesses
-        .par_iter()
-        .map(|&t| {
-            let p = fracture_point(args, runs, t);
-            bar.inc(1);
-            p
-        })
-        .collect();
+    let points = side_by_side(thicknesses.len(), |k| {
+        let p = fracture_point(args, runs, thicknesses[k]);
+        bar.inc(1);
+        p
+    });
     bar.finish_and_clear();
     let points: Vec<ThicknessPoint> = points.into_iter().collect::<Result<_, _>>()?;
     write(&args.out, &points).map_err(Failure::Run)?;
@@ -189,14 +194,12 @@ fn fracture_point(args: &ThicknessArgs, runs: &RunStore, thickness_mm: f64) -> R
 fn run_slj(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
     let cases = args.slj_cases();
     let bar = progress(cases.len(), "thickness study, single-lap joints");
-    let points: Vec<Result<SljPoint, Failure>> = cases
-        .par_iter()
-        .map(|&(e, t)| {
-            let p = slj_point(args, runs, e, t);
-            bar.inc(1);
-            p
-        })
-        .collect();
+    let points = side_by_side(cases.len(), |k| {
+        let (e, t) = cases[k];
+        let p = slj_point(args, runs, e, t);
+        bar.inc(1);
+        p
+    });
     bar.finish_and_clear();
     let points: Vec<SljPoint> = points.into_iter().collect::<Result<_, _>>()?;
     write_slj(&args.out, &points).map_err(Failure::Run)?;

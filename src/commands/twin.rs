@@ -7,7 +7,6 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
-use rayon::prelude::*;
 use serde_json::json;
 
 use gepdem::calibration::{closed_loop, from_experiments};
@@ -189,53 +188,45 @@ pub fn run(args: TwinArgs) -> Result<(), Failure> {
     // the experiments folder and not in it: the runs' keys name the effects.
     let runs = RunStore::open(&runs_dir(&args.out)).map_err(Failure::Run)?;
     let jobs: Vec<(usize, usize)> = (0..tests.len()).flat_map(|t| (0..args.specimens).map(move |k| (t, k))).collect();
+    // The costliest tests first, so that a DCB does not run alone at the end.
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    let cost = |j: usize| virtual_tests::relative_cost(&tests[jobs[j].0].test);
+    order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.jobs.unwrap_or(0))
         .build()
         .map_err(|e| Failure::Run(e.into()))?;
+    let workers = pool.current_num_threads();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<anyhow::Result<()>> = pool.install(|| {
-        jobs.par_iter()
-            .map(|&(t, k)| {
-                let test = &tests[t];
-                let parameters = parameters_for(&base.parameters, test)?;
-                let seed = twin::specimen_seed(args.seed, k);
-                let label = format!("{}_{}", test.name, k + 1);
-                let key = RunKey::new(&test.test, &args.engine, &parameters, &effects, seed);
-                let (xq, yq, xh, yh) = twin::quantities(&test.test);
-                let curve = runs
-                    .get_or_run(&label, &key, || {
-                        let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
-                        let outcome = virtual_tests::run_with_effects(
-                            &test.test,
-                            &args.engine,
-                            &options,
-                            &parameters,
-                            seed,
-                            &effects,
-                        )?;
-                        gepdem::diagnosis::model_curve(&outcome, xq, yq)
-                    })
-                    .with_context(|| format!("{} specimen {}", test.name, k + 1))?
-                    .value;
-                // The noise is drawn from the seed, so a rewritten specimen is the same file.
-                let (x, y) = twin::noisy_specimen(&curve.x, &curve.y, args.noise, seed ^ 0x6e6f_6973_65);
-                let mut csv = format!("{xh},{yh}\n");
-                for (a, b) in x.iter().zip(&y) {
-                    csv.push_str(&format!(
-                        "{:.9e},{:.9e}\n",
-                        twin::to_header_unit(xq, *a),
-                        twin::to_header_unit(yq, *b)
-                    ));
-                }
-                output::write_atomic(&args.out.join(format!("{label}.csv")), csv.as_bytes())?;
-                let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
-                eprintln!("twin: {n}/{} specimens ({} {})", jobs.len(), test.name, k + 1);
-                Ok(())
+    let results = gepdem::runs::side_by_side(workers, &order, |j| -> anyhow::Result<()> {
+        let (t, k) = jobs[j];
+        let test = &tests[t];
+        let parameters = parameters_for(&base.parameters, test)?;
+        let seed = twin::specimen_seed(args.seed, k);
+        let label = format!("{}_{}", test.name, k + 1);
+        let key = RunKey::new(&test.test, &args.engine, &parameters, &effects, seed);
+        let (xq, yq, xh, yh) = twin::quantities(&test.test);
+        let curve = runs
+            .get_or_run(&label, &key, || {
+                let options = EngineOptions { threads: Some(1), workdir: None, mpi_ranks: None };
+                let outcome =
+                    virtual_tests::run_with_effects(&test.test, &args.engine, &options, &parameters, seed, &effects)?;
+                gepdem::diagnosis::model_curve(&outcome, xq, yq)
             })
-            .collect()
+            .with_context(|| format!("{} specimen {}", test.name, k + 1))?
+            .value;
+        // The noise is drawn from the seed, so a rewritten specimen is the same file.
+        let (x, y) = twin::noisy_specimen(&curve.x, &curve.y, args.noise, seed ^ 0x6e6f_6973_65);
+        let mut csv = format!("{xh},{yh}\n");
+        for (a, b) in x.iter().zip(&y) {
+            csv.push_str(&format!("{:.9e},{:.9e}\n", twin::to_header_unit(xq, *a), twin::to_header_unit(yq, *b)));
+        }
+        output::write_atomic(&args.out.join(format!("{label}.csv")), csv.as_bytes())?;
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+        eprintln!("twin: {n}/{} specimens ({} {})", jobs.len(), test.name, k + 1);
+        Ok(())
     });
-    for r in results {
+    for r in results.into_iter().flatten() {
         r.map_err(Failure::Run)?;
     }
 

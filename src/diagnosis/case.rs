@@ -5,8 +5,6 @@
 //! among them) can use these without importing the pipeline back.
 
 use std::collections::BTreeMap;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering as AtomicOrdering};
-use std::sync::Mutex;
 
 use serde::Serialize;
 
@@ -88,31 +86,14 @@ pub(super) fn run_jobs(runner: &dyn Runner, jobs: &[(&Case, &EffectSet, u64)]) -
     let cost = |j: usize| runner.cost_hint(jobs[j].0);
     let mut order: Vec<usize> = (0..jobs.len()).collect();
     order.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)));
-    let next = AtomicUsize::new(0);
-    let failed = AtomicBool::new(false);
-    let results: Vec<Mutex<Option<anyhow::Result<ModelCurve>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
-    rayon::scope(|scope| {
-        for _ in 0..rayon::current_num_threads().min(jobs.len()) {
-            scope.spawn(|_| {
-                while !failed.load(AtomicOrdering::Relaxed) {
-                    let Some(&j) = order.get(next.fetch_add(1, AtomicOrdering::Relaxed)) else { break };
-                    let (case, effects, seed) = jobs[j];
-                    let result = run_case(runner, case, effects, seed).map_err(|e| {
-                        anyhow::anyhow!(
-                            "{} (--test {}), effects {}, seed {seed}: {e:#}",
-                            case.name,
-                            case.test,
-                            effects.describe()
-                        )
-                    });
-                    failed.fetch_or(result.is_err(), AtomicOrdering::Relaxed);
-                    *results[j].lock().expect("result slot") = Some(result);
-                }
-            });
-        }
+    let results = crate::runs::side_by_side(rayon::current_num_threads(), &order, |j| {
+        let (case, effects, seed) = jobs[j];
+        run_case(runner, case, effects, seed).map_err(|e| {
+            anyhow::anyhow!("{} (--test {}), effects {}, seed {seed}: {e:#}", case.name, case.test, effects.describe())
+        })
     });
     // Jobs left unstarted after a failure have no result; the first error (in job order) is returned.
-    results.into_iter().filter_map(|slot| slot.into_inner().expect("result slot")).collect()
+    results.into_iter().flatten().collect()
 }
 
 /// The simulator, as the diagnosis sees it.

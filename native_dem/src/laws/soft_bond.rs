@@ -142,9 +142,10 @@ impl SoftBondParams {
 
 /// Why a bond changed state.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BondState {
+    #[default]
     Intact = 0,
     Softening = 1,
     BrokenTension = 2,
