@@ -20,7 +20,7 @@ use std::ops::{Deref, DerefMut};
 use crate::dim::Vect;
 use crate::laws::{BondHistory, BondLaw, BondState, SoftBond};
 
-/// Bonds per chunk: the columns of one chunk (about 14 kB) stay in L1
+/// Bonds per chunk: the columns of one chunk (about 18 kB) stay in L1
 /// between the three loops.
 pub(crate) const CHUNK: usize = 64;
 
