@@ -5,6 +5,7 @@
 //! * [`neighbors`]: cell-grid contact detection;
 //! * [`solver`]: the time step, a pipeline of named stages;
 //! * `shares`: how the force stages share out among threads, bit for bit;
+//! * `bond_lanes`: the bond stage's kinematics, law and kicks, several bonds per instruction;
 //! * `team`: the threads those stages run on;
 //! * [`timestep`]: the critical timestep estimate;
 //! * [`packing`]: specimen packings (expansive random packing, hexagonal lattice).
