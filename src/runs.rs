@@ -139,15 +139,15 @@ impl RunStore {
 /// own jobs meanwhile. The runs then nest, a run's worker cannot return
 /// before every run it took on since has finished, and a two-core machine
 /// ran the diagnosis case study's twin on about one core.
-pub fn side_by_side<T: Send>(
+pub fn side_by_side<T: Send, E: Send>(
     workers: usize,
     order: &[usize],
-    run: impl Fn(usize) -> anyhow::Result<T> + Sync,
-) -> Vec<Option<anyhow::Result<T>>> {
+    run: impl Fn(usize) -> Result<T, E> + Sync,
+) -> Vec<Option<Result<T, E>>> {
     use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
     use std::sync::Mutex;
     let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
-    let results: Vec<Mutex<Option<anyhow::Result<T>>>> = order.iter().map(|_| Mutex::new(None)).collect();
+    let results: Vec<Mutex<Option<Result<T, E>>>> = order.iter().map(|_| Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..workers.clamp(1, order.len().max(1)) {
             scope.spawn(|| {
@@ -174,7 +174,7 @@ mod tests {
     #[test]
     fn jobs_side_by_side_come_back_in_job_order_and_stop_after_a_failure() {
         let order = [3, 0, 2, 1, 4];
-        let all = side_by_side(2, &order, |j| Ok(j * 10));
+        let all = side_by_side(2, &order, |j| Ok::<_, anyhow::Error>(j * 10));
         let values: Vec<usize> = all.into_iter().map(|r| r.unwrap().unwrap()).collect();
         assert_eq!(values, vec![0, 10, 20, 30, 40]);
         // One worker takes the jobs in `order`: job 0 fails, so 2, 1 and 4 never start.

@@ -142,12 +142,11 @@ fn resumable<T: serde::Serialize + serde::de::DeserializeOwned>(
 }
 
 /// Runs points `0..count` of a study side by side, one per core
-/// (`gepdem::runs::side_by_side`); their results in point order.
-fn side_by_side<T: Send>(count: usize, run: impl Fn(usize) -> Result<T, Failure> + Sync) -> Vec<Result<T, Failure>> {
+/// (`gepdem::runs::side_by_side`); their results in point order, or the first
+/// failure (in point order). No point starts after a failure; finished points stay in the run store.
+fn side_by_side<T: Send>(count: usize, run: impl Fn(usize) -> Result<T, Failure> + Sync) -> Result<Vec<T>, Failure> {
     let order: Vec<usize> = (0..count).collect();
-    let results = gepdem::runs::side_by_side(rayon::current_num_threads(), &order, |k| Ok(run(k)));
-    // Every point starts: `run` returns its failure inside `Ok`.
-    results.into_iter().map(|r| r.expect("every point starts").expect("the failure is inside")).collect()
+    gepdem::runs::side_by_side(rayon::current_num_threads(), &order, run).into_iter().flatten().collect()
 }
 
 fn run_fracture(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
@@ -159,7 +158,7 @@ fn run_fracture(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
         p
     });
     bar.finish_and_clear();
-    let points: Vec<ThicknessPoint> = points.into_iter().collect::<Result<_, _>>()?;
+    let points: Vec<ThicknessPoint> = points?;
     write(&args.out, &points).map_err(Failure::Run)?;
     println!("{:>14} {:>18} {:>19} {:>10}", "thickness (mm)", "G_IC (N/mm)", "G_IIC (N/mm)", "particles");
     for p in &points {
@@ -201,7 +200,7 @@ fn run_slj(args: &ThicknessArgs, runs: &RunStore) -> Result<(), Failure> {
         p
     });
     bar.finish_and_clear();
-    let points: Vec<SljPoint> = points.into_iter().collect::<Result<_, _>>()?;
+    let points: Vec<SljPoint> = points?;
     write_slj(&args.out, &points).map_err(Failure::Run)?;
     println!("{:>10} {:>14} {:>14} {:>12}", "E (GPa)", "thickness (mm)", "peak load (N)", "failure");
     for p in &points {
