@@ -139,9 +139,8 @@ pub(crate) struct Lanes {
     new_rotation: Column<f64>,
     new_max_edge_stretch: Column<f64>,
     new_state: Column<BondState>,
-    /// The chunk's bonds, and whether every one of them was intact.
+    /// The chunk's bonds.
     len: usize,
-    all_intact: bool,
     /// The kick on j (i gets its opposite) and the torques on i and j.
     force_x: Column<f64>,
     force_y: Column<f64>,
@@ -153,7 +152,7 @@ impl Lanes {
     /// The next `len` ≤ [`CHUNK`] bonds are about to be gathered.
     pub fn start_chunk(&mut self, len: usize) {
         assert!(len <= CHUNK);
-        (self.len, self.all_intact) = (len, true);
+        self.len = len;
     }
 
     /// Lane `l` takes the pair's relative motion and the bond's history.
@@ -166,11 +165,16 @@ impl Lanes {
         (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
             (h.shear_disp, h.rotation, h.max_edge_stretch);
         self.state[l] = h.state;
-        self.all_intact &= h.state == BondState::Intact;
     }
 
     pub fn set_strength_scale(&mut self, l: usize, scale: f64) {
         self.strength_scale[l] = scale;
+    }
+
+    /// Lane `l`'s state before the step, as gathered.
+    #[inline(always)]
+    pub fn state_before(&self, l: usize) -> BondState {
+        self.state[l]
     }
 
     /// Lane `l`'s history after the step.
@@ -201,7 +205,10 @@ impl Lanes {
     /// bound the loop), and is done again in full if some bond softened in it.
     #[inline(always)]
     pub fn run_laws<const SCALED: bool>(&mut self, c: &ConstantColumns, dt: f64) {
-        if SCALED || !self.all_intact {
+        // Read off the state column after the gather, not kept up in it: a
+        // flag and-ed per bond is a store and a reload on every bond's path.
+        let all_intact = self.state[..self.len].iter().all(|s| *s == BondState::Intact);
+        if SCALED || !all_intact {
             return self.laws::<SCALED, true>(c, dt);
         }
         self.laws::<false, false>(c, dt);

@@ -284,13 +284,13 @@ impl Share {
             }
             lanes.run_laws::<SCALED>(constants, dt);
             for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
-                // SAFETY: bond k belongs to this share alone.
-                let hist = unsafe { out.history.at(k as usize) };
-                let previous = hist.state;
                 // A bond broken before this step keeps its lane but is done with.
+                let previous = lanes.state_before(l);
                 if previous.is_broken() {
                     continue;
                 }
+                // SAFETY: bond k belongs to this share alone.
+                let hist = unsafe { out.history.at(k as usize) };
                 *hist = lanes.history(l);
                 if hist.state != previous {
                     self.changes.push((k, hist.state));
