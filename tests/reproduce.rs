@@ -81,6 +81,21 @@ fn quick_reproduce_writes_a_report_that_renders_and_resumes() {
     assert_eq!(modified(&campaign_done), before, "a finished stage was redone");
     // The diagnosis keeps its runs, so resuming it redoes no simulation.
     assert!(started.elapsed().as_secs_f64() < 60.0, "resuming took {:?}", started.elapsed());
+
+    // Validation, the thickness study and the diagnosis run side by side: a
+    // resumed validation leaves the finished stages beside it as they are.
+    let beside: Vec<_> = ["09_thickness_study", "10_gap_diagnosis"].map(|s| out.join(s).join("stage.json")).into();
+    let stamps: Vec<_> = beside.iter().map(|p| modified(p)).collect();
+    std::fs::remove_file(out.join("08_validation").join("stage.json")).unwrap();
+    let resumed = gepdem(&["reproduce", "--quick", "--out", o]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let said = String::from_utf8_lossy(&resumed.stdout);
+    assert!(said.contains("resuming at stage 8/11 (validation runs"), "{said}");
+    assert!(said.contains("done stage 8/11") && !said.contains("done stage 9/11"), "{said}");
+    for (p, t) in beside.iter().zip(stamps) {
+        assert_eq!(modified(p), t, "{} was redone", p.display());
+    }
+    assert!(out.join("08_validation").join("stage.json").exists());
 }
 
 fn assert_refused(o: &Output, needles: &[&str], out: &Path) {

@@ -135,6 +135,10 @@ impl Runner for CachedRunner {
     fn progress(&self, message: &str) {
         eprintln!("[{:>6.0} s] {message}", self.started.elapsed().as_secs_f64());
     }
+
+    fn keeps_runs(&self) -> bool {
+        true
+    }
 }
 
 /// Every manifest test as a case: the model with the test's overrides, and

@@ -150,11 +150,17 @@ pub fn run(args: RegressArgs) -> Result<(), Failure> {
     );
     let report = std::thread::scope(|scope| {
         let worker = scope.spawn(|| gep::fit(&settings, &train, &selection, &progress));
+        // Polled often, shown seldom: a quick fit ends within a second, and
+        // the command should not sleep past its end.
+        let mut shown: Option<std::time::Instant> = None;
         while !worker.is_finished() {
-            bar.set_position(progress.runs_done.load(std::sync::atomic::Ordering::Relaxed) as u64);
-            let nodes = progress.node_evaluations.load(std::sync::atomic::Ordering::Relaxed);
-            bar.set_message(format!("{:.2e} node evaluations", nodes as f64));
-            std::thread::sleep(Duration::from_millis(200));
+            if shown.is_none_or(|t| t.elapsed() >= Duration::from_millis(200)) {
+                bar.set_position(progress.runs_done.load(std::sync::atomic::Ordering::Relaxed) as u64);
+                let nodes = progress.node_evaluations.load(std::sync::atomic::Ordering::Relaxed);
+                bar.set_message(format!("{:.2e} node evaluations", nodes as f64));
+                shown = Some(std::time::Instant::now());
+            }
+            std::thread::sleep(Duration::from_millis(5));
         }
         worker.join()
     })

@@ -114,6 +114,11 @@ pub trait Runner: Sync {
     fn cost_hint(&self, _case: &Case) -> f64 {
         0.0
     }
+    /// Whether a run made once is kept, so that asking for it again costs
+    /// nothing: then the diagnosis may start runs it reads only later.
+    fn keeps_runs(&self) -> bool {
+        false
+    }
 }
 
 pub fn si_unit(q: Quantity) -> &'static str {

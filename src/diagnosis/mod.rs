@@ -293,14 +293,65 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
         return Ok(d);
     }
 
+    // Where: the largest significant gap, on the base model's run with
+    // frames. It depends on the base model's gaps alone, so with more than
+    // one worker it runs beside everything else, on a thread of its own that
+    // fills the cores a batch's last runs leave idle.
+    let located = largest_gap(&d.gaps).cloned().map(|g| {
+        let k = cases.iter().position(|c| c.name == g.test).expect("gap of a case");
+        (g, k)
+    });
+    let beside = rayon::current_num_threads() > 1;
+    std::thread::scope(|scope| {
+        let location_run = located.as_ref().filter(|_| beside).map(|(g, k)| {
+            runner.progress(&format!("locating the {} gap of {} (beside the rest)", g.phase.words(), g.test));
+            let k = *k;
+            scope.spawn(move || runner.frames(&cases[k], seeds[0]))
+        });
+        attribute(cases, runner, s, &recalibrating, &cells, &base, &seen, &mut d)?;
+        if let Some((g, k)) = located {
+            let (curve, frames, groups) = match location_run {
+                Some(run) => {
+                    run.join().map_err(|_| anyhow::anyhow!("the run that locates the largest gap panicked"))??
+                }
+                None => {
+                    runner.progress(&format!("locating the {} gap of {}", g.phase.words(), g.test));
+                    runner.frames(&cases[k], seeds[0])?
+                }
+            };
+            let curve = curve.up_to(cases[k].x_limit);
+            let at = curve.phases().map(|p| p.at_x[g.phase as usize] + p.toe);
+            if let Some(frame) = at.and_then(|at| frame_at(&curve, &frames, &groups, at)) {
+                d.location = Some(location::locate(frame, &groups, &cases[k].name, g.phase.words()));
+                d.location_frame = Some(frame.clone());
+            }
+        }
+        Ok(d)
+    })
+}
+
+/// Screening, confirmation, verification and the held-out check: `d`'s
+/// screening, ranking, verdict and summary.
+#[allow(clippy::too_many_arguments)]
+fn attribute(
+    cases: &[Case],
+    runner: &dyn Runner,
+    s: &Settings,
+    recalibrating: &Option<recalibration::Recalibrating>,
+    cells: &[Cell],
+    base: &[&[ModelCurve]],
+    seen: &[usize],
+    d: &mut Diagnosis,
+) -> anyhow::Result<()> {
+    let seeds = &s.seeds;
     // The model recalibrated with no effect: what every effect's change is
     // measured from in screening, and its surrogates' neutral point.
-    let neutral = match &recalibrating {
+    let neutral = match recalibrating {
         Some(_) => {
             runner.progress("recalibrating the model on the calibration tests");
             let first = effects::REGISTRY[0];
-            let by_case = runs_on(cases, runner, s, &seen, &single(first, first.parameter().neutral)?)?;
-            deltas_where(&cells, &base, &by_case, |c| !c.held_out)
+            let by_case = runs_on(cases, runner, s, seen, &single(first, first.parameter().neutral)?)?;
+            deltas_where(cells, base, &by_case, |c| !c.held_out)
         }
         None => cells.iter().map(|c| (!c.held_out).then_some(0.0)).collect::<Vec<Option<f64>>>(),
     };
@@ -321,10 +372,10 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
             for (&k, r) in seen.iter().zip(runs) {
                 by_case[k] = r.clone();
             }
-            let delta = deltas_where(&cells, &base, &by_case, |c| !c.held_out);
+            let delta = deltas_where(cells, base, &by_case, |c| !c.held_out);
             let pattern: Vec<Option<f64>> =
                 delta.iter().zip(&neutral).map(|(d, n)| d.zip(*n).map(|(d, n)| d - n)).collect();
-            (attribution::screen(e.name(), &cells, &pattern), *e, delta)
+            (attribution::screen(e.name(), cells, &pattern), *e, delta)
         })
         .collect();
     screened.sort_by(|a, b| b.0.explained_fraction.total_cmp(&a.0.explained_fraction));
@@ -351,7 +402,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
     // worker, one after the other: a worker waiting on a run would otherwise
     // start the other candidate and run two at once.
     let fit = |(_, effect, delta): &&(Screening, &'static dyn Effect, Vec<Option<f64>>)| {
-        confirm(cases, runner, s, &cells, &base, *effect, &neutral, delta)
+        confirm(cases, runner, s, cells, base, *effect, &neutral, delta)
     };
     let mut fitted: Vec<Fitted> = if rayon::current_num_threads() > 1 {
         chosen.par_iter().map(fit).collect::<anyhow::Result<_>>()?
@@ -369,7 +420,7 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
                 && closed(&first.ranked) <= 1.0 - PAIR_MIN_GAIN =>
         {
             runner.progress(&format!("fitting {} and {} together", first.effect.name(), second.effect.name()));
-            Some(confirm_pair(cases, runner, s, &cells, &base, &neutral, [first, second])?)
+            Some(confirm_pair(cases, runner, s, cells, base, &neutral, [first, second])?)
         }
         _ => None,
     };
@@ -388,27 +439,15 @@ pub fn diagnose(cases: &[Case], runner: &dyn Runner, s: &Settings) -> anyhow::Re
 
     // The verdict is fixed: only now are the held-out tests run with each candidate.
     let mut candidates: Vec<&mut RankedEffect> = d.ranking.iter_mut().chain(d.rejected_pair.as_mut()).collect();
-    held_out_checks(cases, runner, s, &cells, &mut candidates)?;
+    held_out_checks(cases, runner, s, cells, &mut candidates)?;
     for r in candidates {
-        if let Some(re) = &recalibrating {
+        if let Some(re) = recalibrating {
             r.recalibration = re.describe(&effect_set(r)?).unwrap_or_default();
         }
     }
-    d.summary = summary(&d);
+    d.summary = summary(d);
 
-    // Where: the largest significant gap.
-    if let Some(g) = largest_gap(&d.gaps).cloned() {
-        let k = cases.iter().position(|c| c.name == g.test).expect("gap of a case");
-        runner.progress(&format!("locating the {} gap of {}", g.phase.words(), g.test));
-        let (curve, frames, groups) = runner.frames(&cases[k], seeds[0])?;
-        let curve = curve.up_to(cases[k].x_limit);
-        let at = curve.phases().map(|p| p.at_x[g.phase as usize] + p.toe);
-        if let Some(frame) = at.and_then(|at| frame_at(&curve, &frames, &groups, at)) {
-            d.location = Some(location::locate(frame, &groups, &cases[k].name, g.phase.words()));
-            d.location_frame = Some(frame.clone());
-        }
-    }
-    Ok(d)
+    Ok(())
 }
 
 /// The frame of the run nearest the abscissa `at`: frames and curve share
@@ -641,7 +680,18 @@ fn verify(
 ) -> anyhow::Result<Verified> {
     runner.progress(&format!("verifying {} on the calibration and validation tests", set.describe()));
     let seen = seen_cases(cases);
-    let after = runs_on_every_seed(cases, runner, s, &seen, set)?;
+    // Every verified set is checked on the held-out tests once the verdict
+    // is fixed. With a runner that keeps its runs, those runs go into this
+    // batch to fill the cores the verification leaves idle, and their curves
+    // are dropped here unread: the check reads them from the runner after
+    // the verdict.
+    let ahead: Vec<usize> =
+        if runner.keeps_runs() { (0..cases.len()).filter(|k| !seen.contains(k)).collect() } else { vec![] };
+    let batch: Vec<usize> = seen.iter().chain(&ahead).copied().collect();
+    let mut after = runs_on_every_seed(cases, runner, s, &batch, set)?;
+    for &k in &ahead {
+        after[k].clear();
+    }
     let values = after_cells(cells, &after, s.seeds.len());
     let confirmation = attribution::bootstrap(cells, &values, refit, fitting_cell, s.bootstrap, s.bootstrap_seed);
     Ok(Verified {

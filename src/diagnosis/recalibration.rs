@@ -314,4 +314,8 @@ impl Runner for Recalibrating<'_> {
     fn cost_hint(&self, case: &Case) -> f64 {
         self.inner.cost_hint(case)
     }
+
+    fn keeps_runs(&self) -> bool {
+        self.inner.keeps_runs()
+    }
 }

@@ -250,6 +250,18 @@ pub struct Stage {
     pub outputs: Vec<PathBuf>,
     /// Rough wall time on two cores, for the ETA (s).
     pub nominal_s: f64,
+    /// It reads nothing the stage before it writes, so it runs at the same
+    /// time: the runs of either fill the cores the other's last runs leave idle.
+    pub beside_previous: bool,
+}
+
+/// The index past the last stage that runs beside stage `i`.
+pub fn group_end(stages: &[Stage], i: usize) -> usize {
+    let mut end = (i + 1).min(stages.len());
+    while end < stages.len() && stages[end].beside_previous {
+        end += 1;
+    }
+    end
 }
 
 pub const BULK_PROPERTIES: [&str; 3] = ["tensile_strength_mpa", "peak_strain", "secant_modulus_mpa"];
@@ -531,6 +543,7 @@ impl<'a> Plan<'a> {
             steps: bulk_steps,
             outputs: vec![path(&[BULK_CAMPAIGN, "campaign", "dataset.csv"]).into()],
             nominal_s: if settings.quick { 8.0 } else { 520.0 },
+            beside_previous: false,
         }
     }
 
@@ -556,6 +569,7 @@ impl<'a> Plan<'a> {
             steps: vec![Step::Parallel(properties.iter().map(|t| regress(&data, t, &self.budget, folder)).collect())],
             outputs: properties.iter().map(|t| path(&[folder, t, "model.json"]).into()).collect(),
             nominal_s: if self.settings.quick { nominal_s.0 } else { nominal_s.1 },
+            beside_previous: false,
         }
     }
 
@@ -573,6 +587,7 @@ impl<'a> Plan<'a> {
             ])))],
             outputs: vec![path(&[SENSITIVITY, "sensitivity", "sensitivity.json"]).into()],
             nominal_s: 3.0,
+            beside_previous: false,
         }
     }
 
@@ -621,6 +636,7 @@ impl<'a> Plan<'a> {
             steps: bulk_steps,
             outputs: vec![bulk_params.clone().into(), path(&[&bulk_out, "calibration.json"]).into()],
             nominal_s: if settings.quick { 6.0 } else { 45.0 },
+            beside_previous: false,
         }
     }
 
@@ -660,6 +676,7 @@ impl<'a> Plan<'a> {
             steps: inter_campaign_steps,
             outputs: vec![path(&[INTERLAMINAR_CAMPAIGN, "campaign", "dataset.csv"]).into()],
             nominal_s: if settings.quick { 8.0 } else { 60.0 },
+            beside_previous: false,
         }
     }
 
@@ -730,6 +747,7 @@ impl<'a> Plan<'a> {
             steps: inter_steps,
             outputs: inter_outputs,
             nominal_s: if settings.quick { 6.0 } else { 20.0 },
+            beside_previous: false,
         }
     }
 
@@ -761,6 +779,7 @@ impl<'a> Plan<'a> {
             )],
             outputs: VALIDATION_RUNS.iter().map(|(f, ..)| path(&[VALIDATION, f, "result.json"]).into()).collect(),
             nominal_s: if settings.quick { 45.0 } else { 330.0 },
+            beside_previous: false,
         }
     }
 
@@ -791,6 +810,7 @@ impl<'a> Plan<'a> {
                 path(&[&thickness_out, "slj_thickness.json"]).into(),
             ],
             nominal_s: if settings.quick { 20.0 } else { 260.0 },
+            beside_previous: true,
         }
     }
 
@@ -830,6 +850,7 @@ impl<'a> Plan<'a> {
             steps: diagnosis_steps,
             outputs: vec![path(&[&diagnosis_out, "diagnosis.json"]).into()],
             nominal_s: if settings.quick { 35.0 } else { 650.0 },
+            beside_previous: true,
         }
     }
 }
@@ -841,6 +862,7 @@ fn report_stage() -> Stage {
         steps: vec![Step::Report],
         outputs: vec![PathBuf::from("report.html")],
         nominal_s: 1.0,
+        beside_previous: false,
     }
 }
 

@@ -125,6 +125,9 @@ fn read_stage_record(out: &Path, stage: &Stage) -> Result<Option<StageRecord>, P
     Ok(Some(record))
 }
 
+/// A stage's wall time and notes once it ran; `None` when it was done already.
+type StageOutcome = anyhow::Result<Option<(f64, Vec<String>)>>;
+
 /// What happened to the stages of one run.
 pub struct Outcome {
     pub resumed_at: usize,
@@ -136,7 +139,7 @@ pub struct Runner<'a> {
     pub exe: &'a Path,
     pub jobs: usize,
     pub settings: &'a Settings,
-    pub report: &'a dyn Fn(&Path) -> anyhow::Result<()>,
+    pub report: &'a (dyn Fn(&Path) -> anyhow::Result<()> + Sync),
 }
 
 fn clock(s: f64) -> String {
@@ -164,10 +167,11 @@ impl Runner<'_> {
                 self.out.display()
             );
         }
-        // The first unfinished stage keeps its partial work (its finished steps
-        // and runs); every later stage read what that stage is about to
-        // rewrite, so whatever it holds is stale and goes.
-        for later in &stages[start + 1..] {
+        // The first unfinished stage, and the stages that run beside it, keep
+        // their partial work (finished steps and runs); every later stage read
+        // what those are about to rewrite, so whatever it holds is stale and goes.
+        let start_group_end = plan::group_end(stages, start);
+        for later in &stages[start_group_end..] {
             let dir = self.out.join(later.folder);
             if dir.exists() {
                 std::fs::remove_dir_all(&dir).with_context(|| format!("cannot clear the stale {}", dir.display()))?;
@@ -179,64 +183,76 @@ impl Runner<'_> {
         let run_start = Instant::now();
         let (mut spent, mut nominal_done) = (0.0f64, 0.0f64);
         let mut ran = Vec::new();
-        for (i, stage) in stages.iter().enumerate().skip(start) {
-            let stage_start = Instant::now();
+        let mut first = start;
+        while first < n {
+            let end = plan::group_end(stages, first);
+            let group_start = Instant::now();
             let speed = if nominal_done > 0.0 { (spent / nominal_done).clamp(0.3, 5.0) } else { 1.0 };
-            let remaining_after: f64 = stages[i + 1..].iter().map(|s| s.nominal_s).sum::<f64>() * speed;
-            let progress = |step: usize| {
-                let in_stage = stage_start.elapsed().as_secs_f64();
-                let eta = (stage.nominal_s * speed - in_stage).max(0.0) + remaining_after;
-                format!(
-                    "stage {}/{n} {} · step {}/{} · elapsed {} · ETA {}",
-                    i + 1,
-                    stage.title,
-                    step + 1,
-                    stage.steps.len(),
+            let group_nominal = stages[first..end].iter().map(|s| s.nominal_s).fold(0.0, f64::max);
+            let remaining_after: f64 = stages[end..].iter().map(|s| s.nominal_s).sum::<f64>() * speed;
+            // Where each stage of the group is: shown together on one line.
+            let at: Vec<std::sync::Mutex<Option<usize>>> = (first..end).map(|_| std::sync::Mutex::new(None)).collect();
+            let show = || {
+                let running: Vec<String> = (first..end)
+                    .filter_map(|i| {
+                        let step = (*at[i - first].lock().expect("progress lock"))?;
+                        Some(format!("{}/{n} {} · step {}/{}", i + 1, stages[i].title, step + 1, stages[i].steps.len()))
+                    })
+                    .collect();
+                let eta = (group_nominal * speed - group_start.elapsed().as_secs_f64()).max(0.0) + remaining_after;
+                bar.set_message(format!(
+                    "stage {} · elapsed {} · ETA {}",
+                    running.join(" | "),
                     clock(run_start.elapsed().as_secs_f64()),
                     clock(eta)
+                ));
+            };
+            let results: Vec<StageOutcome> = std::thread::scope(|scope| {
+                let handles: Vec<_> = (first..end)
+                    .map(|i| {
+                        let (show, at, bar) = (&show, &at[i - first], &bar);
+                        let done_already =
+                            i < start_group_end && i != start && read_stage_record(self.out, &stages[i])?.is_some();
+                        Ok(scope.spawn(move || -> StageOutcome {
+                            if done_already {
+                                return Ok(None);
+                            }
+                            let on_step = |step: usize| {
+                                *at.lock().expect("progress lock") = Some(step);
+                                show();
+                            };
+                            let outcome = self.run_stage(i, n, &stages[i], &on_step, show);
+                            *at.lock().expect("progress lock") = None;
+                            let (wall, notes) = outcome?;
+                            bar.suspend(|| {
+                                println!(
+                                    "done stage {}/{n} {} ({wall:.1} s){}",
+                                    i + 1,
+                                    stages[i].title,
+                                    note_suffix(&notes)
+                                )
+                            });
+                            Ok(Some((wall, notes)))
+                        }))
+                    })
+                    .collect::<anyhow::Result<_>>()?;
+                Ok::<_, anyhow::Error>(
+                    handles
+                        .into_iter()
+                        .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a stage's thread panicked"))))
+                        .collect(),
                 )
-            };
-            let dir = self.out.join(stage.folder);
-            std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-            let mut notes = Vec::new();
-            for (k, step) in stage.steps.iter().enumerate() {
-                bar.set_message(progress(k));
-                let marker = step_marker(self.out, stage, k);
-                let step_print = fingerprint(&format!("{step:?}"));
-                let done = std::fs::read_to_string(&marker)
-                    .ok()
-                    .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-                    .filter(|v| v["fingerprint"] == step_print);
-                if let Some(v) = done {
-                    if let Some(note) = v["note"].as_str() {
-                        notes.push(note.to_string());
-                    }
-                    continue;
+            })?;
+            // Every stage of the group has finished or failed: the first
+            // failure is reported, after the others kept what they finished.
+            for (i, r) in (first..end).zip(results) {
+                if let Some((wall, _)) = r? {
+                    ran.push((stages[i].folder.to_string(), wall));
                 }
-                let note = self
-                    .step(stage, k, step, &|| bar.set_message(progress(k)))
-                    .with_context(|| format!("stage {}/{n} ({}) failed", i + 1, stage.title))?;
-                if let Some(n) = &note {
-                    notes.push(n.clone());
-                }
-                if let Some(parent) = marker.parent() {
-                    std::fs::create_dir_all(parent)?;
-                }
-                output::write_json(&marker, &json!({ "fingerprint": step_print, "note": note }))?;
             }
-            let wall = stage_start.elapsed().as_secs_f64();
-            let record = StageRecord {
-                stage: stage.folder.into(),
-                status: "done".into(),
-                fingerprint: fingerprint_of(stage),
-                wall_s: wall,
-                notes: notes.clone(),
-            };
-            output::write_json(&dir.join("stage.json"), &serde_json::to_value(&record)?)?;
-            bar.suspend(|| println!("done stage {}/{n} {} ({wall:.1} s){}", i + 1, stage.title, note_suffix(&notes)));
-            spent += wall;
-            nominal_done += stage.nominal_s;
-            ran.push((stage.folder.to_string(), wall));
+            spent += group_start.elapsed().as_secs_f64();
+            nominal_done += group_nominal;
+            first = end;
         }
         bar.finish_and_clear();
         println!(
@@ -245,6 +261,57 @@ impl Runner<'_> {
             self.out.join("report.html").display()
         );
         Ok(Outcome { resumed_at: start, ran })
+    }
+
+    /// Runs the steps of stage `i` that have not finished and writes its
+    /// record; returns its wall time and notes.
+    fn run_stage(
+        &self,
+        i: usize,
+        n: usize,
+        stage: &Stage,
+        on_step: &dyn Fn(usize),
+        tick: &dyn Fn(),
+    ) -> anyhow::Result<(f64, Vec<String>)> {
+        let stage_start = Instant::now();
+        let dir = self.out.join(stage.folder);
+        std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut notes = Vec::new();
+        for (k, step) in stage.steps.iter().enumerate() {
+            on_step(k);
+            let marker = step_marker(self.out, stage, k);
+            let step_print = fingerprint(&format!("{step:?}"));
+            let done = std::fs::read_to_string(&marker)
+                .ok()
+                .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+                .filter(|v| v["fingerprint"] == step_print);
+            if let Some(v) = done {
+                if let Some(note) = v["note"].as_str() {
+                    notes.push(note.to_string());
+                }
+                continue;
+            }
+            let note = self
+                .step(stage, k, step, tick)
+                .with_context(|| format!("stage {}/{n} ({}) failed", i + 1, stage.title))?;
+            if let Some(n) = &note {
+                notes.push(n.clone());
+            }
+            if let Some(parent) = marker.parent() {
+                std::fs::create_dir_all(parent)?;
+            }
+            output::write_json(&marker, &json!({ "fingerprint": step_print, "note": note }))?;
+        }
+        let wall = stage_start.elapsed().as_secs_f64();
+        let record = StageRecord {
+            stage: stage.folder.into(),
+            status: "done".into(),
+            fingerprint: fingerprint_of(stage),
+            wall_s: wall,
+            notes: notes.clone(),
+        };
+        output::write_json(&dir.join("stage.json"), &serde_json::to_value(&record)?)?;
+        Ok((wall, notes))
     }
 
     /// Runs one step; returns a note for the stage record (which alternative was kept, a miss).
@@ -360,6 +427,7 @@ impl Runner<'_> {
         let mut results: Vec<Option<Finished>> = (0..invs.len()).map(|_| None).collect();
         let mut running: Vec<(usize, std::process::Child)> = Vec::new();
         let mut next = 0;
+        let mut last_tick = Instant::now();
         while next < invs.len() || !running.is_empty() {
             while next < invs.len() && running.len() < self.jobs.max(1) {
                 let inv = &invs[next];
@@ -382,8 +450,13 @@ impl Runner<'_> {
                 running.push((next, child));
                 next += 1;
             }
-            std::thread::sleep(Duration::from_millis(100));
-            tick();
+            // A short poll: a stage's runs are many and short in the quick
+            // budget, and a core idles for as long as a finished run goes unseen.
+            std::thread::sleep(Duration::from_millis(5));
+            if last_tick.elapsed() >= Duration::from_millis(100) {
+                tick();
+                last_tick = Instant::now();
+            }
             let mut still = Vec::new();
             for (j, mut child) in running {
                 match child.try_wait()? {
