@@ -636,7 +636,8 @@ impl<'a> Plan<'a> {
             steps: bulk_steps,
             outputs: vec![bulk_params.clone().into(), path(&[&bulk_out, "calibration.json"]).into()],
             nominal_s: if settings.quick { 6.0 } else { 45.0 },
-            beside_previous: false,
+            // The sensitivity analysis reads the bulk models; so does this, and nothing of the sensitivity's.
+            beside_previous: true,
         }
     }
 
