@@ -73,7 +73,7 @@ fn adhesive_layer(
     let mut material = parameters.material.clone();
     material.rmin_mm = layer_rmin_mm(parameters)?;
     let rmin = material.rmin_mm * 1e-3;
-    let layer = packing::expansive(&ExpansiveSpec {
+    let layer = crate::specimen::packings::expansive(&ExpansiveSpec {
         width_m: length,
         height_m: thickness,
         rmin_m: rmin,

@@ -1,5 +1,7 @@
 //! Building specimens as scenes: packings, bonds and named groups.
 
+pub mod packings;
+
 use std::collections::BTreeMap;
 
 use native_dem::packing::{self, ExpansiveSpec, Packing};
@@ -41,7 +43,7 @@ impl BondRole {
 pub fn bonded_block(material: &Material, packing_cfg: &PackingConfig, width_m: f64, height_m: f64, seed: u64) -> Scene {
     let rmin = material.rmin_mm * 1e-3;
     let packing = match packing_cfg.kind {
-        PackingKind::Random => packing::expansive(&ExpansiveSpec {
+        PackingKind::Random => packings::expansive(&ExpansiveSpec {
             width_m,
             height_m,
             rmin_m: rmin,
@@ -49,7 +51,7 @@ pub fn bonded_block(material: &Material, packing_cfg: &PackingConfig, width_m: f
             porosity: material.porosity,
             seed,
         }),
-        PackingKind::Hexagonal => packing::hexagonal(width_m, height_m, rmin),
+        PackingKind::Hexagonal => std::sync::Arc::new(packing::hexagonal(width_m, height_m, rmin)),
     };
     bond_packing(&packing, material, packing_cfg.bond_gap_fraction * rmin)
 }
