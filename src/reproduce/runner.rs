@@ -125,9 +125,6 @@ fn read_stage_record(out: &Path, stage: &Stage) -> Result<Option<StageRecord>, P
     Ok(Some(record))
 }
 
-/// A stage's wall time and notes once it ran; `None` when it was done already.
-type StageOutcome = anyhow::Result<Option<(f64, Vec<String>)>>;
-
 /// What happened to the stages of one run.
 pub struct Outcome {
     pub resumed_at: usize,
@@ -170,8 +167,7 @@ impl Runner<'_> {
         // The first unfinished stage, and the stages that run beside it, keep
         // their partial work (finished steps and runs); every later stage read
         // what those are about to rewrite, so whatever it holds is stale and goes.
-        let start_group_end = plan::group_end(stages, start);
-        for later in &stages[start_group_end..] {
+        for later in &stages[plan::group_end(stages, start)..] {
             let dir = self.out.join(later.folder);
             if dir.exists() {
                 std::fs::remove_dir_all(&dir).with_context(|| format!("cannot clear the stale {}", dir.display()))?;
@@ -207,16 +203,20 @@ impl Runner<'_> {
                     clock(eta)
                 ));
             };
-            let results: Vec<StageOutcome> = std::thread::scope(|scope| {
-                let handles: Vec<_> = (first..end)
-                    .map(|i| {
+            // A stage of the group that finished before an interruption is
+            // kept as it is (every later group was cleared above).
+            let mut to_run = Vec::new();
+            for (i, stage) in stages.iter().enumerate().take(end).skip(first) {
+                if read_stage_record(self.out, stage)?.is_none() {
+                    to_run.push(i);
+                }
+            }
+            let results: Vec<anyhow::Result<f64>> = std::thread::scope(|scope| {
+                let handles: Vec<_> = to_run
+                    .iter()
+                    .map(|&i| {
                         let (show, at, bar) = (&show, &at[i - first], &bar);
-                        let done_already =
-                            i < start_group_end && i != start && read_stage_record(self.out, &stages[i])?.is_some();
-                        Ok(scope.spawn(move || -> StageOutcome {
-                            if done_already {
-                                return Ok(None);
-                            }
+                        scope.spawn(move || -> anyhow::Result<f64> {
                             let on_step = |step: usize| {
                                 *at.lock().expect("progress lock") = Some(step);
                                 show();
@@ -232,23 +232,19 @@ impl Runner<'_> {
                                     note_suffix(&notes)
                                 )
                             });
-                            Ok(Some((wall, notes)))
-                        }))
+                            Ok(wall)
+                        })
                     })
-                    .collect::<anyhow::Result<_>>()?;
-                Ok::<_, anyhow::Error>(
-                    handles
-                        .into_iter()
-                        .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a stage's thread panicked"))))
-                        .collect(),
-                )
-            })?;
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a stage's thread panicked"))))
+                    .collect()
+            });
             // Every stage of the group has finished or failed: the first
             // failure is reported, after the others kept what they finished.
-            for (i, r) in (first..end).zip(results) {
-                if let Some((wall, _)) = r? {
-                    ran.push((stages[i].folder.to_string(), wall));
-                }
+            for (&i, r) in to_run.iter().zip(results) {
+                ran.push((stages[i].folder.to_string(), r?));
             }
             spent += group_start.elapsed().as_secs_f64();
             nominal_done += group_nominal;
