@@ -35,6 +35,10 @@ impl AffineFrame {
         AffineFrame { gradient: Matrix2::zeros(), centre: Vect::zeros(), shift: Vect::zeros() }
     }
 
+    pub fn is_at_rest(&self) -> bool {
+        self.gradient == Matrix2::zeros() && self.shift == Vect::zeros()
+    }
+
     /// The least-squares map of the sampled discs' displacements since `at_build`.
     pub fn fit(at_build: &[Vect], position: &[Vect]) -> AffineFrame {
         let sample = (0..at_build.len()).step_by(FIT_EVERY);

@@ -18,6 +18,11 @@ use crate::world::{unchecked, Bonds, ContactModel, Contacts, Inertia, Motion, Pa
 /// stages out costs more than it saves.
 pub const PARALLEL_FROM_PARTICLES: usize = 2048;
 
+/// Steps between fits of the affine frame the list's validity is measured
+/// against: between them the frame lags the specimen by a few steps' moves,
+/// which the residuals then carry.
+const REFIT_FRAME_EVERY: u64 = 4;
+
 /// Blow-up limits shared by every engine. A fragment thrown clear when a bond
 /// snaps may legitimately cross its own radius in a step; several radii, or
 /// half a radian of spin, per step can only be an unstable integration.
@@ -143,10 +148,14 @@ pub struct Solver {
     rest_vectors: Vec<Vect>,
     dilatation: Vec<f64>,
     /// Each particle's ½Δt/m and ½Δt/I, and the Δt they were taken at: set
-    /// at the first step, again whenever the timestep changes. Masses and
-    /// inertias are read then, so they may be changed before the first step only.
+    /// at the first step, again whenever the timestep changes. Masses,
+    /// inertias and which particles are prescribed are read then, so they
+    /// may be changed before the first step only.
     half_kick: Vec<[f64; 2]>,
     half_kick_dt: f64,
+    /// The prescribed particles, in order, taken with the half-kick factors:
+    /// a step's external work is theirs, and they are a few of many.
+    prescribed: Vec<u32>,
 }
 
 impl Solver {
@@ -186,6 +195,7 @@ impl Solver {
             dilatation: Vec::new(),
             half_kick: Vec::new(),
             half_kick_dt: f64::NAN,
+            prescribed: Vec::new(),
         };
         solver.update_neighbours();
         solver.assemble_team();
@@ -263,12 +273,17 @@ impl Solver {
         if dt.to_bits() != self.half_kick_dt.to_bits() || self.half_kick.len() != self.particles.len() {
             self.particles.half_kick_factors(dt, &mut self.half_kick);
             self.half_kick_dt = dt;
+            self.prescribed = self.particles.prescribed_ones();
         }
         #[cfg(debug_assertions)]
         if self.step % 1024 == 0 {
             let mut now = Vec::new();
             self.particles.half_kick_factors(dt, &mut now);
             debug_assert!(now == self.half_kick, "a mass or inertia changed after the first step");
+            debug_assert!(
+                self.particles.prescribed_ones() == self.prescribed,
+                "a disc was prescribed after the first step"
+            );
         }
     }
 
@@ -297,37 +312,7 @@ impl Solver {
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
         let moved = if let Some(team) = &self.team {
-            let per = position.len().div_ceil(team.size());
-            let runs: Vec<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>> =
-                (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
-                    .enumerate()
-                    .map(|(r, ((x, v), w))| Mutex::new((r * per, x, v, w)))
-                    .collect();
-            let found: Vec<Mutex<(Moved, Option<StepError>)>> =
-                runs.iter().map(|_| Mutex::new((Moved::default(), None))).collect();
-            team.run(runs.len(), &|member| {
-                let Some(run) = runs.get(member) else { return };
-                let (first, x, v, w) = &mut *run.lock().unwrap();
-                let (mut moved, mut error) = (Moved::default(), None);
-                for k in 0..x.len() {
-                    let (m, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
-                    moved = moved.max(m);
-                    if suspect && error.is_none() {
-                        error = check(*first + k, &v[k], w[k]);
-                    }
-                }
-                *found[member].lock().unwrap() = (moved, error);
-            });
-            let mut moved = Moved::default();
-            // Runs in index order: the particle reported is the lowest, as on one thread.
-            for result in found {
-                let (r, error) = result.into_inner().unwrap();
-                if let Some(error) = error {
-                    return Err(error);
-                }
-                moved = moved.max(r);
-            }
-            moved
+            drift_on_team(team, &drift, position, velocity, spin, &check)?
         } else {
             let mut moved = Moved::default();
             for (i, ((x, v), w)) in position.iter_mut().zip(velocity.iter_mut()).zip(spin.iter_mut()).enumerate() {
@@ -349,10 +334,14 @@ impl Solver {
         // The watch over free-flying discs reads the grid near where they are
         // now, which holds only while every other disc is within half a skin
         // of where it was built: with any, the frame stays at rest.
-        self.frame = if self.free_flying.is_empty() && !self.rebuild_due {
+        // Any map keeps the rule safe, so the fit, which one thread runs while
+        // the others wait, is taken again only every few steps.
+        self.frame = if !self.free_flying.is_empty() || self.rebuild_due {
+            AffineFrame::at_rest()
+        } else if self.step % REFIT_FRAME_EVERY == 0 || self.frame.is_at_rest() {
             AffineFrame::fit(&self.positions_at_rebuild, &self.particles.position)
         } else {
-            AffineFrame::at_rest()
+            std::mem::replace(&mut self.frame, AffineFrame::at_rest())
         };
         Ok(())
     }
@@ -378,12 +367,11 @@ impl Solver {
     fn account_external_work(&mut self, dt: f64) {
         let p = &self.particles;
         let mut work = 0.0;
-        for i in 0..p.len() {
-            if p.prescribed[i] {
-                // A freely turning pin is held in position only: its torque does no external work.
-                let held_torque = if p.turns_freely[i] { 0.0 } else { p.torque[i] };
-                work -= (p.force[i].dot(&p.velocity[i]) + held_torque * p.spin[i]) * dt;
-            }
+        for &i in &self.prescribed {
+            let i = i as usize;
+            // A freely turning pin is held in position only: its torque does no external work.
+            let held_torque = if p.turns_freely[i] { 0.0 } else { p.torque[i] };
+            work -= (p.force[i].dot(&p.velocity[i]) + held_torque * p.spin[i]) * dt;
         }
         self.supplied_energy += work.max(0.0);
     }
@@ -596,21 +584,7 @@ impl Solver {
         assert!(spin.len() == n && drive_force.len() == n && drive_torque.len() == n);
         let kick = DampAndKick::new(n, DampAndKick { inertia, force, torque, alpha, kick });
         if let Some(team) = &self.team {
-            let per = velocity.len().div_ceil(team.size());
-            let runs: Vec<Mutex<(usize, &mut [Vect], &mut [f64], &mut [Vect], &mut [f64])>> = (velocity
-                .chunks_mut(per))
-            .zip(spin.chunks_mut(per))
-            .zip(drive_force.chunks_mut(per).zip(drive_torque.chunks_mut(per)))
-            .enumerate()
-            .map(|(r, ((v, w), (d, dt)))| Mutex::new((r * per, v, w, d, dt)))
-            .collect();
-            team.run(runs.len(), &|member| {
-                let Some(run) = runs.get(member) else { return };
-                let (first, v, w, d, dt) = &mut *run.lock().unwrap();
-                for k in 0..v.len() {
-                    kick.one(*first + k, &mut v[k], &mut w[k], &mut d[k], &mut dt[k]);
-                }
-            });
+            damp_and_kick_on_team(team, &kick, velocity, spin, drive_force, drive_torque);
         } else {
             let work =
                 velocity.iter_mut().zip(spin.iter_mut()).zip(drive_force.iter_mut()).zip(drive_torque.iter_mut());
@@ -772,6 +746,78 @@ impl<'a> DampAndKick<'a> {
             unsafe { self.inertia.half_kick(i, v, w, *drive, *drive_torque) };
         }
     }
+}
+
+/// The drift over the team, a run of discs per member, and the largest
+/// move. Kept out of the step's own code, which one thread runs alone: in
+/// it, this code slowed the one-thread step by 3 %.
+#[inline(never)]
+fn drift_on_team(
+    team: &Team,
+    drift: &Drift,
+    position: &mut [Vect],
+    velocity: &mut [Vect],
+    spin: &mut [f64],
+    check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
+) -> Result<Moved, StepError> {
+    let per = position.len().div_ceil(team.size());
+    let runs: Vec<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>> =
+        (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
+            .enumerate()
+            .map(|(r, ((x, v), w))| Mutex::new((r * per, x, v, w)))
+            .collect();
+    let found: Vec<Mutex<(Moved, Option<StepError>)>> =
+        runs.iter().map(|_| Mutex::new((Moved::default(), None))).collect();
+    team.run(runs.len(), &|member| {
+        let Some(run) = runs.get(member) else { return };
+        let (first, x, v, w) = &mut *run.lock().unwrap();
+        let (mut moved, mut error) = (Moved::default(), None);
+        for k in 0..x.len() {
+            let (m, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
+            moved = moved.max(m);
+            if suspect && error.is_none() {
+                error = check(*first + k, &v[k], w[k]);
+            }
+        }
+        *found[member].lock().unwrap() = (moved, error);
+    });
+    let mut moved = Moved::default();
+    // Runs in index order: the particle reported is the lowest, as on one thread.
+    for result in found {
+        let (r, error) = result.into_inner().unwrap();
+        if let Some(error) = error {
+            return Err(error);
+        }
+        moved = moved.max(r);
+    }
+    Ok(moved)
+}
+
+/// Damping and the second half kick over the team, a run of discs per
+/// member; out of the step's own code for the same reason as the drift.
+#[inline(never)]
+fn damp_and_kick_on_team(
+    team: &Team,
+    kick: &DampAndKick,
+    velocity: &mut [Vect],
+    spin: &mut [f64],
+    drive_force: &mut [Vect],
+    drive_torque: &mut [f64],
+) {
+    let per = velocity.len().div_ceil(team.size());
+    let runs: Vec<Mutex<(usize, &mut [Vect], &mut [f64], &mut [Vect], &mut [f64])>> = (velocity.chunks_mut(per))
+        .zip(spin.chunks_mut(per))
+        .zip(drive_force.chunks_mut(per).zip(drive_torque.chunks_mut(per)))
+        .enumerate()
+        .map(|(r, ((v, w), (d, dt)))| Mutex::new((r * per, v, w, d, dt)))
+        .collect();
+    team.run(runs.len(), &|member| {
+        let Some(run) = runs.get(member) else { return };
+        let (first, v, w, d, dt) = &mut *run.lock().unwrap();
+        for k in 0..v.len() {
+            kick.one(*first + k, &mut v[k], &mut w[k], &mut d[k], &mut dt[k]);
+        }
+    });
 }
 
 /// The blow-up a free particle's step of `step` and turn of `rotation` shows, if any.

@@ -127,6 +127,11 @@ impl Particles {
         factors.extend(self.mass.iter().zip(&self.inertia).map(|(&m, &i)| [0.5 * dt / m, 0.5 * dt / i]));
     }
 
+    /// The prescribed particles' indices, in order.
+    pub(crate) fn prescribed_ones(&self) -> Vec<u32> {
+        (0..self.len() as u32).filter(|&i| self.prescribed[i as usize]).collect()
+    }
+
     /// The state a step changes and the constants it reads, borrowed at once.
     pub(crate) fn motion_and_inertia<'a>(&'a mut self, half_kick: &'a [[f64; 2]]) -> (Motion<'a>, Inertia<'a>) {
         (
