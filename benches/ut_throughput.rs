@@ -1,7 +1,8 @@
 //! Native-engine throughput on the Table 4 UT specimen (a benchmark that prints
 //! figures, not a timed test):
 //!   * particle-steps per second over a fixed window of steps, 1 thread and all threads,
-//!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal);
+//!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal,
+//!     read from five pairs of windows in turn and their median);
 //!   * wall time of one UT run to failure, packing included.
 //!
 //!     cargo bench --bench ut_throughput
@@ -20,6 +21,8 @@ const GOAL_RUN_S: f64 = 10.0;
 #[cfg_attr(not(feature = "lammps"), allow(dead_code))]
 const GOAL_OVER_LAMMPS: f64 = 3.0;
 const GOAL_EFFICIENCY: f64 = 0.8;
+/// Pairs of one-thread and all-thread windows the large UT's efficiency is read from (odd: one median).
+const EFFICIENCY_PAIRS: usize = 5;
 
 fn main() {
     let parameters = config::defaults();
@@ -47,13 +50,31 @@ fn main() {
     let large_scene = ut::build_scene(&large, 1).expect("large scene");
     let large_stepping = timestep::choose(&large_scene, &large.solver, large.ut.grip_speed_m_s);
     let large_protocol = ut::protocol(&large, &large_scene, &large_stepping, None);
-    let (one, all) = (window_rate(&large_scene, &large_protocol, 1), window_rate(&large_scene, &large_protocol, cores));
+    // One pair of windows is one draw of the host's load: on a shared VM the
+    // same pair read 49-81 % within an hour. Pairs taken in turn, each
+    // printed, and their median say more than any one.
+    let mut efficiencies = Vec::new();
+    for pair in 1..=EFFICIENCY_PAIRS {
+        let (one, all) =
+            (window_rate(&large_scene, &large_protocol, 1), window_rate(&large_scene, &large_protocol, cores));
+        let efficiency = all / (cores as f64 * one);
+        efficiencies.push(efficiency);
+        println!(
+            "  large UT ({} particles), pair {pair} of {EFFICIENCY_PAIRS}: 1 thread {one:.3e}, {cores} threads {all:.3e} \
+             particle-steps/s: {cores}-thread efficiency {:.0}%",
+            large_scene.particles.len(),
+            100.0 * efficiency
+        );
+    }
+    efficiencies.sort_by(f64::total_cmp);
+    let median = efficiencies[efficiencies.len() / 2];
     println!(
-        "  large UT ({} particles): 1 thread {one:.3e}, {cores} threads {all:.3e} particle-steps/s: \
-         {cores}-thread efficiency {:.0}% (goal ≥ {:.0}%)",
-        large_scene.particles.len(),
-        100.0 * all / (cores as f64 * one),
-        100.0 * GOAL_EFFICIENCY
+        "  large UT {cores}-thread efficiency over {EFFICIENCY_PAIRS} pairs: median {:.0}% (range {:.0}-{:.0}%; goal ≥ {:.0}%: {})",
+        100.0 * median,
+        100.0 * efficiencies[0],
+        100.0 * efficiencies[efficiencies.len() - 1],
+        100.0 * GOAL_EFFICIENCY,
+        if median >= GOAL_EFFICIENCY { "met" } else { "not met" }
     );
     let (wall, steps) = ut_run("native", None, &parameters);
     println!(
