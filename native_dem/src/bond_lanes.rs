@@ -119,7 +119,13 @@ impl ConstantColumns {
 
 /// One chunk's bonds in flight: what gather reads, the laws loop turns into
 /// kicks and new histories, and scatter writes out.
+///
+/// Aligned to whole pairs of cache lines, as each thread's share has its own
+/// and writes it at every chunk: two shares' lanes allocated one after the
+/// other would otherwise meet in a line, which the two cores would then pass
+/// back and forth all through the bond stage.
 #[derive(Clone, Default)]
+#[repr(align(128))]
 pub(crate) struct Lanes {
     /// x_j − x_i and v_j − v_i.
     dx: Column<f64>,

@@ -142,8 +142,11 @@ pub(crate) struct HaloKick {
     pub torque: f64,
 }
 
-/// One thread's part of the force stages.
+/// One thread's part of the force stages. Aligned as its [`Lanes`] are,
+/// for the same reason: each thread writes its share's lists' lengths as
+/// it goes, and the shares lie side by side.
 #[derive(Default)]
+#[repr(align(128))]
 pub(crate) struct Share {
     /// The bonds of this share, broken ones too (the bond stage skips
     /// them), in list order.

@@ -11,7 +11,7 @@ use crate::dim::Vect;
 use crate::laws::{void_growth_bond, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
-use crate::team::Team;
+use crate::team::{self, Team};
 use crate::world::{unchecked, Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
 
 /// Below this many particles a step runs on the calling thread: handing its
@@ -353,9 +353,10 @@ impl Solver {
         rayon::current_num_threads() > 1 && self.particles.len() >= PARALLEL_FROM_PARTICLES
     }
 
-    /// A team as large as the pool the solver runs in, or none on one thread.
+    /// A team as large as the pool the solver runs in (up to the most items
+    /// a stage hands out, one per member), or none on one thread.
     fn assemble_team(&mut self) {
-        let size = if self.threaded() { rayon::current_num_threads() } else { 1 };
+        let size = if self.threaded() { rayon::current_num_threads().min(team::MAX_ITEMS) } else { 1 };
         if self.team.as_ref().map_or(1, Team::size) != size {
             self.team = (size > 1).then(|| Team::new(size));
         }

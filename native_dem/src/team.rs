@@ -1,6 +1,7 @@
 //! The threads a solver's parallel stages run on: the calling thread and
 //! helpers of its own, which wait for the next stage spinning and, after a
-//! while without work, asleep. A stage is a set of items any member may take.
+//! while without work, asleep. A stage is a set of items any member may take,
+//! each member its own ones first.
 //!
 //! Why not rayon's fork and join, as elsewhere: a step has three parallel
 //! stages of 30–300 µs each, and on the project's 2-core VMs a join that has
@@ -22,17 +23,22 @@ const SPIN_BEFORE_SLEEP: Duration = Duration::from_micros(200);
 
 type Job = dyn Fn(usize) + Sync;
 
-/// `stage_and_claimed` holds the stage number in its high half and the
-/// number of the stage's items claimed so far in its low half, so that a
-/// claim names the stage it is for.
-const CLAIMED_BITS: u32 = 32;
-const CLAIMED_MASK: u64 = (1 << CLAIMED_BITS) - 1;
+/// `stage_and_unclaimed` holds the stage number in its high half and, in
+/// its low half, one bit for each of the stage's items not yet claimed: a
+/// claim names the stage it is for and the item it takes, so a member
+/// late for a stage can claim nothing of the next one.
+const UNCLAIMED_BITS: u32 = 32;
+
+/// Most items one stage may have: one bit each in `stage_and_unclaimed`.
+pub(crate) const MAX_ITEMS: usize = UNCLAIMED_BITS as usize;
 
 struct Shared {
-    stage_and_claimed: AtomicU64,
-    /// The current stage's job and item count, valid while it runs (see `run`).
+    stage_and_unclaimed: AtomicU64,
+    /// The current stage's job, valid while it runs (see `run`), and its
+    /// item count, which only tells each member where its own items begin.
     job: UnsafeCell<Option<&'static Job>>,
     items: AtomicUsize,
+    size: usize,
     finished: AtomicUsize,
     panicked: AtomicBool,
     quit: AtomicBool,
@@ -47,24 +53,31 @@ unsafe impl Sync for Shared {}
 
 impl Shared {
     fn stage(&self) -> u64 {
-        self.stage_and_claimed.load(SeqCst) >> CLAIMED_BITS
+        self.stage_and_unclaimed.load(SeqCst) >> UNCLAIMED_BITS
     }
 
-    /// Claims and runs items of `stage` until none is left.
-    fn work_on(&self, stage: u64) {
+    /// Claims and runs items of `stage` until none is left, `member`'s own
+    /// first: the items of a stage split into one run per member, and each
+    /// member starts at its run's first item and goes on past its end. So
+    /// a member takes the same items stage after stage and step after step,
+    /// and the discs they cover stay in its core's caches; a member the
+    /// system has not scheduled leaves its items to the others.
+    fn work_on(&self, stage: u64, member: usize) {
+        let own_from = member * self.items.load(SeqCst) / self.size;
         loop {
-            let now = self.stage_and_claimed.load(SeqCst);
-            let claimed = (now & CLAIMED_MASK) as usize;
-            if now >> CLAIMED_BITS != stage || claimed >= self.items.load(SeqCst) {
+            let now = self.stage_and_unclaimed.load(SeqCst);
+            let unclaimed = now as u32;
+            if now >> UNCLAIMED_BITS != stage || unclaimed == 0 {
                 return;
             }
-            if self.stage_and_claimed.compare_exchange(now, now + 1, SeqCst, SeqCst).is_err() {
+            let item = next_item(unclaimed, own_from);
+            if self.stage_and_unclaimed.compare_exchange(now, now & !(1 << item), SeqCst, SeqCst).is_err() {
                 continue;
             }
             // SAFETY: the stage cannot end, nor its job change, before this
             // claimed item counts itself finished.
             let job = unsafe { *self.job.get() }.expect("a stage has a job");
-            if panic::catch_unwind(AssertUnwindSafe(|| job(claimed))).is_err() {
+            if panic::catch_unwind(AssertUnwindSafe(|| job(item as usize))).is_err() {
                 self.panicked.store(true, SeqCst);
             }
             self.finished.fetch_add(1, SeqCst);
@@ -72,10 +85,23 @@ impl Shared {
     }
 }
 
+/// The first of the `unclaimed` items (a bit each) from `own_from` on,
+/// or the first of all once none is left there. `unclaimed` is not 0.
+fn next_item(unclaimed: u32, own_from: usize) -> u32 {
+    let from_own = unclaimed & u32::MAX.checked_shl(own_from as u32).unwrap_or(0);
+    if from_own != 0 {
+        from_own.trailing_zeros()
+    } else {
+        unclaimed.trailing_zeros()
+    }
+}
+
 /// The calling thread and `size − 1` helpers. Each stage is a number of
 /// items, and any member runs any item it claims first; so a helper the
 /// system has not scheduled delays nothing, as the caller takes its items.
-/// Results cannot depend on who ran what: items write disjoint data.
+/// Each member reaches for its own items first, so that run after run the
+/// same core works on the same discs. Results cannot depend on who ran
+/// what: items write disjoint data.
 pub(crate) struct Team {
     shared: Arc<Shared>,
     helpers: Vec<JoinHandle<()>>,
@@ -84,9 +110,10 @@ pub(crate) struct Team {
 impl Team {
     pub fn new(size: usize) -> Team {
         let shared = Arc::new(Shared {
-            stage_and_claimed: AtomicU64::new(0),
+            stage_and_unclaimed: AtomicU64::new(0),
             job: UnsafeCell::new(None),
             items: AtomicUsize::new(0),
+            size: size.max(1),
             finished: AtomicUsize::new(0),
             panicked: AtomicBool::new(false),
             quit: AtomicBool::new(false),
@@ -98,7 +125,7 @@ impl Team {
                 let shared = Arc::clone(&shared);
                 std::thread::Builder::new()
                     .name(format!("native-dem-{member}"))
-                    .spawn(move || helper(&shared))
+                    .spawn(move || helper(&shared, member))
                     .expect("spawn a solver thread")
             })
             .collect();
@@ -109,10 +136,11 @@ impl Team {
         self.helpers.len() + 1
     }
 
-    /// Runs `job(item)` once for every item in `0..items` and returns when
-    /// all are done. A panic in any item is raised here, after every member
-    /// has let go of what the job borrows.
+    /// Runs `job(item)` once for every item in `0..items` (at most
+    /// [`MAX_ITEMS`]) and returns when all are done. A panic in any item is
+    /// raised here, after every member has let go of what the job borrows.
     pub fn run(&self, items: usize, job: &(dyn Fn(usize) + Sync)) {
+        assert!(items <= MAX_ITEMS, "a stage of {items} items; a team runs at most {MAX_ITEMS}");
         let shared = &*self.shared;
         // SAFETY: the job's borrows outlive its use: an item is run only
         // under a claim on this stage, and this call returns (or unwinds)
@@ -123,12 +151,13 @@ impl Team {
         shared.items.store(items, SeqCst);
         shared.finished.store(0, SeqCst);
         let stage = shared.stage() + 1;
-        shared.stage_and_claimed.store(stage << CLAIMED_BITS, SeqCst);
+        let unclaimed = u32::MAX.checked_shr(MAX_ITEMS as u32 - items as u32).unwrap_or(0);
+        shared.stage_and_unclaimed.store(stage << UNCLAIMED_BITS | u64::from(unclaimed), SeqCst);
         if shared.sleeping.load(SeqCst) > 0 {
             let _guard = shared.wake.0.lock().unwrap_or_else(|e| e.into_inner());
             shared.wake.1.notify_all();
         }
-        shared.work_on(stage);
+        shared.work_on(stage, 0);
         let mut spins = 0u32;
         while shared.finished.load(SeqCst) < items {
             // Past a short spin, give the core away: on a machine with more
@@ -150,8 +179,8 @@ impl Team {
 impl Drop for Team {
     fn drop(&mut self) {
         self.shared.quit.store(true, SeqCst);
-        let next = (self.shared.stage() + 1) << CLAIMED_BITS;
-        self.shared.stage_and_claimed.store(next, SeqCst);
+        let next = (self.shared.stage() + 1) << UNCLAIMED_BITS;
+        self.shared.stage_and_unclaimed.store(next, SeqCst);
         {
             let _guard = self.shared.wake.0.lock().unwrap_or_else(|e| e.into_inner());
             self.shared.wake.1.notify_all();
@@ -162,14 +191,14 @@ impl Drop for Team {
     }
 }
 
-fn helper(shared: &Shared) {
+fn helper(shared: &Shared, member: usize) {
     let mut seen = 0;
     loop {
         seen = next_stage(shared, seen);
         if shared.quit.load(SeqCst) {
             return;
         }
-        shared.work_on(seen);
+        shared.work_on(seen, member);
     }
 }
 
@@ -222,6 +251,31 @@ mod tests {
             }
         }
         assert!(counts.iter().all(|c| c.load(SeqCst) == 200), "{counts:?}");
+    }
+
+    #[test]
+    fn a_member_takes_its_own_items_first_and_then_the_others_in_turn() {
+        // Four items on two members: member 1's own run is items 2 and 3.
+        assert_eq!(next_item(0b1111, 2), 2);
+        assert_eq!(next_item(0b1011, 2), 3);
+        assert_eq!(next_item(0b0011, 2), 0);
+        assert_eq!(next_item(0b0010, 2), 1);
+        assert_eq!(next_item(0b1111, 0), 0);
+        assert_eq!(next_item(0b1000, 0), 3);
+        assert_eq!(next_item(1 << 31, 31), 31);
+        assert_eq!(next_item(1, 31), 0);
+    }
+
+    #[test]
+    fn a_stage_of_the_most_items_runs_each_once() {
+        let team = Team::new(2);
+        let counts: Vec<AtomicUsize> = (0..MAX_ITEMS).map(|_| AtomicUsize::new(0)).collect();
+        for _ in 0..50 {
+            team.run(MAX_ITEMS, &|item| {
+                counts[item].fetch_add(1, SeqCst);
+            });
+        }
+        assert!(counts.iter().all(|c| c.load(SeqCst) == 50), "{counts:?}");
     }
 
     #[test]
