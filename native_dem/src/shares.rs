@@ -43,21 +43,23 @@ impl PairKinematics {
     #[inline(always)]
     pub unsafe fn between(
         position: &[Vect],
-        velocity: &[Vect],
-        spin: &[f64],
+        velocity: ReadView<Vect>,
+        spin: ReadView<f64>,
         [i, j]: [u32; 2],
         lever_fraction: f64,
     ) -> PairKinematics {
         let (i, j) = (i as usize, j as usize);
-        // SAFETY: i and j are in bounds by the caller's contract.
+        // SAFETY: i and j are in bounds by the caller's contract, and no
+        // other thread writes the velocities of this pair's discs meanwhile
+        // (`ReadView`).
         let (xi, xj, vi, vj, wi, wj) = unsafe {
             (
                 *unchecked(position, i),
                 *unchecked(position, j),
-                *unchecked(velocity, i),
-                *unchecked(velocity, j),
-                *unchecked(spin, i),
-                *unchecked(spin, j),
+                velocity.get(i),
+                velocity.get(j),
+                spin.get(i),
+                spin.get(j),
             )
         };
         let d = xj - xi;
@@ -94,6 +96,11 @@ impl<'a, T> Disjoint<'a, T> {
         self.len
     }
 
+    /// A view for reading the elements no thread writes meanwhile.
+    pub fn reader(&self) -> ReadView<'_, T> {
+        ReadView { ptr: self.ptr, len: self.len, _borrow: PhantomData }
+    }
+
     /// # Safety
     /// `k < self.len()`, and no other thread may read or write index `k`
     /// while the reference lives.
@@ -106,11 +113,48 @@ impl<'a, T> Disjoint<'a, T> {
     }
 }
 
+/// A slice read by several threads while some of them write elements no
+/// reader reads: the velocities of a share's owned discs, which its thread
+/// damps and kicks once its interactions are done, while the other shares'
+/// interactions, which never touch those discs, read their own.
+pub(crate) struct ReadView<'a, T> {
+    ptr: *const T,
+    len: usize,
+    _borrow: PhantomData<&'a [T]>,
+}
+
+impl<T> Clone for ReadView<'_, T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<T> Copy for ReadView<'_, T> {}
+
+// SAFETY: reads only, and `get`'s contract keeps them off elements being written.
+unsafe impl<T: Sync> Sync for ReadView<'_, T> {}
+unsafe impl<T: Sync> Send for ReadView<'_, T> {}
+
+impl<T: Copy> ReadView<'_, T> {
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// # Safety
+    /// `k < self.len()`, and no thread writes element `k` during the read.
+    #[inline(always)]
+    pub unsafe fn get(&self, k: usize) -> T {
+        debug_assert!(k < self.len);
+        // SAFETY: in bounds and not being written, by the caller's contract.
+        unsafe { *self.ptr.add(k) }
+    }
+}
+
 /// What the force stages read: positions, velocities and the interactions' constants.
 pub(crate) struct StageInputs<'a> {
     pub position: &'a [Vect],
-    pub velocity: &'a [Vect],
-    pub spin: &'a [f64],
+    pub velocity: ReadView<'a, Vect>,
+    pub spin: ReadView<'a, f64>,
     pub radius: &'a [f64],
     /// Each disc's dilatation J − 1, empty when no bond reads it.
     pub dilatation: &'a [f64],
@@ -172,22 +216,50 @@ pub(crate) struct Share {
 }
 
 impl Share {
-    /// [`run`](Self::run), compiled for AVX2 if `avx2` (which the caller
-    /// has checked this CPU to have).
-    pub fn run_for_cpu<const SHARED: bool>(&mut self, avx2: bool, me: u32, input: &StageInputs, out: &StageOutputs) {
+    /// [`run`](Self::run) and then `finish` of each disc the share owns
+    /// (its force now complete), compiled for AVX2 if `avx2` (which the
+    /// caller has checked this CPU to have).
+    pub fn run_for_cpu<const SHARED: bool>(
+        &mut self,
+        avx2: bool,
+        me: u32,
+        input: &StageInputs,
+        out: &StageOutputs,
+        finish: &impl Fn(usize),
+    ) {
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the caller checked that this CPU has AVX2.
-            return unsafe { self.run_avx2::<SHARED>(me, input, out) };
+            return unsafe { self.run_avx2::<SHARED>(me, input, out, finish) };
         }
         let _ = avx2;
-        self.run::<SHARED>(me, input, out)
+        self.run_and_finish::<SHARED>(me, input, out, finish)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
-        self.run::<SHARED>(me, input, out)
+    unsafe fn run_avx2<const SHARED: bool>(
+        &mut self,
+        me: u32,
+        input: &StageInputs,
+        out: &StageOutputs,
+        finish: &impl Fn(usize),
+    ) {
+        self.run_and_finish::<SHARED>(me, input, out, finish)
+    }
+
+    #[inline(always)]
+    fn run_and_finish<const SHARED: bool>(
+        &mut self,
+        me: u32,
+        input: &StageInputs,
+        out: &StageOutputs,
+        finish: &impl Fn(usize),
+    ) {
+        self.run::<SHARED>(me, input, out);
+        for &p in &self.owned {
+            finish(p as usize);
+        }
     }
 
     /// Runs the bond and then the contact stage over this share. `SHARED`:
@@ -271,8 +343,8 @@ impl Share {
                 // indices `share_out` checked, and bond k belongs to this share alone.
                 unsafe {
                     let (xi, xj) = (*unchecked(position, i), *unchecked(position, j));
-                    let (vi, vj) = (*unchecked(velocity, i), *unchecked(velocity, j));
-                    let (wi, wj) = (*unchecked(spin, i), *unchecked(spin, j));
+                    let (vi, vj) = (velocity.get(i), velocity.get(j));
+                    let (wi, wj) = (spin.get(i), spin.get(j));
                     lanes.gather(l, xi, xj, vi, vj, wi, wj, out.history.at(k as usize));
                     if SCALED {
                         let law = unchecked(bond_law, k as usize);
@@ -451,27 +523,30 @@ impl Shares {
         self.bonds_shared = bond_pair.len();
     }
 
-    /// Adds the halo kicks of every share onto their discs, in the order one
-    /// thread would have added them.
-    pub fn add_halo(&self, force: &mut [Vect], torque: &mut [f64]) {
-        for &p in &self.halo {
-            force[p as usize] = Vect::zeros();
-            torque[p as usize] = 0.0;
+    /// Adds the halo kicks of every share onto their discs (`halo`), in the
+    /// order one thread would have added them.
+    ///
+    /// # Safety
+    /// No other thread reads or writes the halo discs' forces meanwhile.
+    pub unsafe fn add_halo(halo: &[u32], shares: &[Share], force: &Disjoint<Vect>, torque: &Disjoint<f64>) {
+        assert!(halo.iter().all(|&p| (p as usize) < force.len() && (p as usize) < torque.len()));
+        debug_assert!(shares.iter().flat_map(|s| &s.halo).all(|k| halo.binary_search(&k.particle).is_ok()));
+        // SAFETY: every index is a halo disc, checked in bounds above, and
+        // exclusive by the caller's contract.
+        let (force, torque) = unsafe { (|p: u32| force.at(p as usize), |p: u32| torque.at(p as usize)) };
+        for &p in halo {
+            (*force(p), *torque(p)) = (Vect::zeros(), 0.0);
         }
-        let mut next = vec![0usize; self.shares.len()];
+        let mut next = vec![0usize; shares.len()];
         loop {
-            let head = self
-                .shares
-                .iter()
-                .zip(&next)
-                .enumerate()
+            let head = (shares.iter().zip(&next).enumerate())
                 .filter_map(|(s, (share, &k))| share.halo.get(k).map(|kick| (kick.order, s)))
                 .min();
             let Some((_, s)) = head else { break };
-            let kick = self.shares[s].halo[next[s]];
+            let kick = shares[s].halo[next[s]];
             next[s] += 1;
-            force[kick.particle as usize] += kick.force;
-            torque[kick.particle as usize] += kick.torque;
+            *force(kick.particle) += kick.force;
+            *torque(kick.particle) += kick.torque;
         }
     }
 

@@ -199,7 +199,7 @@ impl Solver {
         };
         solver.update_neighbours();
         solver.assemble_team();
-        solver.compute_forces(0.0);
+        solver.compute_forces(0.0, false);
         solver.apply_local_damping();
         solver.supplied_energy = solver.kinetic_energy() + solver.strain_energy();
         solver
@@ -252,8 +252,9 @@ impl Solver {
         self.refresh_half_kick_factors(dt);
         self.kick_and_drift(dt)?;
         self.update_neighbours();
-        self.compute_forces(dt);
-        self.damp_and_kick();
+        if !self.compute_forces(dt, true) {
+            self.damp_and_kick();
+        }
         self.account_external_work(dt);
         self.step += 1;
         if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0 {
@@ -454,9 +455,13 @@ impl Solver {
 
     /// The bond and contact stages, each thread over its share. Every disc's
     /// force is the sum of its kicks in interaction order, bonds first, on
-    /// any number of threads (`shares.rs`).
+    /// any number of threads (`shares.rs`). With `damp_and_kick` and a team,
+    /// each thread then damps and kicks the discs its share owns, and the
+    /// halo's are done once their kicks are added: one hand-out fewer per
+    /// step, and the discs' forces and velocities are still in the core's
+    /// caches. Returns whether it did.
     #[inline(always)]
-    fn compute_forces(&mut self, dt: f64) {
+    fn compute_forces(&mut self, dt: f64, damp_and_kick: bool) -> bool {
         self.dilatation_from_bonds();
         let threads = self.team.as_ref().map_or(1, Team::size);
         if self.shares_stale || self.shares.shares.len() != threads {
@@ -464,14 +469,28 @@ impl Solver {
             self.shares.share_out(threads, position, &b.pair, &b.law, &b.dashpot, &b.history, &self.contacts.pair);
             self.shares_stale = false;
         }
-        let Particles { position, velocity, spin, force, torque, radius, .. } = &mut self.particles;
-        let Bonds { law, history, .. } = &mut self.bonds;
-        let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
-        let Shares { shares, owner, .. } = &mut self.shares;
-        let input = StageInputs {
+        let Particles {
             position,
             velocity,
             spin,
+            force,
+            torque,
+            radius,
+            drive_force,
+            drive_torque,
+            prescribed,
+            turns_freely,
+            ..
+        } = &mut self.particles;
+        let Bonds { law, history, .. } = &mut self.bonds;
+        let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
+        let Shares { shares, owner, halo, .. } = &mut self.shares;
+        let n = position.len();
+        let (velocity, spin) = (Disjoint::new(velocity), Disjoint::new(spin));
+        let input = StageInputs {
+            position,
+            velocity: velocity.reader(),
+            spin: spin.reader(),
             radius,
             dilatation: &self.dilatation,
             bond_law: law,
@@ -488,18 +507,55 @@ impl Solver {
             overlap: Disjoint::new(overlap),
             shear_force: Disjoint::new(shear_force),
         };
-        if let Some(team) = &self.team {
-            let shares: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
-            // A closure is compiled once, for the portable instruction set:
-            // the shares choose again.
-            let avx2 = self.avx2;
-            team.run(shares.len(), &|s| shares[s].lock().unwrap().run_for_cpu::<true>(avx2, s as u32, &input, &out));
-            self.shares.add_halo(&mut self.particles.force, &mut self.particles.torque);
-        } else {
-            shares[0].run::<false>(0, &input, &out);
-        }
+        let kicked = match &self.team {
+            Some(team) => {
+                let inertia = Inertia { half_kick: &self.half_kick, prescribed, turns_freely };
+                let kick = damp_and_kick && inertia.holds(n);
+                assert!(drive_force.len() == n && drive_torque.len() == n && out.force.len() == n);
+                let (drive_force, drive_torque) = (Disjoint::new(drive_force), Disjoint::new(drive_torque));
+                let alpha = self.settings.local_damping;
+                // SAFETY: p < n, which every slice holds; p is owned by the
+                // share whose thread calls this, after its interactions, and
+                // no other share's interaction reads or writes disc p.
+                let finish = |p: usize| unsafe {
+                    damp_and_kick_disc(
+                        &inertia,
+                        alpha,
+                        p,
+                        (*out.force.at(p), *out.torque.at(p)),
+                        (velocity.at(p), spin.at(p)),
+                        (drive_force.at(p), drive_torque.at(p)),
+                    )
+                };
+                let locked: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
+                // A closure is compiled once, for the portable instruction set:
+                // the shares choose again.
+                let avx2 = self.avx2;
+                team.run(locked.len(), &|s| {
+                    let share = &mut *locked[s].lock().unwrap();
+                    if kick {
+                        share.run_for_cpu::<true>(avx2, s as u32, &input, &out, &finish);
+                    } else {
+                        share.run_for_cpu::<true>(avx2, s as u32, &input, &out, &|_| {});
+                    }
+                });
+                drop(locked);
+                // SAFETY: every thread is done; the halo's discs are the rest.
+                unsafe {
+                    Shares::add_halo(halo, shares, &out.force, &out.torque);
+                    if kick {
+                        halo.iter().for_each(|&p| finish(p as usize));
+                    }
+                }
+                kick
+            }
+            None => {
+                shares[0].run::<false>(0, &input, &out);
+                false
+            }
+        };
         if self.shares.shares.iter().all(|s| s.changes.is_empty()) {
-            return;
+            return kicked;
         }
         let mut broken = Vec::new();
         for (bond, state) in self.shares.changes() {
@@ -515,6 +571,7 @@ impl Solver {
             }
             self.shares_stale = true;
         }
+        kicked
     }
 
     /// A broken bond's pair joins the contact list, where the rebuild that
@@ -740,13 +797,34 @@ impl<'a> DampAndKick<'a> {
         assert!(i < self.force.len());
         // SAFETY: i < n, and `new` checked both slices to hold n.
         let (f, torque) = unsafe { (*unchecked(self.force, i), *unchecked(self.torque, i)) };
-        *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
-        *drive_torque = locally_damped(torque, self.alpha, *w);
         if self.kick {
             // SAFETY: `new` checked the inertia to hold n when it kicks.
-            unsafe { self.inertia.half_kick(i, v, w, *drive, *drive_torque) };
+            unsafe { damp_and_kick_disc(&self.inertia, self.alpha, i, (f, torque), (v, w), (drive, drive_torque)) };
+        } else {
+            *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
+            *drive_torque = locally_damped(torque, self.alpha, *w);
         }
     }
+}
+
+/// Local damping of disc i's force and torque, kept as the drive of its
+/// next half kicks, and the second half kick of this step with them.
+///
+/// # Safety
+/// As for [`Inertia::half_kick`].
+#[inline(always)]
+unsafe fn damp_and_kick_disc(
+    inertia: &Inertia,
+    alpha: f64,
+    i: usize,
+    (f, torque): (Vect, f64),
+    (v, w): (&mut Vect, &mut f64),
+    (drive, drive_torque): (&mut Vect, &mut f64),
+) {
+    *drive = Vect::from_fn(|d, _| locally_damped(f[d], alpha, v[d]));
+    *drive_torque = locally_damped(torque, alpha, *w);
+    // SAFETY: by the caller's contract.
+    unsafe { inertia.half_kick(i, v, w, *drive, *drive_torque) };
 }
 
 /// The drift over the team, a run of discs per member, and the largest
