@@ -2,7 +2,7 @@
 //! figures, not a timed test):
 //!   * particle-steps per second over a fixed window of steps, 1 thread and all threads,
 //!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal,
-//!     read from five pairs of windows in turn and their median);
+//!     read from five pairs of windows in turn and their median, and from the median step);
 //!   * wall time of one UT run to failure, packing included.
 //!
 //!     cargo bench --bench ut_throughput
@@ -35,7 +35,7 @@ fn main() {
     println!("UT specimen (Table 4): {n} particles, {} bonds, packing {packing_s:.2} s", scene.bonds.len());
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     for threads in [1, cores] {
-        let rate = window_rate(&scene, &protocol, threads);
+        let rate = window_rate(&scene, &protocol, threads).rate;
         println!(
             "  {threads} thread(s): {rate:.3e} particle-steps/s ({:.3e} per core; goal {GOAL_PER_CORE:.0e} per core: {:.0}%)",
             rate / threads as f64,
@@ -54,9 +54,13 @@ fn main() {
     // same pair read 49-81 % within an hour. Pairs taken in turn, each
     // printed, and their median say more than any one.
     let mut efficiencies = Vec::new();
+    let (mut steps_one, mut steps_all) = (Vec::new(), Vec::new());
     for pair in 1..=EFFICIENCY_PAIRS {
         let (one, all) =
             (window_rate(&large_scene, &large_protocol, 1), window_rate(&large_scene, &large_protocol, cores));
+        steps_one.extend(one.step_s);
+        steps_all.extend(all.step_s);
+        let (one, all) = (one.rate, all.rate);
         let efficiency = all / (cores as f64 * one);
         efficiencies.push(efficiency);
         println!(
@@ -66,8 +70,7 @@ fn main() {
             100.0 * efficiency
         );
     }
-    efficiencies.sort_by(f64::total_cmp);
-    let median = efficiencies[efficiencies.len() / 2];
+    let median = median_of(&mut efficiencies);
     println!(
         "  large UT {cores}-thread efficiency over {EFFICIENCY_PAIRS} pairs: median {:.0}% (range {:.0}-{:.0}%; goal ≥ {:.0}%: {})",
         100.0 * median,
@@ -75,6 +78,18 @@ fn main() {
         100.0 * efficiencies[efficiencies.len() - 1],
         100.0 * GOAL_EFFICIENCY,
         if median >= GOAL_EFFICIENCY { "met" } else { "not met" }
+    );
+    // A step on several threads waits for the slowest, so every pause the
+    // host inflicts on either core stalls them all: the windows' rates mix
+    // the solver's scaling with the host's pauses. The typical step, the
+    // median over all the pairs' steps, leaves the pauses out.
+    let (one_s, all_s) = (median_of(&mut steps_one), median_of(&mut steps_all));
+    println!(
+        "  large UT, median step over the {EFFICIENCY_PAIRS} pairs: 1 thread {:.0} µs, {cores} threads {:.0} µs: \
+         {cores}-thread efficiency of the typical step {:.0}%",
+        1e6 * one_s,
+        1e6 * all_s,
+        100.0 * one_s / (cores as f64 * all_s)
     );
     let (wall, steps) = ut_run("native", None, &parameters);
     println!(
@@ -112,21 +127,36 @@ fn main() {
     println!("  particle-steps/s on one core, same scene and run: {}", rates.join(", "));
 }
 
-/// Native particle-steps per second over a window of steps on `threads`
-/// threads, after warming up past the first neighbour rebuilds.
-fn window_rate(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, threads: usize) -> f64 {
+/// A window of steps: native particle-steps per second over it, and each step's wall time (s).
+struct Window {
+    rate: f64,
+    step_s: Vec<f64>,
+}
+
+/// A window of steps on `threads` threads, after warming up past the first
+/// neighbour rebuilds.
+fn window_rate(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, threads: usize) -> Window {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mut solver = native::build_solver(scene, protocol).expect("solver");
         for _ in 0..500 {
             solver.step().unwrap();
         }
+        let mut step_s = Vec::with_capacity(WINDOW_STEPS as usize);
         let t = Instant::now();
         for _ in 0..WINDOW_STEPS {
+            let step = Instant::now();
             solver.step().unwrap();
+            step_s.push(step.elapsed().as_secs_f64());
         }
-        (scene.particles.len() as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64()
+        let rate = (scene.particles.len() as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64();
+        Window { rate, step_s }
     })
+}
+
+fn median_of(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
 }
 
 /// Wall time and steps of one UT run to failure on `engine_name`.
