@@ -632,7 +632,10 @@ impl Solver {
         self.damp_and_maybe_kick(true);
     }
 
-    /// `kick` false: damping only (the set-up, before the first step).
+    /// `kick` false: damping only (the set-up, before the first step). On
+    /// one thread: a step on a team damps and kicks in its force stage
+    /// ([`compute_forces`](Self::compute_forces)), and the set-up's damping
+    /// happens once.
     #[inline(always)]
     fn damp_and_maybe_kick(&mut self, kick: bool) {
         let alpha = self.settings.local_damping;
@@ -641,14 +644,9 @@ impl Solver {
         let n = velocity.len();
         assert!(spin.len() == n && drive_force.len() == n && drive_torque.len() == n);
         let kick = DampAndKick::new(n, DampAndKick { inertia, force, torque, alpha, kick });
-        if let Some(team) = &self.team {
-            damp_and_kick_on_team(team, &kick, velocity, spin, drive_force, drive_torque);
-        } else {
-            let work =
-                velocity.iter_mut().zip(spin.iter_mut()).zip(drive_force.iter_mut()).zip(drive_torque.iter_mut());
-            for (i, (((v, w), d), dt)) in work.enumerate() {
-                kick.one(i, v, w, d, dt);
-            }
+        let work = velocity.iter_mut().zip(spin.iter_mut()).zip(drive_force.iter_mut()).zip(drive_torque.iter_mut());
+        for (i, (((v, w), d), dt)) in work.enumerate() {
+            kick.one(i, v, w, d, dt);
         }
     }
 
@@ -870,33 +868,6 @@ fn drift_on_team(
         moved = moved.max(r);
     }
     Ok(moved)
-}
-
-/// Damping and the second half kick over the team, a run of discs per
-/// member; out of the step's own code for the same reason as the drift.
-#[inline(never)]
-fn damp_and_kick_on_team(
-    team: &Team,
-    kick: &DampAndKick,
-    velocity: &mut [Vect],
-    spin: &mut [f64],
-    drive_force: &mut [Vect],
-    drive_torque: &mut [f64],
-) {
-    let per = velocity.len().div_ceil(team.size());
-    let runs: Vec<Mutex<(usize, &mut [Vect], &mut [f64], &mut [Vect], &mut [f64])>> = (velocity.chunks_mut(per))
-        .zip(spin.chunks_mut(per))
-        .zip(drive_force.chunks_mut(per).zip(drive_torque.chunks_mut(per)))
-        .enumerate()
-        .map(|(r, ((v, w), (d, dt)))| Mutex::new((r * per, v, w, d, dt)))
-        .collect();
-    team.run(runs.len(), &|member| {
-        let Some(run) = runs.get(member) else { return };
-        let (first, v, w, d, dt) = &mut *run.lock().unwrap();
-        for k in 0..v.len() {
-            kick.one(*first + k, &mut v[k], &mut w[k], &mut d[k], &mut dt[k]);
-        }
-    });
 }
 
 /// The blow-up a free particle's step of `step` and turn of `rotation` shows, if any.
