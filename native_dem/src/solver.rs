@@ -799,10 +799,16 @@ impl<'a> DampAndKick<'a> {
             // SAFETY: `new` checked the inertia to hold n when it kicks.
             unsafe { damp_and_kick_disc(&self.inertia, self.alpha, i, (f, torque), (v, w), (drive, drive_torque)) };
         } else {
-            *drive = Vect::from_fn(|d, _| locally_damped(f[d], self.alpha, v[d]));
-            *drive_torque = locally_damped(torque, self.alpha, *w);
+            (*drive, *drive_torque) = damped_drive(self.alpha, (f, torque), (*v, *w));
         }
     }
+}
+
+/// Disc i's force and torque after local damping against its motion: the
+/// drive of its next half kicks.
+#[inline(always)]
+fn damped_drive(alpha: f64, (f, torque): (Vect, f64), (v, w): (Vect, f64)) -> (Vect, f64) {
+    (Vect::from_fn(|d, _| locally_damped(f[d], alpha, v[d])), locally_damped(torque, alpha, w))
 }
 
 /// Local damping of disc i's force and torque, kept as the drive of its
@@ -819,8 +825,7 @@ unsafe fn damp_and_kick_disc(
     (v, w): (&mut Vect, &mut f64),
     (drive, drive_torque): (&mut Vect, &mut f64),
 ) {
-    *drive = Vect::from_fn(|d, _| locally_damped(f[d], alpha, v[d]));
-    *drive_torque = locally_damped(torque, alpha, *w);
+    (*drive, *drive_torque) = damped_drive(alpha, (f, torque), (*v, *w));
     // SAFETY: by the caller's contract.
     unsafe { inertia.half_kick(i, v, w, *drive, *drive_torque) };
 }
