@@ -2,8 +2,13 @@
 //! figures, not a timed test):
 //!   * particle-steps per second over a fixed window of steps, 1 thread and all threads,
 //!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal,
-//!     read from five pairs of windows in turn and their median, and from the median step);
-//!   * wall time of one UT run to failure, packing included.
+//!     read from five pairs of windows and their median, each pair's windows stepping in
+//!     turns of 250 steps so that both see the same host, and from the median step);
+//!   * what the host allows: as many one-thread windows at once as there are cores, each
+//!     against one alone (a VM's cores may share a physical core or its power budget);
+//!   * wall time of one UT run to failure, packing included;
+//!   * the default-resolution SLJ (AL–AL) to failure on one thread, on all cores, and as
+//!     many one-thread runs at once as there are cores.
 //!
 //!     cargo bench --bench ut_throughput
 //!     cargo bench --features lammps,liggghts --bench ut_throughput   # all three engines, one scene
@@ -35,7 +40,7 @@ fn main() {
     println!("UT specimen (Table 4): {n} particles, {} bonds, packing {packing_s:.2} s", scene.bonds.len());
     let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
     for threads in [1, cores] {
-        let rate = window_rate(&scene, &protocol, threads).rate;
+        let rate = window_rate(&scene, &protocol, threads);
         println!(
             "  {threads} thread(s): {rate:.3e} particle-steps/s ({:.3e} per core; goal {GOAL_PER_CORE:.0e} per core: {:.0}%)",
             rate / threads as f64,
@@ -50,25 +55,35 @@ fn main() {
     let large_scene = ut::build_scene(&large, 1).expect("large scene");
     let large_stepping = timestep::choose(&large_scene, &large.solver, large.ut.grip_speed_m_s);
     let large_protocol = ut::protocol(&large, &large_scene, &large_stepping, None);
-    // One pair of windows is one draw of the host's load: on a shared VM the
-    // same pair read 49-81 % within an hour. Pairs taken in turn, each
-    // printed, and their median say more than any one.
+    // One window is one draw of the host's load: on a shared VM the same
+    // pair of windows, one after the other, read 49-81 % within an hour.
+    // So each pair's one-thread and all-thread windows (and the host's
+    // ceiling, one-thread windows on every core at once) step in turns of
+    // BLOCK_STEPS, each in its own solver from the same start, and every
+    // pair is printed; their median is the figure.
     let mut efficiencies = Vec::new();
+    let mut allowed = Vec::new();
     let (mut steps_one, mut steps_all) = (Vec::new(), Vec::new());
     for pair in 1..=EFFICIENCY_PAIRS {
-        let (one, all) =
-            (window_rate(&large_scene, &large_protocol, 1), window_rate(&large_scene, &large_protocol, cores));
-        steps_one.extend(one.step_s);
-        steps_all.extend(all.step_s);
-        let (one, all) = (one.rate, all.rate);
-        let efficiency = all / (cores as f64 * one);
+        let turns = interleaved_windows(&large_scene, &large_protocol, cores);
+        let efficiency = turns.one_s / (cores as f64 * turns.all_s);
+        let host = turns.one_s / turns.at_once_s;
         efficiencies.push(efficiency);
+        allowed.push(host);
+        let rate = |wall_s: f64| (large_scene.particles.len() as f64 * WINDOW_STEPS as f64) / wall_s;
         println!(
-            "  large UT ({} particles), pair {pair} of {EFFICIENCY_PAIRS}: 1 thread {one:.3e}, {cores} threads {all:.3e} \
-             particle-steps/s: {cores}-thread efficiency {:.0}%",
+            "  large UT ({} particles), pair {pair} of {EFFICIENCY_PAIRS}: 1 thread {:.3e}, {cores} threads {:.3e} \
+             particle-steps/s: {cores}-thread efficiency {:.0}%; {cores} one-thread windows at once {:.3e} in all \
+             ({:.0}% of {cores} alone)",
             large_scene.particles.len(),
-            100.0 * efficiency
+            rate(turns.one_s),
+            rate(turns.all_s),
+            100.0 * efficiency,
+            cores as f64 * rate(turns.at_once_s),
+            100.0 * host
         );
+        steps_one.extend(turns.step_one_s);
+        steps_all.extend(turns.step_all_s);
     }
     let median = median_of(&mut efficiencies);
     println!(
@@ -91,6 +106,16 @@ fn main() {
         1e6 * all_s,
         100.0 * one_s / (cores as f64 * all_s)
     );
+    // What the host lets the cores do at once bounds any solver's threads:
+    // the solver's own loss is what its efficiency leaves of that.
+    let host = median_of(&mut allowed);
+    println!(
+        "  large UT, what the host allows: {cores} one-thread windows at once run at a median {:.0}% of one alone; \
+         the {cores}-thread efficiency's median is {:.0}% of that",
+        100.0 * host,
+        100.0 * median / host
+    );
+    slj_threads(cores);
     let (wall, steps) = ut_run("native", None, &parameters);
     println!(
         "  one UT run to failure (default threads: {}, as {n} particles is {} {} particles): {wall:.2} s, \
@@ -127,30 +152,123 @@ fn main() {
     println!("  particle-steps/s on one core, same scene and run: {}", rates.join(", "));
 }
 
-/// A window of steps: native particle-steps per second over it, and each step's wall time (s).
-struct Window {
-    rate: f64,
-    step_s: Vec<f64>,
+/// The default-resolution SLJ (AL–AL) to failure on one thread, on all
+/// `cores`, and as many one-thread runs at once as there are cores: the
+/// whole run a user waits for, packing and its shear run for the density
+/// scale included.
+fn slj_threads(cores: usize) {
+    let parameters = config::defaults();
+    let run = |threads: usize| {
+        let options = EngineOptions { threads: Some(threads), workdir: None, mpi_ranks: None };
+        let t = Instant::now();
+        let outcome = virtual_tests::run_quietly("slj", "native", &options, &parameters, 1).expect("SLJ run");
+        (t.elapsed().as_secs_f64(), outcome.particles)
+    };
+    let (one, particles) = run(1);
+    let (all, _) = run(cores);
+    let walls = at_once(cores, || run(1).0);
+    let slowest = walls.iter().copied().fold(0.0, f64::max);
+    let efficiency = one / (cores as f64 * all);
+    let host = one / slowest;
+    println!(
+        "  SLJ AL–AL to failure ({particles} particles): 1 thread {one:.2} s, {cores} threads {all:.2} s: \
+         {cores}-thread efficiency {:.0}% (goal ≥ {:.0}%: {}); {cores} one-thread runs at once took {} s, \
+         the slowest at {:.0}% of one alone, and the efficiency is {:.0}% of that",
+        100.0 * efficiency,
+        100.0 * GOAL_EFFICIENCY,
+        if efficiency >= GOAL_EFFICIENCY { "met" } else { "not met" },
+        walls.iter().map(|w| format!("{w:.2}")).collect::<Vec<_>>().join(", "),
+        100.0 * host,
+        100.0 * efficiency / host
+    );
 }
 
-/// A window of steps on `threads` threads, after warming up past the first
-/// neighbour rebuilds.
-fn window_rate(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, threads: usize) -> Window {
+/// `work` on `count` plain threads at once, its results in thread order.
+fn at_once<T: Send>(count: usize, work: impl Fn() -> T + Sync) -> Vec<T> {
+    std::thread::scope(|scope| {
+        let running: Vec<_> = (0..count).map(|_| scope.spawn(&work)).collect();
+        running.into_iter().map(|r| r.join().expect("a run at once panicked")).collect()
+    })
+}
+
+/// Steps per turn of [`interleaved_windows`]: long enough that a turn's
+/// first steps, with another solver's state in the caches, weigh little.
+const BLOCK_STEPS: u64 = 250;
+
+/// The wall times of one window of [`WINDOW_STEPS`] on one thread, on
+/// `cores` threads, and on `cores` one-thread solvers at once, taken in
+/// turns of [`BLOCK_STEPS`] (the order rotating) so that all three see the
+/// same host; and each step's wall time on one thread and on `cores`.
+struct Turns {
+    one_s: f64,
+    all_s: f64,
+    at_once_s: f64,
+    step_one_s: Vec<f64>,
+    step_all_s: Vec<f64>,
+}
+
+fn interleaved_windows(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, cores: usize) -> Turns {
+    let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let (one_pool, all_pool) = (pool(1), pool(cores));
+    let once_pools: Vec<rayon::ThreadPool> = (0..cores).map(|_| pool(1)).collect();
+    let warmed = |pool: &rayon::ThreadPool| {
+        pool.install(|| {
+            let mut solver = native::build_solver(scene, protocol).expect("solver");
+            for _ in 0..500 {
+                solver.step().unwrap();
+            }
+            solver
+        })
+    };
+    let (mut one, mut all) = (warmed(&one_pool), warmed(&all_pool));
+    let mut once: Vec<_> = once_pools.iter().map(warmed).collect();
+    let mut turns = Turns { one_s: 0.0, all_s: 0.0, at_once_s: 0.0, step_one_s: Vec::new(), step_all_s: Vec::new() };
+    let timed_steps = |pool: &rayon::ThreadPool, solver: &mut native_dem::Solver, steps: &mut Vec<f64>| {
+        pool.install(|| {
+            for _ in 0..BLOCK_STEPS {
+                let step = Instant::now();
+                solver.step().unwrap();
+                steps.push(step.elapsed().as_secs_f64());
+            }
+        })
+    };
+    for block in 0..WINDOW_STEPS / BLOCK_STEPS {
+        for turn in 0..3 {
+            let t = Instant::now();
+            match (block as usize + turn) % 3 {
+                0 => timed_steps(&one_pool, &mut one, &mut turns.step_one_s),
+                1 => timed_steps(&all_pool, &mut all, &mut turns.step_all_s),
+                _ => std::thread::scope(|scope| {
+                    for (solver, pool) in once.iter_mut().zip(&once_pools) {
+                        scope.spawn(move || timed_steps(pool, solver, &mut Vec::new()));
+                    }
+                }),
+            }
+            let wall = t.elapsed().as_secs_f64();
+            match (block as usize + turn) % 3 {
+                0 => turns.one_s += wall,
+                1 => turns.all_s += wall,
+                _ => turns.at_once_s += wall,
+            }
+        }
+    }
+    turns
+}
+
+/// Native particle-steps per second over a window of steps on `threads`
+/// threads, after warming up past the first neighbour rebuilds.
+fn window_rate(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, threads: usize) -> f64 {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     pool.install(|| {
         let mut solver = native::build_solver(scene, protocol).expect("solver");
         for _ in 0..500 {
             solver.step().unwrap();
         }
-        let mut step_s = Vec::with_capacity(WINDOW_STEPS as usize);
         let t = Instant::now();
         for _ in 0..WINDOW_STEPS {
-            let step = Instant::now();
             solver.step().unwrap();
-            step_s.push(step.elapsed().as_secs_f64());
         }
-        let rate = (scene.particles.len() as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64();
-        Window { rate, step_s }
+        (scene.particles.len() as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64()
     })
 }
 
