@@ -1,6 +1,8 @@
 //! Contact detection: a uniform cell grid over the particles' current bounding
 //! box, rebuilt only once some particle has moved more than half the skin.
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use crate::dim::Vect;
@@ -88,12 +90,29 @@ impl CellGrid {
         keep: impl Fn(usize, usize) -> bool + Sync,
     ) -> Vec<[u32; 2]> {
         const RUN: usize = 1024;
-        let run_of = |(r, run): (usize, &[Vect])| {
+        self.pairs_within_on(position, position.len().div_ceil(RUN), &on_pool, reach, keep)
+    }
+
+    /// [`pairs_within`](Self::pairs_within) in `runs` runs of consecutive
+    /// particles, which `fan_out(runs, job)` calls `job` for, each once, on
+    /// whatever threads it has: a solver's team, so that its helpers do not
+    /// spin while a pool's threads want their cores.
+    pub fn pairs_within_on(
+        &self,
+        position: &[Vect],
+        runs: usize,
+        fan_out: &dyn Fn(usize, &(dyn Fn(usize) + Sync)),
+        reach: impl Fn(usize, usize) -> f64 + Sync,
+        keep: impl Fn(usize, usize) -> bool + Sync,
+    ) -> Vec<[u32; 2]> {
+        let runs = runs.clamp(1, position.len().max(1));
+        let per = position.len().div_ceil(runs);
+        let run_of = |first: usize, run: &[Vect]| {
             let mut out = Vec::new();
             for (k, p) in run.iter().enumerate() {
-                let i = r * RUN + k;
+                let i = first + k;
                 // Each particle's partners sorted on their own: i ascends, so the whole list is sorted.
-                let first = out.len();
+                let start = out.len();
                 let (ix, iy) = self.coords(*p);
                 for cy in iy.saturating_sub(1)..=(iy + 1).min(self.ny - 1) {
                     for cx in ix.saturating_sub(1)..=(ix + 1).min(self.nx - 1) {
@@ -110,15 +129,29 @@ impl CellGrid {
                         }
                     }
                 }
-                out[first..].sort_unstable();
+                out[start..].sort_unstable();
             }
             out
         };
-        if position.len() <= RUN || rayon::current_num_threads() == 1 {
-            return position.chunks(RUN).enumerate().flat_map(run_of).collect();
+        if runs == 1 {
+            return run_of(0, position);
         }
-        let runs: Vec<Vec<[u32; 2]>> = position.par_chunks(RUN).enumerate().map(run_of).collect();
-        runs.concat()
+        let found: Vec<Mutex<Vec<[u32; 2]>>> = (0..runs).map(|_| Mutex::new(Vec::new())).collect();
+        fan_out(runs, &|r| {
+            let first = (r * per).min(position.len());
+            let run = &position[first..(first + per).min(position.len())];
+            *found[r].lock().unwrap() = run_of(first, run);
+        });
+        found.into_iter().flat_map(|run| run.into_inner().unwrap()).collect()
+    }
+}
+
+/// `job(0..items)` on the pool's threads.
+fn on_pool(items: usize, job: &(dyn Fn(usize) + Sync)) {
+    if rayon::current_num_threads() == 1 {
+        (0..items).for_each(job);
+    } else {
+        (0..items).into_par_iter().for_each(job);
     }
 }
 
@@ -155,5 +188,50 @@ impl Incidence {
 
     pub fn of(&self, particle: usize) -> &[u32] {
         &self.entry[self.start[particle] as usize..self.start[particle + 1] as usize]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Discs scattered at pseudo-random over a 40 × 10 box, a few far outside
+    /// the grid's percentile box (clamped onto its border cells).
+    fn scattered(n: usize) -> (Vec<Vect>, Vec<f64>) {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut position: Vec<Vect> = (0..n).map(|_| Vect::new(40.0 * next(), 10.0 * next())).collect();
+        position[5] = Vect::new(-60.0, 5.0);
+        position[6] = Vect::new(-60.3, 5.2);
+        let radius = (0..n).map(|_| 0.2 + 0.3 * next()).collect();
+        (position, radius)
+    }
+
+    #[test]
+    fn every_split_finds_the_pairs_a_brute_force_search_does() {
+        let (position, radius) = scattered(3000);
+        let reach = |i: usize, j: usize| radius[i] + radius[j];
+        let keep = |i: usize, j: usize| (i + j) % 7 != 0;
+        let mut expected = Vec::new();
+        for i in 0..position.len() {
+            for j in i + 1..position.len() {
+                if (position[j] - position[i]).norm() < reach(i, j) && keep(i, j) {
+                    expected.push([i as u32, j as u32]);
+                }
+            }
+        }
+        assert!(expected.len() > 1000, "a test with few pairs proves little: {}", expected.len());
+        assert!(expected.contains(&[5, 6]), "the far pair is in reach");
+        let grid = CellGrid::build(&position, 1.0);
+        assert_eq!(grid.pairs_within(&position, reach, keep), expected);
+        let in_turn = |items: usize, job: &(dyn Fn(usize) + Sync)| (0..items).rev().for_each(job);
+        for runs in [0, 1, 2, 3, 7, 32, 5000] {
+            assert_eq!(grid.pairs_within_on(&position, runs, &in_turn, reach, keep), expected, "{runs} runs");
+        }
     }
 }

@@ -415,7 +415,15 @@ impl Solver {
                 (pair[0] as usize == j || pair[1] as usize == j) && !bonds.history[k].state.is_broken()
             })
         };
-        let pairs = grid.pairs_within(&p.position, |i, j| p.radius[i] + p.radius[j] + skin, |i, j| !bonded(i, j));
+        let reach = |i: usize, j: usize| p.radius[i] + p.radius[j] + skin;
+        let pairs = match &self.team {
+            Some(team) => {
+                grid.pairs_within_on(&p.position, team.size(), &|items, job| team.run(items, job), reach, |i, j| {
+                    !bonded(i, j)
+                })
+            }
+            None => grid.pairs_within(&p.position, reach, |i, j| !bonded(i, j)),
+        };
         let old = std::mem::take(&mut self.contacts);
         let mut contacts = Contacts::default();
         let mut o = 0;
