@@ -7,8 +7,8 @@
 //!   * what the host allows: as many one-thread windows at once as there are cores, each
 //!     against one alone (a VM's cores may share a physical core or its power budget);
 //!   * wall time of one UT run to failure, packing included;
-//!   * the default-resolution SLJ (AL–AL) to failure on one thread, on all cores, and as
-//!     many one-thread runs at once as there are cores.
+//!   * the default-resolution SLJ (AL–AL) to failure on one thread and on all cores, and
+//!     its efficiency and what the host allows from five pairs of windows in turns.
 //!
 //!     cargo bench --bench ut_throughput
 //!     cargo bench --features lammps,liggghts --bench ut_throughput   # all three engines, one scene
@@ -18,7 +18,7 @@ use std::time::Instant;
 use gepdem::config;
 use gepdem::engine::{native, EngineOptions};
 use gepdem::timestep;
-use gepdem::virtual_tests::{self, ut};
+use gepdem::virtual_tests::{self, slj, ut};
 
 const WINDOW_STEPS: u64 = 5000;
 const GOAL_PER_CORE: f64 = 2.0e7;
@@ -152,43 +152,55 @@ fn main() {
     println!("  particle-steps/s on one core, same scene and run: {}", rates.join(", "));
 }
 
-/// The default-resolution SLJ (AL–AL) to failure on one thread, on all
-/// `cores`, and as many one-thread runs at once as there are cores: the
-/// whole run a user waits for, packing and its shear run for the density
-/// scale included.
+/// The default-resolution SLJ (AL–AL): the whole run a user waits for
+/// (packing and the shear run for its density scale included) to failure on
+/// one thread and on all `cores`, one after the other; then the efficiency
+/// and what the host allows from pairs of windows in turns, as on the large UT,
+/// at the density scale the run chose.
 fn slj_threads(cores: usize) {
     let parameters = config::defaults();
     let run = |threads: usize| {
         let options = EngineOptions { threads: Some(threads), workdir: None, mpi_ranks: None };
         let t = Instant::now();
         let outcome = virtual_tests::run_quietly("slj", "native", &options, &parameters, 1).expect("SLJ run");
-        (t.elapsed().as_secs_f64(), outcome.particles)
+        (t.elapsed().as_secs_f64(), outcome)
     };
-    let (one, particles) = run(1);
+    let (one, outcome) = run(1);
     let (all, _) = run(cores);
-    let walls = at_once(cores, || run(1).0);
-    let slowest = walls.iter().copied().fold(0.0, f64::max);
-    let efficiency = one / (cores as f64 * all);
-    let host = one / slowest;
     println!(
-        "  SLJ AL–AL to failure ({particles} particles): 1 thread {one:.2} s, {cores} threads {all:.2} s: \
-         {cores}-thread efficiency {:.0}% (goal ≥ {:.0}%: {}); {cores} one-thread runs at once took {} s, \
-         the slowest at {:.0}% of one alone, and the efficiency is {:.0}% of that",
-        100.0 * efficiency,
-        100.0 * GOAL_EFFICIENCY,
-        if efficiency >= GOAL_EFFICIENCY { "met" } else { "not met" },
-        walls.iter().map(|w| format!("{w:.2}")).collect::<Vec<_>>().join(", "),
-        100.0 * host,
-        100.0 * efficiency / host
+        "  SLJ AL–AL to failure ({} particles, {} steps): 1 thread {one:.2} s, {cores} threads {all:.2} s: \
+         {cores}-thread efficiency {:.0}% (one draw each)",
+        outcome.particles,
+        outcome.run.steps,
+        100.0 * one / (cores as f64 * all)
     );
-}
-
-/// `work` on `count` plain threads at once, its results in thread order.
-fn at_once<T: Send>(count: usize, work: impl Fn() -> T + Sync) -> Vec<T> {
-    std::thread::scope(|scope| {
-        let running: Vec<_> = (0..count).map(|_| scope.spawn(&work)).collect();
-        running.into_iter().map(|r| r.join().expect("a run at once panicked")).collect()
-    })
+    let mut solver = parameters.solver.clone();
+    solver.density_scale = config::AutoOr::Value(outcome.stepping.mass_scale);
+    let mut scene = slj::build_scene(&parameters, 1).expect("SLJ scene");
+    let loading = slj::loading(&parameters, &mut scene, &solver, true);
+    let (mut efficiencies, mut allowed) = (Vec::new(), Vec::new());
+    for _ in 0..EFFICIENCY_PAIRS {
+        let turns = interleaved_windows(&scene, &loading.protocol, cores);
+        efficiencies.push(turns.one_s / (cores as f64 * turns.all_s));
+        allowed.push(turns.one_s / turns.at_once_s);
+    }
+    let shown = |v: &[f64]| v.iter().map(|e| format!("{:.0}", 100.0 * e)).collect::<Vec<_>>().join(", ");
+    println!(
+        "  SLJ AL–AL, {EFFICIENCY_PAIRS} pairs of windows in turns: {cores}-thread efficiency {} %; \
+         {cores} one-thread windows at once {} % of one alone",
+        shown(&efficiencies),
+        shown(&allowed)
+    );
+    let (median, host) = (median_of(&mut efficiencies), median_of(&mut allowed));
+    println!(
+        "  SLJ AL–AL {cores}-thread efficiency: median {:.0}% (goal ≥ {:.0}%: {}); the host allows {:.0}%, \
+         and the efficiency is {:.0}% of that",
+        100.0 * median,
+        100.0 * GOAL_EFFICIENCY,
+        if median >= GOAL_EFFICIENCY { "met" } else { "not met" },
+        100.0 * host,
+        100.0 * median / host
+    );
 }
 
 /// Steps per turn of [`interleaved_windows`]: long enough that a turn's

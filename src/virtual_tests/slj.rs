@@ -298,27 +298,7 @@ impl VirtualTest for SingleLapJoint {
             };
             solver.density_scale = AutoOr::Value(scale);
         }
-        if !brittle {
-            make_adherends_heavier(&mut scene, l.slj_adherend_mass_factor);
-        }
-        let speed = parameters.joint.load_speed_m_s;
-        let stepping = timestep::choose(&scene, &solver, speed);
-        let steps_per_mm = 1e-3 / (speed * stepping.timestep_s);
-        let max_steps = (1.05 * l.slj_max_displacement_mm * steps_per_mm).ceil() as u64;
-        let frame_every = ((ELASTIC_PROBE_DISPLACEMENT_MM * steps_per_mm).round() as u64).max(1);
-        let frames_in_run = (max_steps / frame_every).max(1);
-        let protocol = Protocol {
-            motions: vec![
-                GroupMotion { group: GRIP_BOTTOM.into(), velocity_m_s: [-0.5 * speed, 0.0] },
-                GroupMotion { group: GRIP_TOP.into(), velocity_m_s: [0.5 * speed, 0.0] },
-            ],
-            initial_velocity_m_s: rigid_adherend_motion(&scene, &parameters, speed),
-            probes: vec![GRIP_BOTTOM.into(), GRIP_TOP.into()],
-            sample_every_steps: ((l.slj_sample_displacement_mm * steps_per_mm).round() as u64).max(1),
-            frame_every_steps: Some(frame_every),
-            max_steps,
-            ..Protocol::with_stepping("slj", &parameters.solver, &scene, &stepping)
-        };
+        let Loading { protocol, stepping, frames_in_run } = loading(&parameters, &mut scene, &solver, !brittle);
         let mut gauge = LoadGauge {
             start: None,
             start_up_mm: START_UP_FRACTION * l.slj_max_displacement_mm,
@@ -401,6 +381,43 @@ impl VirtualTest for SingleLapJoint {
 
 /// Slope (N/mm per mm of displacement) of a least-squares line through the
 /// origin over the part of the rising curve between 5 % and 40 % of the peak.
+/// How `run` steps the joint: its protocol, its stepping, and the frames
+/// in a whole run.
+pub struct Loading {
+    pub protocol: Protocol,
+    pub stepping: timestep::Stepping,
+    pub frames_in_run: u64,
+}
+
+/// The loading of `scene` (its adherends made heavier first when `heavier`,
+/// as for any interface but a brittle one) with `solver`'s density scale
+/// fixed: what `run` steps once it has chosen that scale.
+pub fn loading(parameters: &Parameters, scene: &mut Scene, solver: &config::SolverConfig, heavier: bool) -> Loading {
+    let l = SljConfig::of(parameters);
+    if heavier {
+        make_adherends_heavier(scene, l.slj_adherend_mass_factor);
+    }
+    let speed = parameters.joint.load_speed_m_s;
+    let stepping = timestep::choose(scene, solver, speed);
+    let steps_per_mm = 1e-3 / (speed * stepping.timestep_s);
+    let max_steps = (1.05 * l.slj_max_displacement_mm * steps_per_mm).ceil() as u64;
+    let frame_every = ((ELASTIC_PROBE_DISPLACEMENT_MM * steps_per_mm).round() as u64).max(1);
+    let frames_in_run = (max_steps / frame_every).max(1);
+    let protocol = Protocol {
+        motions: vec![
+            GroupMotion { group: GRIP_BOTTOM.into(), velocity_m_s: [-0.5 * speed, 0.0] },
+            GroupMotion { group: GRIP_TOP.into(), velocity_m_s: [0.5 * speed, 0.0] },
+        ],
+        initial_velocity_m_s: rigid_adherend_motion(scene, parameters, speed),
+        probes: vec![GRIP_BOTTOM.into(), GRIP_TOP.into()],
+        sample_every_steps: ((l.slj_sample_displacement_mm * steps_per_mm).round() as u64).max(1),
+        frame_every_steps: Some(frame_every),
+        max_steps,
+        ..Protocol::with_stepping("slj", &parameters.solver, scene, &stepping)
+    };
+    Loading { protocol, stepping, frames_in_run }
+}
+
 /// The quasi-static velocity field of a joint whose adhesive is far softer
 /// than its adherends: each adherend moves with its grip, the adhesive
 /// shears linearly between them.
