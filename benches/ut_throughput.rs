@@ -3,7 +3,7 @@
 //!   * particle-steps per second over a fixed window of steps, 1 thread and all threads,
 //!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal,
 //!     read from five pairs of windows and their median, each pair's windows stepping in
-//!     turns of 250 steps so that both see the same host, and from the median step);
+//!     turns of 0.4 s or more so that both see the same host, and from the median step);
 //!   * what the host allows: as many one-thread windows at once as there are cores, each
 //!     against one alone (a VM's cores may share a physical core or its power budget);
 //!   * wall time of one UT run to failure, packing included;
@@ -26,6 +26,8 @@ const GOAL_RUN_S: f64 = 10.0;
 #[cfg_attr(not(feature = "lammps"), allow(dead_code))]
 const GOAL_OVER_LAMMPS: f64 = 3.0;
 const GOAL_EFFICIENCY: f64 = 0.8;
+/// The default SLJ's window: its steps are a quarter of the large UT's.
+const SLJ_WINDOW_STEPS: u64 = 20_000;
 /// Pairs of one-thread and all-thread windows the large UT's efficiency is read from (odd: one median).
 const EFFICIENCY_PAIRS: usize = 5;
 
@@ -59,18 +61,18 @@ fn main() {
     // pair of windows, one after the other, read 49-81 % within an hour.
     // So each pair's one-thread and all-thread windows (and the host's
     // ceiling, one-thread windows on every core at once) step in turns of
-    // BLOCK_STEPS, each in its own solver from the same start, and every
+    // TURN_S or more, each in its own solver from the same start, and every
     // pair is printed; their median is the figure.
     let mut efficiencies = Vec::new();
     let mut allowed = Vec::new();
     let (mut steps_one, mut steps_all) = (Vec::new(), Vec::new());
     for pair in 1..=EFFICIENCY_PAIRS {
-        let turns = interleaved_windows(&large_scene, &large_protocol, cores);
+        let turns = interleaved_windows(&large_scene, &large_protocol, cores, WINDOW_STEPS);
         let efficiency = turns.one_s / (cores as f64 * turns.all_s);
         let host = turns.one_s / turns.at_once_s;
         efficiencies.push(efficiency);
         allowed.push(host);
-        let rate = |wall_s: f64| (large_scene.particles.len() as f64 * WINDOW_STEPS as f64) / wall_s;
+        let rate = |wall_s: f64| (large_scene.particles.len() as f64 * turns.steps as f64) / wall_s;
         println!(
             "  large UT ({} particles), pair {pair} of {EFFICIENCY_PAIRS}: 1 thread {:.3e}, {cores} threads {:.3e} \
              particle-steps/s: {cores}-thread efficiency {:.0}%; {cores} one-thread windows at once {:.3e} in all \
@@ -180,7 +182,7 @@ fn slj_threads(cores: usize) {
     let loading = slj::loading(&parameters, &mut scene, &solver, true);
     let (mut efficiencies, mut allowed) = (Vec::new(), Vec::new());
     for _ in 0..EFFICIENCY_PAIRS {
-        let turns = interleaved_windows(&scene, &loading.protocol, cores);
+        let turns = interleaved_windows(&scene, &loading.protocol, cores, SLJ_WINDOW_STEPS);
         efficiencies.push(turns.one_s / (cores as f64 * turns.all_s));
         allowed.push(turns.one_s / turns.at_once_s);
     }
@@ -203,15 +205,19 @@ fn slj_threads(cores: usize) {
     );
 }
 
-/// Steps per turn of [`interleaved_windows`]: long enough that a turn's
-/// first steps, with another solver's state in the caches, weigh little.
-const BLOCK_STEPS: u64 = 250;
+/// How long a one-thread turn of [`interleaved_windows`] lasts at least:
+/// each turn restarts a solver's threads, which on a busy VM cost up to a
+/// few milliseconds (measured on the default SLJ: turns of 250 steps,
+/// about 30 ms on two threads, read a 2-thread step 40 % longer than
+/// stepping straight on).
+const TURN_S: f64 = 0.4;
 
-/// The wall times of one window of [`WINDOW_STEPS`] on one thread, on
-/// `cores` threads, and on `cores` one-thread solvers at once, taken in
-/// turns of [`BLOCK_STEPS`] (the order rotating) so that all three see the
-/// same host; and each step's wall time on one thread and on `cores`.
+/// The wall times of a window of `steps` on one thread, on `cores` threads,
+/// and on `cores` one-thread solvers at once, taken in turns (of
+/// [`TURN_S`] or more on one thread, the order rotating) so that all three
+/// see the same host; and each step's wall time on one thread and on `cores`.
 struct Turns {
+    steps: u64,
     one_s: f64,
     all_s: f64,
     at_once_s: f64,
@@ -219,32 +225,49 @@ struct Turns {
     step_all_s: Vec<f64>,
 }
 
-fn interleaved_windows(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, cores: usize) -> Turns {
+fn interleaved_windows(
+    scene: &gepdem::scene::Scene,
+    protocol: &gepdem::engine::Protocol,
+    cores: usize,
+    window_steps: u64,
+) -> Turns {
     let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let (one_pool, all_pool) = (pool(1), pool(cores));
     let once_pools: Vec<rayon::ThreadPool> = (0..cores).map(|_| pool(1)).collect();
+    const WARM_UP_STEPS: u64 = 500;
     let warmed = |pool: &rayon::ThreadPool| {
         pool.install(|| {
             let mut solver = native::build_solver(scene, protocol).expect("solver");
-            for _ in 0..500 {
+            let t = Instant::now();
+            for _ in 0..WARM_UP_STEPS {
                 solver.step().unwrap();
             }
-            solver
+            (solver, t.elapsed().as_secs_f64() / WARM_UP_STEPS as f64)
         })
     };
-    let (mut one, mut all) = (warmed(&one_pool), warmed(&all_pool));
-    let mut once: Vec<_> = once_pools.iter().map(warmed).collect();
-    let mut turns = Turns { one_s: 0.0, all_s: 0.0, at_once_s: 0.0, step_one_s: Vec::new(), step_all_s: Vec::new() };
+    let (mut one, one_step_s) = warmed(&one_pool);
+    let turn_steps = ((TURN_S / one_step_s).ceil() as u64).clamp(250, window_steps / 2);
+    let (mut all, _) = warmed(&all_pool);
+    let mut once: Vec<_> = once_pools.iter().map(|p| warmed(p).0).collect();
+    let blocks = window_steps / turn_steps;
+    let mut turns = Turns {
+        steps: blocks * turn_steps,
+        one_s: 0.0,
+        all_s: 0.0,
+        at_once_s: 0.0,
+        step_one_s: Vec::new(),
+        step_all_s: Vec::new(),
+    };
     let timed_steps = |pool: &rayon::ThreadPool, solver: &mut native_dem::Solver, steps: &mut Vec<f64>| {
         pool.install(|| {
-            for _ in 0..BLOCK_STEPS {
+            for _ in 0..turn_steps {
                 let step = Instant::now();
                 solver.step().unwrap();
                 steps.push(step.elapsed().as_secs_f64());
             }
         })
     };
-    for block in 0..WINDOW_STEPS / BLOCK_STEPS {
+    for block in 0..blocks {
         for turn in 0..3 {
             let t = Instant::now();
             match (block as usize + turn) % 3 {
