@@ -2,13 +2,12 @@
 //! figures, not a timed test):
 //!   * particle-steps per second over a fixed window of steps, 1 thread and all threads,
 //!     on the Table 4 UT and on one of four times its area (the thread-efficiency goal,
-//!     read from five pairs of windows and their median, each pair's windows stepping in
-//!     turns of 0.4 s or more so that both see the same host, and from the median step);
+//!     read from five pairs of windows in turn and their median, and from the median step);
 //!   * what the host allows: as many one-thread windows at once as there are cores, each
 //!     against one alone (a VM's cores may share a physical core or its power budget);
 //!   * wall time of one UT run to failure, packing included;
 //!   * the default-resolution SLJ (AL–AL) to failure on one thread and on all cores, and
-//!     its efficiency and what the host allows from five pairs of windows in turns.
+//!     its efficiency and what the host allows from five pairs of windows.
 //!
 //!     cargo bench --bench ut_throughput
 //!     cargo bench --features lammps,liggghts --bench ut_throughput   # all three engines, one scene
@@ -57,35 +56,33 @@ fn main() {
     let large_scene = ut::build_scene(&large, 1).expect("large scene");
     let large_stepping = timestep::choose(&large_scene, &large.solver, large.ut.grip_speed_m_s);
     let large_protocol = ut::protocol(&large, &large_scene, &large_stepping, None);
-    // One window is one draw of the host's load: on a shared VM the same
-    // pair of windows, one after the other, read 49-81 % within an hour.
-    // So each pair's one-thread and all-thread windows (and the host's
-    // ceiling, one-thread windows on every core at once) step in turns of
-    // TURN_S or more, each in its own solver from the same start, and every
-    // pair is printed; their median is the figure.
+    // One pair of windows is one draw of the host's load: on a shared VM the
+    // same pair read 49-81 % within an hour. Pairs taken in turn, each
+    // printed, and their median say more than any one. Each pair also has
+    // one-thread windows on every core at once: what the host allows.
     let mut efficiencies = Vec::new();
     let mut allowed = Vec::new();
     let (mut steps_one, mut steps_all) = (Vec::new(), Vec::new());
     for pair in 1..=EFFICIENCY_PAIRS {
-        let turns = interleaved_windows(&large_scene, &large_protocol, cores, WINDOW_STEPS);
-        let efficiency = turns.one_s / (cores as f64 * turns.all_s);
-        let host = turns.one_s / turns.at_once_s;
+        let windows = three_windows(&large_scene, &large_protocol, cores, WINDOW_STEPS);
+        let efficiency = windows.one_s / (cores as f64 * windows.all_s);
+        let host = windows.one_s / windows.at_once_s;
         efficiencies.push(efficiency);
         allowed.push(host);
-        let rate = |wall_s: f64| (large_scene.particles.len() as f64 * turns.steps as f64) / wall_s;
+        let rate = |wall_s: f64| (large_scene.particles.len() as f64 * WINDOW_STEPS as f64) / wall_s;
         println!(
             "  large UT ({} particles), pair {pair} of {EFFICIENCY_PAIRS}: 1 thread {:.3e}, {cores} threads {:.3e} \
              particle-steps/s: {cores}-thread efficiency {:.0}%; {cores} one-thread windows at once {:.3e} in all \
              ({:.0}% of {cores} alone)",
             large_scene.particles.len(),
-            rate(turns.one_s),
-            rate(turns.all_s),
+            rate(windows.one_s),
+            rate(windows.all_s),
             100.0 * efficiency,
-            cores as f64 * rate(turns.at_once_s),
+            cores as f64 * rate(windows.at_once_s),
             100.0 * host
         );
-        steps_one.extend(turns.step_one_s);
-        steps_all.extend(turns.step_all_s);
+        steps_one.extend(windows.step_one_s);
+        steps_all.extend(windows.step_all_s);
     }
     let median = median_of(&mut efficiencies);
     println!(
@@ -157,7 +154,7 @@ fn main() {
 /// The default-resolution SLJ (AL–AL): the whole run a user waits for
 /// (packing and the shear run for its density scale included) to failure on
 /// one thread and on all `cores`, one after the other; then the efficiency
-/// and what the host allows from pairs of windows in turns, as on the large UT,
+/// and what the host allows from pairs of windows, as on the large UT,
 /// at the density scale the run chose.
 fn slj_threads(cores: usize) {
     let parameters = config::defaults();
@@ -182,13 +179,13 @@ fn slj_threads(cores: usize) {
     let loading = slj::loading(&parameters, &mut scene, &solver, true);
     let (mut efficiencies, mut allowed) = (Vec::new(), Vec::new());
     for _ in 0..EFFICIENCY_PAIRS {
-        let turns = interleaved_windows(&scene, &loading.protocol, cores, SLJ_WINDOW_STEPS);
-        efficiencies.push(turns.one_s / (cores as f64 * turns.all_s));
-        allowed.push(turns.one_s / turns.at_once_s);
+        let windows = three_windows(&scene, &loading.protocol, cores, SLJ_WINDOW_STEPS);
+        efficiencies.push(windows.one_s / (cores as f64 * windows.all_s));
+        allowed.push(windows.one_s / windows.at_once_s);
     }
     let shown = |v: &[f64]| v.iter().map(|e| format!("{:.0}", 100.0 * e)).collect::<Vec<_>>().join(", ");
     println!(
-        "  SLJ AL–AL, {EFFICIENCY_PAIRS} pairs of windows in turns: {cores}-thread efficiency {} %; \
+        "  SLJ AL–AL, {EFFICIENCY_PAIRS} pairs of windows: {cores}-thread efficiency {} %; \
          {cores} one-thread windows at once {} % of one alone",
         shown(&efficiencies),
         shown(&allowed)
@@ -205,19 +202,17 @@ fn slj_threads(cores: usize) {
     );
 }
 
-/// How long a one-thread turn of [`interleaved_windows`] lasts at least:
-/// each turn restarts a solver's threads, which on a busy VM cost up to a
-/// few milliseconds (measured on the default SLJ: turns of 250 steps,
-/// about 30 ms on two threads, read a 2-thread step 40 % longer than
-/// stepping straight on).
-const TURN_S: f64 = 0.4;
-
 /// The wall times of a window of `steps` on one thread, on `cores` threads,
-/// and on `cores` one-thread solvers at once, taken in turns (of
-/// [`TURN_S`] or more on one thread, the order rotating) so that all three
-/// see the same host; and each step's wall time on one thread and on `cores`.
-struct Turns {
-    steps: u64,
+/// and on `cores` one-thread solvers at once (what the host allows any
+/// solver), one after the other, each in its own solver from the same
+/// start; and each step's wall time on one thread and on `cores`.
+///
+/// Not in turns: stepping the three in turns of 0.4 s or more, so that all
+/// see the same host, read the default SLJ's 2-thread step 15-40 % slower
+/// than stepping straight on (141 against 124 µs in turns of 2500 steps),
+/// as a core left idle for a turn comes back slow on a busy VM: a bias
+/// against the threads that a run of one solver never meets.
+struct Windows {
     one_s: f64,
     all_s: f64,
     at_once_s: f64,
@@ -225,69 +220,48 @@ struct Turns {
     step_all_s: Vec<f64>,
 }
 
-fn interleaved_windows(
+fn three_windows(
     scene: &gepdem::scene::Scene,
     protocol: &gepdem::engine::Protocol,
     cores: usize,
-    window_steps: u64,
-) -> Turns {
-    let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    let (one_pool, all_pool) = (pool(1), pool(cores));
-    let once_pools: Vec<rayon::ThreadPool> = (0..cores).map(|_| pool(1)).collect();
-    const WARM_UP_STEPS: u64 = 500;
+    steps: u64,
+) -> Windows {
     let warmed = |pool: &rayon::ThreadPool| {
         pool.install(|| {
             let mut solver = native::build_solver(scene, protocol).expect("solver");
-            let t = Instant::now();
-            for _ in 0..WARM_UP_STEPS {
+            for _ in 0..500 {
                 solver.step().unwrap();
             }
-            (solver, t.elapsed().as_secs_f64() / WARM_UP_STEPS as f64)
+            solver
         })
     };
-    let (mut one, one_step_s) = warmed(&one_pool);
-    let turn_steps = ((TURN_S / one_step_s).ceil() as u64).clamp(250, window_steps / 2);
-    let (mut all, _) = warmed(&all_pool);
-    let mut once: Vec<_> = once_pools.iter().map(|p| warmed(p).0).collect();
-    let blocks = window_steps / turn_steps;
-    let mut turns = Turns {
-        steps: blocks * turn_steps,
-        one_s: 0.0,
-        all_s: 0.0,
-        at_once_s: 0.0,
-        step_one_s: Vec::new(),
-        step_all_s: Vec::new(),
-    };
-    let timed_steps = |pool: &rayon::ThreadPool, solver: &mut native_dem::Solver, steps: &mut Vec<f64>| {
+    let timed_window = |pool: &rayon::ThreadPool, solver: &mut native_dem::Solver, step_s: &mut Vec<f64>| {
         pool.install(|| {
-            for _ in 0..turn_steps {
+            let t = Instant::now();
+            for _ in 0..steps {
                 let step = Instant::now();
                 solver.step().unwrap();
-                steps.push(step.elapsed().as_secs_f64());
+                step_s.push(step.elapsed().as_secs_f64());
             }
+            t.elapsed().as_secs_f64()
         })
     };
-    for block in 0..blocks {
-        for turn in 0..3 {
-            let t = Instant::now();
-            match (block as usize + turn) % 3 {
-                0 => timed_steps(&one_pool, &mut one, &mut turns.step_one_s),
-                1 => timed_steps(&all_pool, &mut all, &mut turns.step_all_s),
-                _ => std::thread::scope(|scope| {
-                    for (solver, pool) in once.iter_mut().zip(&once_pools) {
-                        scope.spawn(move || timed_steps(pool, solver, &mut Vec::new()));
-                    }
-                }),
-            }
-            let wall = t.elapsed().as_secs_f64();
-            match (block as usize + turn) % 3 {
-                0 => turns.one_s += wall,
-                1 => turns.all_s += wall,
-                _ => turns.at_once_s += wall,
-            }
+    let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let (mut step_one_s, mut step_all_s) = (Vec::new(), Vec::new());
+    let one_pool = pool(1);
+    let one_s = timed_window(&one_pool, &mut warmed(&one_pool), &mut step_one_s);
+    let all_pool = pool(cores);
+    let all_s = timed_window(&all_pool, &mut warmed(&all_pool), &mut step_all_s);
+    let once_pools: Vec<rayon::ThreadPool> = (0..cores).map(|_| pool(1)).collect();
+    let mut once: Vec<_> = once_pools.iter().map(warmed).collect();
+    let t = Instant::now();
+    std::thread::scope(|scope| {
+        for (solver, pool) in once.iter_mut().zip(&once_pools) {
+            scope.spawn(move || timed_window(pool, solver, &mut Vec::new()));
         }
-    }
-    turns
+    });
+    let at_once_s = t.elapsed().as_secs_f64();
+    Windows { one_s, all_s, at_once_s, step_one_s, step_all_s }
 }
 
 /// Native particle-steps per second over a window of steps on `threads`
