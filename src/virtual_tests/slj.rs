@@ -379,8 +379,6 @@ impl VirtualTest for SingleLapJoint {
     }
 }
 
-/// Slope (N/mm per mm of displacement) of a least-squares line through the
-/// origin over the part of the rising curve between 5 % and 40 % of the peak.
 /// How `run` steps the joint: its protocol, its stepping, and the frames
 /// in a whole run.
 pub struct Loading {
