@@ -176,6 +176,7 @@ fn slj_threads(cores: usize) {
     let mut solver = parameters.solver.clone();
     solver.density_scale = config::AutoOr::Value(outcome.stepping.mass_scale);
     let mut scene = slj::build_scene(&parameters, 1).expect("SLJ scene");
+    // AL–AL bonds through the adhesive, not a brittle interface: its run made the adherends heavier.
     let loading = slj::loading(&parameters, &mut scene, &solver, true);
     let (mut efficiencies, mut allowed) = (Vec::new(), Vec::new());
     for _ in 0..EFFICIENCY_PAIRS {
@@ -226,25 +227,9 @@ fn three_windows(
     cores: usize,
     steps: u64,
 ) -> Windows {
-    let warmed = |pool: &rayon::ThreadPool| {
-        pool.install(|| {
-            let mut solver = native::build_solver(scene, protocol).expect("solver");
-            for _ in 0..500 {
-                solver.step().unwrap();
-            }
-            solver
-        })
-    };
+    let warmed = |pool: &rayon::ThreadPool| warmed_solver(pool, scene, protocol);
     let timed_window = |pool: &rayon::ThreadPool, solver: &mut native_dem::Solver, step_s: &mut Vec<f64>| {
-        pool.install(|| {
-            let t = Instant::now();
-            for _ in 0..steps {
-                let step = Instant::now();
-                solver.step().unwrap();
-                step_s.push(step.elapsed().as_secs_f64());
-            }
-            t.elapsed().as_secs_f64()
-        })
+        timed_steps(pool, solver, steps, step_s)
     };
     let pool = |threads: usize| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let (mut step_one_s, mut step_all_s) = (Vec::new(), Vec::new());
@@ -268,16 +253,35 @@ fn three_windows(
 /// threads, after warming up past the first neighbour rebuilds.
 fn window_rate(scene: &gepdem::scene::Scene, protocol: &gepdem::engine::Protocol, threads: usize) -> f64 {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let wall_s = timed_steps(&pool, &mut warmed_solver(&pool, scene, protocol), WINDOW_STEPS, &mut Vec::new());
+    (scene.particles.len() as f64 * WINDOW_STEPS as f64) / wall_s
+}
+
+/// A solver for `scene` built on `pool` and stepped past its first neighbour rebuilds.
+fn warmed_solver(
+    pool: &rayon::ThreadPool,
+    scene: &gepdem::scene::Scene,
+    protocol: &gepdem::engine::Protocol,
+) -> native_dem::Solver {
     pool.install(|| {
         let mut solver = native::build_solver(scene, protocol).expect("solver");
         for _ in 0..500 {
             solver.step().unwrap();
         }
+        solver
+    })
+}
+
+/// The wall time of `steps` steps on `pool`, each step's own added to `step_s`.
+fn timed_steps(pool: &rayon::ThreadPool, solver: &mut native_dem::Solver, steps: u64, step_s: &mut Vec<f64>) -> f64 {
+    pool.install(|| {
         let t = Instant::now();
-        for _ in 0..WINDOW_STEPS {
+        for _ in 0..steps {
+            let step = Instant::now();
             solver.step().unwrap();
+            step_s.push(step.elapsed().as_secs_f64());
         }
-        (scene.particles.len() as f64 * WINDOW_STEPS as f64) / t.elapsed().as_secs_f64()
+        t.elapsed().as_secs_f64()
     })
 }
 
