@@ -25,7 +25,7 @@ const GOAL_RUN_S: f64 = 10.0;
 #[cfg_attr(not(feature = "lammps"), allow(dead_code))]
 const GOAL_OVER_LAMMPS: f64 = 3.0;
 const GOAL_EFFICIENCY: f64 = 0.8;
-/// The default SLJ's window: its steps are a quarter of the large UT's.
+/// The default SLJ's window: a step of it costs about a quarter of the large UT's.
 const SLJ_WINDOW_STEPS: u64 = 20_000;
 /// Pairs of one-thread and all-thread windows the large UT's efficiency is read from (odd: one median).
 const EFFICIENCY_PAIRS: usize = 5;
@@ -176,8 +176,7 @@ fn slj_threads(cores: usize) {
     let mut solver = parameters.solver.clone();
     solver.density_scale = config::AutoOr::Value(outcome.stepping.mass_scale);
     let mut scene = slj::build_scene(&parameters, 1).expect("SLJ scene");
-    // AL–AL bonds through the adhesive, not a brittle interface: its run made the adherends heavier.
-    let loading = slj::loading(&parameters, &mut scene, &solver, true);
+    let loading = slj::loading(&parameters, &mut scene, &solver);
     let (mut efficiencies, mut allowed) = (Vec::new(), Vec::new());
     for _ in 0..EFFICIENCY_PAIRS {
         let windows = three_windows(&scene, &loading.protocol, cores, SLJ_WINDOW_STEPS);

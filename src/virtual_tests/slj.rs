@@ -279,8 +279,7 @@ impl VirtualTest for SingleLapJoint {
                 (a.youngs_modulus_gpa / a.density_kg_m3).total_cmp(&(b.youngs_modulus_gpa / b.density_kg_m3))
             })
             .expect("two adherends");
-        let adhesion_bonds = [bottom_name, top_name]
-            .map(|n| adherend::material(n).is_ok_and(|m| matches!(m.interface, adherend::Interface::Adhesive { .. })));
+        let adhesion_bonds = adhesion_bonds(&parameters);
         let brittle = adhesion_bonds.iter().any(|&b| b);
         let mut scene = build_scene(&parameters, ctx.seed)?;
         ctx.apply_effects(&mut scene, "slj", super::interface::joint_strain_rate(&parameters));
@@ -298,7 +297,7 @@ impl VirtualTest for SingleLapJoint {
             };
             solver.density_scale = AutoOr::Value(scale);
         }
-        let Loading { protocol, stepping, frames_in_run } = loading(&parameters, &mut scene, &solver, !brittle);
+        let Loading { protocol, stepping, frames_in_run } = loading(&parameters, &mut scene, &solver);
         let mut gauge = LoadGauge {
             start: None,
             start_up_mm: START_UP_FRACTION * l.slj_max_displacement_mm,
@@ -387,12 +386,20 @@ pub struct Loading {
     pub frames_in_run: u64,
 }
 
-/// The loading of `scene` (its adherends made heavier first when `heavier`,
-/// as for any interface but a brittle one) with `solver`'s density scale
-/// fixed: what `run` steps once it has chosen that scale.
-pub fn loading(parameters: &Parameters, scene: &mut Scene, solver: &config::SolverConfig, heavier: bool) -> Loading {
+/// Whether each adherend (bottom, top) meets the adhesive through adhesion
+/// bonds (a brittle, parallel-bond interface) rather than the adhesive's own.
+fn adhesion_bonds(parameters: &Parameters) -> [bool; 2] {
+    let (bottom_name, top_name) = parameters.joint.adherend_names();
+    [bottom_name, top_name]
+        .map(|n| adherend::material(n).is_ok_and(|m| matches!(m.interface, adherend::Interface::Adhesive { .. })))
+}
+
+/// The loading of `scene` (its adherends made heavier first, unless an
+/// interface is brittle) with `solver`'s density scale fixed: what `run`
+/// steps once it has chosen that scale.
+pub fn loading(parameters: &Parameters, scene: &mut Scene, solver: &config::SolverConfig) -> Loading {
     let l = SljConfig::of(parameters);
-    if heavier {
+    if !adhesion_bonds(parameters).iter().any(|&b| b) {
         make_adherends_heavier(scene, l.slj_adherend_mass_factor);
     }
     let speed = parameters.joint.load_speed_m_s;
