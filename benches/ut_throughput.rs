@@ -159,10 +159,12 @@ fn main() {
 fn slj_threads(cores: usize) {
     let parameters = config::defaults();
     let run = |threads: usize| {
-        let options = EngineOptions { threads: Some(threads), workdir: None, mpi_ranks: None };
-        let t = Instant::now();
-        let outcome = virtual_tests::run_quietly("slj", "native", &options, &parameters, 1).expect("SLJ run");
-        (t.elapsed().as_secs_f64(), outcome)
+        timed_run(
+            "slj",
+            "native",
+            &EngineOptions { threads: Some(threads), workdir: None, mpi_ranks: None },
+            &parameters,
+        )
     };
     let (one, outcome) = run(1);
     let (all, _) = run(cores);
@@ -300,12 +302,24 @@ fn ut_run_mpi(ranks: u32, parameters: &config::Parameters) -> (f64, u64) {
 }
 
 fn ut_run_with(engine_name: &str, options: EngineOptions, parameters: &config::Parameters) -> (f64, u64) {
+    let (wall, outcome) = timed_run("ut", engine_name, &options, parameters);
+    (wall, outcome.run.steps)
+}
+
+/// Wall time and outcome of one run of `test` to its end on `engine_name`, seed 1.
+fn timed_run(
+    test: &str,
+    engine_name: &str,
+    options: &EngineOptions,
+    parameters: &config::Parameters,
+) -> (f64, virtual_tests::TestOutcome) {
     if cfg!(feature = "lammps") {
         // The LAMMPS worker is the gepdem binary next to this benchmark (target/release/gepdem).
         let bin = std::env::current_exe().unwrap().parent().unwrap().parent().unwrap().join("gepdem");
         std::env::set_var("GEPDEM_BIN", bin);
     }
     let t = Instant::now();
-    let outcome = virtual_tests::run_quietly("ut", engine_name, &options, parameters, 1).expect("UT run");
-    (t.elapsed().as_secs_f64(), outcome.run.steps)
+    let outcome = virtual_tests::run_quietly(test, engine_name, options, parameters, 1)
+        .unwrap_or_else(|e| panic!("{test} run on {engine_name}: {e:#}"));
+    (t.elapsed().as_secs_f64(), outcome)
 }
