@@ -23,6 +23,9 @@ pub const PARALLEL_FROM_PARTICLES: usize = 2048;
 /// which the residuals then carry.
 const REFIT_FRAME_EVERY: u64 = 4;
 
+/// Runs of discs the rebuild's pair search has for each member of a team.
+const PAIR_SEARCH_RUNS_PER_MEMBER: usize = 8;
+
 /// Blow-up limits shared by every engine. A fragment thrown clear when a bond
 /// snaps may legitimately cross its own radius in a step; several radii, or
 /// half a radian of spin, per step can only be an unstable integration.
@@ -418,9 +421,12 @@ impl Solver {
         let reach = |i: usize, j: usize| p.radius[i] + p.radius[j] + skin;
         let pairs = match &self.team {
             Some(team) => {
-                grid.pairs_within_on(&p.position, team.size(), &|items, job| team.run(items, job), reach, |i, j| {
-                    !bonded(i, j)
-                })
+                // Several runs a member, claimed until none is left: a run's
+                // cost follows its discs' neighbourhoods, which the numbering
+                // need not spread evenly (in the lap joint the first half of
+                // the discs cost three times the second).
+                let runs = (PAIR_SEARCH_RUNS_PER_MEMBER * team.size()).min(team::MAX_ITEMS);
+                grid.pairs_within_on(&p.position, runs, &|items, job| team.run(items, job), reach, |i, j| !bonded(i, j))
             }
             None => grid.pairs_within(&p.position, reach, |i, j| !bonded(i, j)),
         };
