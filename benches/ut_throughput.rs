@@ -167,7 +167,7 @@ fn slj_threads(cores: usize) {
         )
     };
     let (one, outcome) = run(1);
-    let (all, _) = run(cores);
+    let (all, outcome_all) = run(cores);
     println!(
         "  SLJ AL–AL to failure ({} particles, {} steps): 1 thread {one:.2} s, {cores} threads {all:.2} s: \
          {cores}-thread efficiency {:.0}% (one draw each)",
@@ -175,6 +175,13 @@ fn slj_threads(cores: usize) {
         outcome.run.steps,
         100.0 * one / (cores as f64 * all)
     );
+    // Which stage a thread count's loss is in, and whether the host left
+    // the helpers' items to the calling thread.
+    for (threads, o) in [(1, &outcome), (cores, &outcome_all)] {
+        if let Some(time) = &o.run.time_by_stage {
+            println!("    {threads} thread(s): {}", time.describe());
+        }
+    }
     let mut solver = parameters.solver.clone();
     solver.density_scale = config::AutoOr::Value(outcome.stepping.mass_scale);
     let mut scene = slj::build_scene(&parameters, 1).expect("SLJ scene");

@@ -7,6 +7,7 @@
 //! * `shares`: how the force stages share out among threads, bit for bit;
 //! * `bond_lanes`: the bond stage's kinematics, law and kicks, several bonds per instruction;
 //! * `team`: the threads those stages run on;
+//! * [`stage_clock`]: where the steps' wall time went, stage by stage;
 //! * [`timestep`]: the critical timestep estimate;
 //! * [`packing`]: specimen packings (expansive random packing, hexagonal lattice).
 //!
@@ -21,6 +22,7 @@ pub mod neighbors;
 pub mod packing;
 mod shares;
 pub mod solver;
+pub mod stage_clock;
 mod team;
 pub mod timestep;
 pub mod world;
@@ -29,4 +31,5 @@ pub use solver::{
     locally_damped, BondEvent, Solver, SolverSettings, StepError, MAX_ROTATION_PER_STEP_RAD, MAX_TRAVEL_RADII_PER_STEP,
     PARALLEL_FROM_PARTICLES,
 };
+pub use stage_clock::TimeByStage;
 pub use world::{Bonds, ContactModel, Contacts, Particles};

@@ -3,6 +3,7 @@
 //! local damping → half kick.
 
 use std::sync::Mutex;
+use std::time::Instant;
 
 use rayon::prelude::*;
 
@@ -11,7 +12,8 @@ use crate::dim::Vect;
 use crate::laws::{void_growth_bond, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
-use crate::team::{self, Team};
+use crate::stage_clock::{Stage, StageClock, TimeByStage};
+use crate::team::{self, Team, TeamWaits};
 use crate::world::{unchecked, Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
 
 /// Below this many particles a step runs on the calling thread: handing its
@@ -125,6 +127,9 @@ pub struct Solver {
     shares_stale: bool,
     /// The threads of the parallel stages; none on one thread.
     team: Option<Team>,
+    /// The waits of teams this solver has replaced, and its steps' time by stage.
+    past_team_waits: TeamWaits,
+    clock: StageClock,
     /// Whether steps run compiled for AVX2 ([`step`](Self::step)).
     avx2: bool,
     positions_at_rebuild: Vec<Vect>,
@@ -177,6 +182,8 @@ impl Solver {
             shares_stale: true,
             avx2: cpu_has_avx2(),
             team: None,
+            past_team_waits: TeamWaits::default(),
+            clock: StageClock::default(),
             particles,
             bonds,
             contacts: Contacts::default(),
@@ -251,15 +258,20 @@ impl Solver {
     #[inline(always)]
     fn step_stages(&mut self) -> Result<(), StepError> {
         let dt = self.settings.timestep_s;
+        let start = Instant::now();
         self.assemble_team();
         self.refresh_half_kick_factors(dt);
         self.kick_and_drift(dt)?;
+        let lap = self.clock.lap(Stage::KickAndDrift, start);
         self.update_neighbours();
+        let lap = self.clock.lap(Stage::NeighbourUpdate, lap);
         if !self.compute_forces(dt, true) {
             self.damp_and_kick();
         }
+        let lap = self.clock.lap(Stage::Forces, lap);
         self.account_external_work(dt);
         self.step += 1;
+        self.clock.count_step();
         if self.settings.energy_check_every > 0 && self.step % self.settings.energy_check_every == 0 {
             let kinetic = self.kinetic_energy();
             if kinetic > 2.0 * self.supplied_energy.max(0.0) + f64::MIN_POSITIVE {
@@ -270,7 +282,14 @@ impl Solver {
                 });
             }
         }
+        self.clock.lap(Stage::Other, lap);
         Ok(())
+    }
+
+    /// Where the steps so far spent their wall time, stage by stage.
+    pub fn time_by_stage(&self) -> TimeByStage {
+        let current = self.team.as_ref().map_or_else(TeamWaits::default, Team::waits);
+        self.clock.reading(self.past_team_waits.plus(current))
     }
 
     fn refresh_half_kick_factors(&mut self, dt: f64) {
@@ -362,6 +381,9 @@ impl Solver {
     fn assemble_team(&mut self) {
         let size = if self.threaded() { rayon::current_num_threads().min(team::MAX_ITEMS) } else { 1 };
         if self.team.as_ref().map_or(1, Team::size) != size {
+            if let Some(old) = self.team.take() {
+                self.past_team_waits = self.past_team_waits.plus(old.waits());
+            }
             self.team = (size > 1).then(|| Team::new(size));
         }
     }

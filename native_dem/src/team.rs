@@ -11,7 +11,7 @@
 
 use std::cell::UnsafeCell;
 use std::panic::{self, AssertUnwindSafe};
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::SeqCst};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering::Relaxed, Ordering::SeqCst};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -62,18 +62,23 @@ impl Shared {
     /// a member takes the same items stage after stage and step after step,
     /// and the discs they cover stay in its core's caches; a member the
     /// system has not scheduled leaves its items to the others.
-    fn work_on(&self, stage: u64, member: usize) {
-        let own_from = member * self.items.load(SeqCst) / self.size;
+    /// Returns how many of the items it ran were another member's own.
+    fn work_on(&self, stage: u64, member: usize) -> u64 {
+        let items = self.items.load(SeqCst);
+        let own_from = member * items / self.size;
+        let own_to = (member + 1) * items / self.size;
+        let mut others = 0;
         loop {
             let now = self.stage_and_unclaimed.load(SeqCst);
             let unclaimed = now as u32;
             if now >> UNCLAIMED_BITS != stage || unclaimed == 0 {
-                return;
+                return others;
             }
             let item = next_item(unclaimed, own_from);
             if self.stage_and_unclaimed.compare_exchange(now, now & !(1 << item), SeqCst, SeqCst).is_err() {
                 continue;
             }
+            others += u64::from(!(own_from..own_to).contains(&(item as usize)));
             // SAFETY: the stage cannot end, nor its job change, before this
             // claimed item counts itself finished.
             let job = unsafe { *self.job.get() }.expect("a stage has a job");
@@ -105,6 +110,9 @@ fn next_item(unclaimed: u32, own_from: usize) -> u32 {
 pub(crate) struct Team {
     shared: Arc<Shared>,
     helpers: Vec<JoinHandle<()>>,
+    stages: AtomicU64,
+    caller_waited_ns: AtomicU64,
+    caller_ran_others_items: AtomicU64,
 }
 
 impl Team {
@@ -129,7 +137,13 @@ impl Team {
                     .expect("spawn a solver thread")
             })
             .collect();
-        Team { shared, helpers }
+        Team {
+            shared,
+            helpers,
+            stages: AtomicU64::new(0),
+            caller_waited_ns: AtomicU64::new(0),
+            caller_ran_others_items: AtomicU64::new(0),
+        }
     }
 
     pub fn size(&self) -> usize {
@@ -157,7 +171,8 @@ impl Team {
             let _guard = shared.wake.0.lock().unwrap_or_else(|e| e.into_inner());
             shared.wake.1.notify_all();
         }
-        shared.work_on(stage, 0);
+        let taken_over = shared.work_on(stage, 0);
+        let waiting = (shared.finished.load(SeqCst) < items).then(Instant::now);
         let mut spins = 0u32;
         while shared.finished.load(SeqCst) < items {
             // Past a short spin, give the core away: on a machine with more
@@ -170,8 +185,44 @@ impl Team {
                 std::thread::yield_now();
             }
         }
+        // The caller's own counters: no other thread touches them.
+        let waited_ns = waiting.map_or(0, |t| t.elapsed().as_nanos() as u64);
+        self.caller_waited_ns.fetch_add(waited_ns, Relaxed);
+        self.caller_ran_others_items.fetch_add(taken_over, Relaxed);
+        self.stages.fetch_add(1, Relaxed);
         if shared.panicked.swap(false, SeqCst) {
             panic!("a native solver thread panicked");
+        }
+    }
+
+    /// What the stages run so far cost the caller in waiting, and how often
+    /// it ran an item of a helper's own run: a helper late to a stage (on a
+    /// machine that had not scheduled it) leaves its items to the caller.
+    pub fn waits(&self) -> TeamWaits {
+        TeamWaits {
+            stages: self.stages.load(Relaxed),
+            caller_waited_s: self.caller_waited_ns.load(Relaxed) as f64 * 1e-9,
+            caller_ran_helpers_items: self.caller_ran_others_items.load(Relaxed),
+        }
+    }
+}
+
+/// A team's waits over the stages it has run ([`Team::waits`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TeamWaits {
+    pub stages: u64,
+    /// Time the caller spun, its own items done, for the helpers to finish theirs.
+    pub caller_waited_s: f64,
+    /// Items of the helpers' own runs the caller ran, as they had not claimed them.
+    pub caller_ran_helpers_items: u64,
+}
+
+impl TeamWaits {
+    pub fn plus(self, other: TeamWaits) -> TeamWaits {
+        TeamWaits {
+            stages: self.stages + other.stages,
+            caller_waited_s: self.caller_waited_s + other.caller_waited_s,
+            caller_ran_helpers_items: self.caller_ran_helpers_items + other.caller_ran_helpers_items,
         }
     }
 }
@@ -276,6 +327,34 @@ mod tests {
             });
         }
         assert!(counts.iter().all(|c| c.load(SeqCst) == 50), "{counts:?}");
+    }
+
+    #[test]
+    fn the_caller_counts_its_wait_and_the_helpers_items_it_ran() {
+        let team = Team::new(2);
+        // Items 4–7 are the helper's own; item 4 takes 60 ms, whoever runs it.
+        let slow = Duration::from_millis(60);
+        let ran_slow_item = AtomicUsize::new(usize::MAX);
+        team.run(8, &|item| {
+            if item == 4 {
+                std::thread::sleep(slow);
+                let caller = std::thread::current().name().is_none_or(|n| !n.starts_with("native-dem-"));
+                ran_slow_item.store(usize::from(!caller), SeqCst);
+            }
+        });
+        let waits = team.waits();
+        assert_eq!(waits.stages, 1);
+        if ran_slow_item.load(SeqCst) == 1 {
+            // The helper was on item 4 meanwhile: the caller ran 5–7 and waited out the rest.
+            assert!(waits.caller_ran_helpers_items >= 3, "{waits:?}");
+            assert!(waits.caller_waited_s > 0.5 * slow.as_secs_f64(), "{waits:?}");
+        } else {
+            // The helper was late: the caller ran item 4 itself.
+            assert!(waits.caller_ran_helpers_items >= 1, "{waits:?}");
+            assert!(waits.caller_waited_s < slow.as_secs_f64(), "{waits:?}");
+        }
+        team.run(2, &|_| {});
+        assert_eq!(team.waits().stages, 2);
     }
 
     #[test]

@@ -125,3 +125,31 @@ fn portable_step(solver: &mut Solver) -> Result<(), native_dem::StepError> {
     solver.use_portable_instructions();
     solver.step()
 }
+
+/// The time by stage accounts for the steps' wall time (the clock reads
+/// between stages miss little of it), and only a team waits.
+#[test]
+fn the_time_by_stage_adds_up_to_the_steps_wall_time() {
+    let steps = 400;
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let (wall, time) = pool.install(|| {
+            let mut solver = pulled_block();
+            let start = std::time::Instant::now();
+            for _ in 0..steps {
+                solver.step().expect("stable step");
+            }
+            (start.elapsed().as_secs_f64(), solver.time_by_stage())
+        });
+        assert_eq!(time.steps, steps as u64);
+        let total = time.total_s();
+        assert!(total <= wall && total > 0.9 * wall, "{threads} threads: stages {total:.4} s of {wall:.4} s: {time:?}");
+        assert!(time.forces_s > time.kick_and_drift_s, "{threads} threads: the forces cost the most: {time:?}");
+        assert!(time.neighbour_update_s > 0.0, "{threads} threads: the first step rebuilds: {time:?}");
+        if threads == 1 {
+            assert_eq!((time.waiting_for_threads_s, time.helper_items_run_by_caller), (0.0, 0), "{time:?}");
+        } else {
+            assert!(time.waiting_for_threads_s < total, "{time:?}");
+        }
+    }
+}

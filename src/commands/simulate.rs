@@ -173,7 +173,11 @@ fn write_outcome(
         "quasi_static": o.quasi_static,
         "run": o.run,
         "properties": o.properties_json(),
-        "timing": { "wall_time_s": wall, "threads": args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())) },
+        "timing": {
+            "wall_time_s": wall,
+            "threads": args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())),
+            "by_stage": o.run.time_by_stage,
+        },
     });
     // result.json last: its presence means the other files are complete.
     output::write_json(&args.out.join("result.json"), &record)
@@ -181,6 +185,9 @@ fn write_outcome(
 
 fn print_summary(out: &Path, o: &TestOutcome, wall: f64) {
     println!("{} finished in {wall:.1} s: {} particles, {} bonds, {} steps", o.test, o.particles, o.bonds, o.run.steps);
+    if let Some(time) = &o.run.time_by_stage {
+        println!("  {}", time.describe());
+    }
     for (k, v) in &o.properties {
         match v {
             Some(v) => println!("  {k} = {v:.4}"),

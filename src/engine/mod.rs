@@ -16,7 +16,7 @@ mod worker_process;
 pub use interface::{
     BondView, Control, Engine, EngineError, EngineOptions, GroupMotion, InitialStretch, Observer, Protocol, SpeedUp,
 };
-pub use records::{BondCounts, Frame, RunSummary, Sample, WorkerMessage};
+pub use records::{BondCounts, Frame, RunSummary, Sample, TimeByStage, WorkerMessage};
 
 type Factory = fn(&EngineOptions) -> anyhow::Result<Box<dyn Engine>>;
 

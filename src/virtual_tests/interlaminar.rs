@@ -70,6 +70,10 @@ impl VirtualTest for Interlaminar {
         let mut run = normal.run.clone();
         run.steps += shear.run.steps;
         run.simulated_time_s += shear.run.simulated_time_s;
+        run.time_by_stage = match (normal.run.time_by_stage, shear.run.time_by_stage) {
+            (Some(a), Some(b)) => Some(a.plus(b)),
+            (a, b) => a.or(b),
+        };
         Ok(TestOutcome {
             test: "interlaminar",
             labels: BTreeMap::new(),

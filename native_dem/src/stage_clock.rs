@@ -1,0 +1,77 @@
+//! Where a solver's steps spent their wall time, stage by stage: what
+//! LAMMPS prints after a run as its loop-time breakdown (Pair, Bond, Neigh,
+//! …). A reading costs a few clock reads a step, far below a step's cost.
+
+use std::time::{Duration, Instant};
+
+use crate::team::TeamWaits;
+
+/// Wall time of every step so far, by stage, and what the threads' waits cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TimeByStage {
+    pub steps: u64,
+    /// First half kick, drift, and the check whether the list still holds.
+    pub kick_and_drift_s: f64,
+    /// Neighbour list rebuilds.
+    pub neighbour_update_s: f64,
+    /// Bonds, contacts, local damping and the second half kick.
+    pub forces_s: f64,
+    /// External work and the energy-balance check.
+    pub other_s: f64,
+    /// Of the stages' time, what the calling thread spent waiting for its
+    /// helpers (0 on one thread).
+    pub waiting_for_threads_s: f64,
+    /// Items of a helper's own run that the calling thread ran, as the
+    /// helper had not come for them: a sign of a host that did not schedule it.
+    pub helper_items_run_by_caller: u64,
+}
+
+impl TimeByStage {
+    pub fn total_s(&self) -> f64 {
+        self.kick_and_drift_s + self.neighbour_update_s + self.forces_s + self.other_s
+    }
+}
+
+/// Accumulates [`TimeByStage`] as the steps run: [`lap`](Self::lap) after
+/// each stage charges the time since the last lap to it.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct StageClock {
+    steps: u64,
+    spent: [Duration; 4],
+}
+
+/// The stages a step's time is charged to, in step order.
+#[derive(Clone, Copy)]
+pub(crate) enum Stage {
+    KickAndDrift = 0,
+    NeighbourUpdate = 1,
+    Forces = 2,
+    Other = 3,
+}
+
+impl StageClock {
+    /// The stage just done ran from `since` to now; returns now.
+    #[inline(always)]
+    pub fn lap(&mut self, stage: Stage, since: Instant) -> Instant {
+        let now = Instant::now();
+        self.spent[stage as usize] += now - since;
+        now
+    }
+
+    pub fn count_step(&mut self) {
+        self.steps += 1;
+    }
+
+    pub fn reading(&self, waits: TeamWaits) -> TimeByStage {
+        let s = |stage: Stage| self.spent[stage as usize].as_secs_f64();
+        TimeByStage {
+            steps: self.steps,
+            kick_and_drift_s: s(Stage::KickAndDrift),
+            neighbour_update_s: s(Stage::NeighbourUpdate),
+            forces_s: s(Stage::Forces),
+            other_s: s(Stage::Other),
+            waiting_for_threads_s: waits.caller_waited_s,
+            helper_items_run_by_caller: waits.caller_ran_helpers_items,
+        }
+    }
+}
