@@ -4,10 +4,12 @@
 
 use std::time::{Duration, Instant};
 
+use serde::{Deserialize, Serialize};
+
 use crate::team::TeamWaits;
 
 /// Wall time of every step so far, by stage, and what the threads' waits cost.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TimeByStage {
     pub steps: u64,
     /// First half kick, drift, and the check whether the list still holds.
@@ -29,6 +31,40 @@ pub struct TimeByStage {
 impl TimeByStage {
     pub fn total_s(&self) -> f64 {
         self.kick_and_drift_s + self.neighbour_update_s + self.forces_s + self.other_s
+    }
+
+    /// Two runs' times, as one run of both.
+    pub fn plus(self, other: TimeByStage) -> TimeByStage {
+        TimeByStage {
+            steps: self.steps + other.steps,
+            kick_and_drift_s: self.kick_and_drift_s + other.kick_and_drift_s,
+            neighbour_update_s: self.neighbour_update_s + other.neighbour_update_s,
+            forces_s: self.forces_s + other.forces_s,
+            other_s: self.other_s + other.other_s,
+            waiting_for_threads_s: self.waiting_for_threads_s + other.waiting_for_threads_s,
+            helper_items_run_by_caller: self.helper_items_run_by_caller + other.helper_items_run_by_caller,
+        }
+    }
+
+    /// One line for a person: each stage's share of the steps' time.
+    pub fn describe(&self) -> String {
+        let total = self.total_s();
+        let share = |s: f64| if total > 0.0 { 100.0 * s / total } else { 0.0 };
+        let mut line = format!(
+            "steps {total:.1} s: kick and drift {:.0} %, neighbour update {:.0} %, forces {:.0} %, other {:.0} %",
+            share(self.kick_and_drift_s),
+            share(self.neighbour_update_s),
+            share(self.forces_s),
+            share(self.other_s)
+        );
+        if self.waiting_for_threads_s > 0.0 || self.helper_items_run_by_caller > 0 {
+            line.push_str(&format!(
+                "; waiting for threads {:.0} %, {} helper items run by the calling thread",
+                share(self.waiting_for_threads_s),
+                self.helper_items_run_by_caller
+            ));
+        }
+        line
     }
 }
 

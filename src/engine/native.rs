@@ -5,7 +5,7 @@ use native_dem::laws::{BondHistory, BondState, SoftBond};
 use native_dem::{Bonds, ContactModel, Particles, Solver, SolverSettings};
 
 use super::interface::{Control, Engine, EngineError, EngineOptions, Observer, Protocol};
-use super::records::{BondCounts, Frame, RunSummary, Sample, TimeByStage};
+use super::records::{BondCounts, Frame, RunSummary, Sample};
 use crate::scene::Scene;
 
 pub struct NativeEngine {
@@ -226,7 +226,7 @@ impl Engine for NativeEngine {
             summary.steps = solver.step_count();
             summary.simulated_time_s = summary.steps as f64 * protocol.timestep_s;
             summary.neighbour_rebuilds = solver.neighbour_rebuilds();
-            summary.time_by_stage = Some(time_by_stage(&solver.time_by_stage()));
+            summary.time_by_stage = Some(solver.time_by_stage());
             // The state the run ended in is always a frame.
             if let Some(every) = protocol.frame_every_steps {
                 if summary.steps % every.max(1) != 0 {
@@ -237,16 +237,5 @@ impl Engine for NativeEngine {
             }
             Ok(summary)
         })
-    }
-}
-
-fn time_by_stage(t: &native_dem::TimeByStage) -> TimeByStage {
-    TimeByStage {
-        kick_and_drift_s: t.kick_and_drift_s,
-        neighbour_update_s: t.neighbour_update_s,
-        forces_s: t.forces_s,
-        other_s: t.other_s,
-        waiting_for_threads_s: t.waiting_for_threads_s,
-        helper_items_run_by_caller: t.helper_items_run_by_caller,
     }
 }

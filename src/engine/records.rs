@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use native_dem::TimeByStage;
+
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct BondCounts {
     pub intact: usize,
@@ -64,60 +66,8 @@ pub struct RunSummary {
     /// Where the run's wall time went, where the engine says (the native
     /// one). Not part of the run's record, which is the same bit for bit on
     /// any thread count: `simulate` writes it under `timing`.
+    /// The LIGGGHTS worker, which compiles this file too, has none to report.
     #[serde(skip)]
+    #[allow(dead_code)]
     pub time_by_stage: Option<TimeByStage>,
-}
-
-/// A run's wall time by stage of its steps, and what the threads' waits cost.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct TimeByStage {
-    pub kick_and_drift_s: f64,
-    pub neighbour_update_s: f64,
-    /// Bonds, contacts, damping and the second half kick.
-    pub forces_s: f64,
-    pub other_s: f64,
-    /// Of the stages' time, what the calling thread spent waiting for its helpers.
-    pub waiting_for_threads_s: f64,
-    /// Work items of a helper that the calling thread ran, the helper not
-    /// having come for them: a host that did not schedule it.
-    pub helper_items_run_by_caller: u64,
-}
-
-impl TimeByStage {
-    pub fn total_s(&self) -> f64 {
-        self.kick_and_drift_s + self.neighbour_update_s + self.forces_s + self.other_s
-    }
-
-    /// Two runs' times, as one run of both.
-    pub fn plus(self, other: TimeByStage) -> TimeByStage {
-        TimeByStage {
-            kick_and_drift_s: self.kick_and_drift_s + other.kick_and_drift_s,
-            neighbour_update_s: self.neighbour_update_s + other.neighbour_update_s,
-            forces_s: self.forces_s + other.forces_s,
-            other_s: self.other_s + other.other_s,
-            waiting_for_threads_s: self.waiting_for_threads_s + other.waiting_for_threads_s,
-            helper_items_run_by_caller: self.helper_items_run_by_caller + other.helper_items_run_by_caller,
-        }
-    }
-
-    /// One line for a person: each stage's share of the steps' time.
-    pub fn describe(&self) -> String {
-        let total = self.total_s();
-        let share = |s: f64| if total > 0.0 { 100.0 * s / total } else { 0.0 };
-        let mut line = format!(
-            "steps {total:.1} s: kick and drift {:.0} %, neighbour update {:.0} %, forces {:.0} %, other {:.0} %",
-            share(self.kick_and_drift_s),
-            share(self.neighbour_update_s),
-            share(self.forces_s),
-            share(self.other_s)
-        );
-        if self.waiting_for_threads_s > 0.0 || self.helper_items_run_by_caller > 0 {
-            line.push_str(&format!(
-                "; waiting for threads {:.0} %, {} helper items run by the calling thread",
-                share(self.waiting_for_threads_s),
-                self.helper_items_run_by_caller
-            ));
-        }
-        line
-    }
 }
