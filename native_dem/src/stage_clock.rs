@@ -1,6 +1,6 @@
 //! Where a solver's steps spent their wall time, stage by stage: what
 //! LAMMPS prints after a run as its loop-time breakdown (Pair, Bond, Neigh,
-//! …). A reading costs a few clock reads a step, far below a step's cost.
+//! …). Keeping it costs five clock reads a step, far below a step's cost.
 
 use std::time::{Duration, Instant};
 
