@@ -69,13 +69,14 @@ fn external_engines() -> Vec<&'static str> {
 }
 
 /// The PPA–PPA single-lap joint, run to failure on every engine built (it
-/// fails adhesively within about 1 mm): peak load within 5 % of native, the
-/// same failure. All run the same density scale, ×12 (the test's own for a
-/// brittle interface is ×1, three times the steps): this compares engines,
-/// not scales.
+/// fails adhesively within about 1 mm): peak load and initial stiffness within
+/// 5 % of native, the same failure. A short joint (20 mm free adherends of
+/// three rows) at density scale ×48 (the test's own for a brittle interface is
+/// ×1): this compares engines on one scene, not scales or lengths, and LAMMPS
+/// takes 7–9 times native's time on a joint.
 #[test]
 fn slj_peak_load_agrees_across_engines() {
-    let set = ["adherend=ppa", "density_scale=12"];
+    let set = ["adherend=ppa", "slj.slj_free_length_mm=20", "slj.slj_adherend_rows=3", "density_scale=48"];
     let native = run("slj", "native", &set);
     for engine in external_engines() {
         let other = run("slj", engine, &set);
@@ -87,17 +88,22 @@ fn slj_peak_load_agrees_across_engines() {
     }
 }
 
-/// The ENF's elastic start (a 2L = 50 mm specimen, loaded 0.2 mm, before the
-/// pre-crack's faces touch): roller links, initial velocity field and the
-/// bonded adherend lattices on both engines.
+/// The ENF's elastic start (a 2L = 50 mm specimen, loaded 0.1 mm, long before
+/// the pre-crack's faces touch): roller links, initial velocity field and the
+/// bonded adherend lattices on both engines, on a coarse scene (r_min 0.2 mm,
+/// three layers through the bond line, four rows per arm) that LAMMPS runs in
+/// well under a minute.
 #[test]
 fn enf_elastic_start_agrees_between_native_and_lammps() {
     let set = [
         "enf_half_span_mm=25",
         "enf_crack_length_mm=15",
         "enf_overhang_mm=5",
-        "enf_max_deflection_mm=0.2",
+        "enf_max_deflection_mm=0.1",
         "enf_sample_deflection_mm=0.005",
+        "enf.enf_adherend_rows=4",
+        "material.rmin_mm=0.2",
+        "joint.min_layers=3",
         "density_scale=8",
     ];
     let (native, lammps) = (run("enf", "native", &set), run("enf", "lammps", &set));
