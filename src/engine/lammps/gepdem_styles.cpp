@@ -18,6 +18,7 @@
 #include "memory.h"
 #include "modify.h"
 #include "neigh_list.h"
+#include "neighbor.h"
 #include "pair.h"
 #include "update.h"
 
@@ -180,18 +181,27 @@ class BondGepdemSoft : public Bond {
     // On the setup pass the increments are zero, as in the native solver's first force evaluation.
     const double step_dt = update->setupflag ? 0.0 : dt;
     const std::vector<double> &dilatation = dilatation_from_bonds(history, rest);
+    // LAMMPS reorders, migrates and re-images atoms only when it rebuilds its
+    // neighbour lists (and a setup pass may follow new coefficients), so each
+    // bond's partner and constants hold from one rebuild to the next.
+    const size_t bond_slots = (size_t) atom->nlocal * per_atom;
+    if (update->setupflag || neighbor->ago == 0 || cached.size() != bond_slots) cached.assign(bond_slots, CachedBond{});
     for (int i = 0; i < atom->nlocal; i++) {
       for (int m = 0; m < atom->num_bond[i]; m++) {
         int type = atom->bond_type[i][m];
         if (type <= 0) continue;
         double *h = &history[i][HISTORY_COLUMNS * m];
-        int j = atom->map(atom->bond_atom[i][m]);
+        CachedBond &cache = cached[(size_t) i * per_atom + m];
+        int j = cache.partner;
         if (j < 0) {
-          // A broken bond's pair may drift far apart; an intact bond's may not.
-          if ((int) h[3] >= GEPDEM_BROKEN_TENSION) continue;
-          error->one(FLERR, std::string("gepdem/soft: the partner of an intact bond is missing: lost from the box, or beyond the ghost cutoff (raise comm_modify cutoff)"));
+          j = atom->map(atom->bond_atom[i][m]);
+          if (j < 0) {
+            // A broken bond's pair may drift far apart; an intact bond's may not.
+            if ((int) h[3] >= GEPDEM_BROKEN_TENSION) continue;
+            error->one(FLERR, std::string("gepdem/soft: the partner of an intact bond is missing: lost from the box, or beyond the ghost cutoff (raise comm_modify cutoff)"));
+          }
+          j = cache.partner = domain->closest_image(i, j);
         }
-        j = domain->closest_image(i, j);
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
         double distance = std::sqrt(dx * dx + dy * dy);
         double *r0 = &rest[i][REST_COLUMNS * m];
@@ -200,8 +210,9 @@ class BondGepdemSoft : public Bond {
           r0[1] = dx;
           r0[2] = dy;
         }
-        GepdemSoftBond bond;
-        gepdem_soft_bond_new(&params[type], radius[i], radius[j], r0[0], &bond);
+        if (cache.constants.rest_length_m != r0[0])
+          gepdem_soft_bond_new(&params[type], radius[i], radius[j], r0[0], &cache.constants);
+        const GepdemSoftBond &bond = cache.constants;
         const double around = dilatation.empty() ? 0.0 : 0.5 * (dilatation[i] + dilatation[j]);
         GepdemBondHistory hist{h[0], h[1], h[2], (int) h[3]};
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
@@ -258,6 +269,14 @@ class BondGepdemSoft : public Bond {
   double friction = 0.0;
   std::vector<GepdemStrainFit> fits;
   std::vector<double> dilatation;
+  // Per bond slot (atom i, slot m): the partner's local index (-1: not looked
+  // up since the last rebuild) and the law's constants (a rest length of 0:
+  // not built), so that a step neither maps tags nor rebuilds constants.
+  struct CachedBond {
+    int partner = -1;
+    GepdemSoftBond constants{};
+  };
+  std::vector<CachedBond> cached;
 
   // Each atom's J − 1 fitted to its intact bonds at this step, as native's
   // dilatation_from_bonds; empty when no bond type reads it. On the setup
@@ -494,16 +513,23 @@ class PairGepdemContact : public Pair {
           s++;
       }
     }
+    if (update->setupflag || neighbor->ago == 0 || reach_first.size() != (size_t) list->inum + 1) keep_pairs_in_reach();
     for (int ii = 0; ii < list->inum; ii++) {
       int a = list->ilist[ii];
-      for (int jj = 0; jj < list->numneigh[a]; jj++) {
-        int b = domain->closest_image(a, list->firstneigh[a][jj] & NEIGHMASK);
+      for (int k = reach_first[ii]; k < reach_first[ii + 1]; k++) {
+        int b = in_reach[k];
         // The native solver orders every pair by index, i before j: do the same by tag.
         int i = tag[a] < tag[b] ? a : b, j = tag[a] < tag[b] ? b : a;
         double dx = x[j][0] - x[i][0], dy = x[j][1] - x[i][1];
-        double distance = std::sqrt(dx * dx + dy * dy);
-        double overlap = radius[i] + radius[j] - distance;
-        double *slot = find_slot(history, a, b, now, overlap > 0.0);
+        const double rsq = dx * dx + dy * dy, reach = radius[i] + radius[j];
+        // Most listed pairs are apart, beyond any rounding of the distance: they
+        // need no square root unless a contact of theirs has just ended.
+        const bool apart = rsq > reach * reach * (1.0 + 1e-9);
+        double *slot = apart ? find_slot(history, a, b, now, false) : nullptr;
+        if (apart && !slot) continue;
+        double distance = std::sqrt(rsq);
+        double overlap = reach - distance;
+        if (!apart) slot = find_slot(history, a, b, now, overlap > 0.0);
         if (!slot) continue;
         GepdemLinearContact c = contact_between(params, friction, radius[i], radius[j]);
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
@@ -529,6 +555,34 @@ class PairGepdemContact : public Pair {
   double cutoff = 0.0, friction = 0.0;
   int slots = 0;
   GepdemSoftBondParams params{};
+  // The list's pairs whose discs can touch before the next rebuild, per
+  // list->ilist entry (in_reach[reach_first[ii] .. reach_first[ii + 1]]).
+  std::vector<int> reach_first, in_reach;
+
+  // The list's one cutoff is the largest discs' reach, so around a small disc
+  // it holds mostly pairs that cannot touch. LAMMPS's granular styles ask for
+  // a list by radius (a size request), which the installed headers cannot
+  // express (no neigh_request.h), so the list is thinned here at each rebuild:
+  // a pair farther apart than its radii and the skin stays apart until the
+  // next one, since no atom moves half a skin without a rebuild. A neighbour
+  // list holds the image within reach, as for LAMMPS's own pair styles.
+  void keep_pairs_in_reach()
+  {
+    double **x = atom->x;
+    double *radius = atom->radius;
+    const double skin = neighbor->skin;
+    reach_first.assign(1, 0);
+    in_reach.clear();
+    for (int ii = 0; ii < list->inum; ii++) {
+      int a = list->ilist[ii];
+      for (int jj = 0; jj < list->numneigh[a]; jj++) {
+        int b = list->firstneigh[a][jj] & NEIGHMASK;
+        const double dx = x[b][0] - x[a][0], dy = x[b][1] - x[a][1], reach = radius[a] + radius[b] + skin;
+        if (dx * dx + dy * dy <= reach * reach * (1.0 + 1e-9)) in_reach.push_back(b);
+      }
+      reach_first.push_back((int) in_reach.size());
+    }
+  }
 
   int used_slots(const double *row) const
   {
