@@ -513,7 +513,7 @@ class PairGepdemContact : public Pair {
           s++;
       }
     }
-    if (update->setupflag || neighbor->ago == 0 || reach_first.size() != (size_t) list->inum + 1) keep_pairs_in_reach();
+    if (neighbor->ncalls != thinned_at_build || reach_first.size() != (size_t) list->inum + 1) keep_pairs_in_reach();
     for (int ii = 0; ii < list->inum; ii++) {
       int a = list->ilist[ii];
       for (int k = reach_first[ii]; k < reach_first[ii + 1]; k++) {
@@ -558,16 +558,20 @@ class PairGepdemContact : public Pair {
   // The list's pairs whose discs can touch before the next rebuild, per
   // list->ilist entry (in_reach[reach_first[ii] .. reach_first[ii + 1]]).
   std::vector<int> reach_first, in_reach;
+  bigint thinned_at_build = -1;    // neighbor->ncalls when they were picked
 
   // The list's one cutoff is the largest discs' reach, so around a small disc
   // it holds mostly pairs that cannot touch. LAMMPS's granular styles ask for
   // a list by radius (a size request), which the installed headers cannot
   // express (no neigh_request.h), so the list is thinned here at each rebuild:
   // a pair farther apart than its radii and the skin stays apart until the
-  // next one, since no atom moves half a skin without a rebuild. A neighbour
-  // list holds the image within reach, as for LAMMPS's own pair styles.
+  // next one, since no atom moves half a skin without a rebuild. That holds
+  // only from the rebuild's positions, so a setup pass without a rebuild
+  // (`run N pre no`) keeps the pairs picked then. A neighbour list holds the
+  // image within reach, as for LAMMPS's own pair styles.
   void keep_pairs_in_reach()
   {
+    thinned_at_build = neighbor->ncalls;
     double **x = atom->x;
     double *radius = atom->radius;
     const double skin = neighbor->skin;
