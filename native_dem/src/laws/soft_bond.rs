@@ -394,8 +394,16 @@ impl SoftBond {
         let previous = history.state;
         // A law scales the envelope by s in stress and stretch. The soft bond
         // skips the division (s = 1): it sits on the hot path of every bond.
+        // A bond not yet past its onset is stepped without the secant damage's
+        // two divisions, and again in full only if it got past it in the
+        // step, as the bond lanes do: the same bits either way.
         (*history, *response) = if self.law == BondLaw::Soft {
-            self.advance::<false, true>(*history, distance, shear_increment, rotation_increment, 1.0)
+            let quick = (history.max_edge_stretch <= self.onset_stretch)
+                .then(|| self.advance::<false, false>(*history, distance, shear_increment, rotation_increment, 1.0))
+                .filter(|(after, _)| after.max_edge_stretch <= self.onset_stretch);
+            quick.unwrap_or_else(|| {
+                self.advance::<false, true>(*history, distance, shear_increment, rotation_increment, 1.0)
+            })
         } else {
             let scale = self.law.strength_scale(self.dilatation_sensitivity, local_dilatation);
             self.advance::<true, true>(*history, distance, shear_increment, rotation_increment, scale)
@@ -498,6 +506,35 @@ mod tests {
 
     fn close(a: f64, b: f64, rel: f64) -> bool {
         (a - b).abs() <= rel * b.abs().max(f64::MIN_POSITIVE)
+    }
+
+    /// `update` steps a bond short of its onset without the secant damage;
+    /// over a walk that crosses the onset in tension, bending and shear, and
+    /// breaks, every step must give the bits of the full step.
+    #[test]
+    fn update_gives_the_bits_of_the_full_step_on_both_sides_of_the_onset() {
+        let b = SoftBond::new(&extended(1.0, 0.0), RI, RJ, RI + RJ);
+        let (mut h, mut full) = (BondHistory::default(), BondHistory::default());
+        let mut r = BondResponse::default();
+        let mut quick_steps = 0;
+        for k in 0..4000 {
+            let t = k as f64 / 4000.0;
+            let stretch = b.break_stretch * 1.2 * t * (1.0 + 0.3 * (40.0 * t).sin());
+            let (shear, turn) = (1e-3 * b.onset_stretch * (23.0 * t).cos(), 1e-4 * (17.0 * t).sin());
+            quick_steps += (h.max_edge_stretch <= b.onset_stretch) as usize;
+            b.update(&mut h, b.rest_length_m + stretch, shear, turn, 0.0, &mut r);
+            let (after, response) = b.advance::<false, true>(full, b.rest_length_m + stretch, shear, turn, 1.0);
+            let bits = |h: &BondHistory| [h.shear_disp, h.rotation, h.max_edge_stretch].map(f64::to_bits);
+            assert_eq!((bits(&h), h.state), (bits(&after), after.state), "step {k}");
+            let forces = |r: &BondResponse| [r.normal_force, r.shear_force, r.moment, r.stretch].map(f64::to_bits);
+            assert_eq!(forces(&r), forces(&response), "step {k}");
+            full = after;
+            if full.state.is_broken() {
+                break;
+            }
+        }
+        assert!(full.state.is_broken(), "the walk must reach the break");
+        assert!(quick_steps > 100 && h.max_edge_stretch > b.onset_stretch, "the walk must cross the onset");
     }
 
     #[test]

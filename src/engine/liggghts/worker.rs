@@ -130,10 +130,20 @@ struct Bonds {
     /// Shear displacement and stored energy of each broken bond's contact.
     contact_shear: Vec<f64>,
     contact_energy: Vec<f64>,
-    /// Step at which each bond broke (its contact acts from the next step on, as natively).
-    broke_at: Vec<Option<i64>>,
     /// Local index of each scene particle, refreshed every call.
     local: Vec<usize>,
+    /// Each scene particle's position, velocity and spin as the bonds read
+    /// them this step: gathered once from LIGGGHTS's arrays, whose rows the
+    /// bond loop would otherwise chase twice per bond end.
+    scene_x: Vec<Vect>,
+    scene_v: Vec<Vect>,
+    scene_spin: Vec<f64>,
+    /// The bonds' kicks this step, summed per scene particle.
+    bond_force: Vec<Vect>,
+    bond_torque: Vec<f64>,
+    /// The broken bonds, in bond order: their contacts run after every intact
+    /// bond, from the step after the break on, as natively.
+    broken: Vec<usize>,
     /// Interaction force and torque of the last step, before damping (what native reports).
     force: Vec<[f64; 2]>,
     torque: Vec<f64>,
@@ -145,7 +155,6 @@ struct Bonds {
     /// Prescribed particles' positions advanced step by step as the native solver
     /// does (x += v·Δt); fix move's x₀ + v·t differs in the last bit.
     prescribed_x: Vec<Vect>,
-    strain_energy: f64,
     initialised: bool,
     first_softening_step: Option<u64>,
     first_break_step: Option<u64>,
@@ -190,15 +199,19 @@ impl Bonds {
             response: vec![BondResponse::default(); m],
             contact_shear: vec![0.0; m],
             contact_energy: vec![0.0; m],
-            broke_at: vec![None; m],
             local: vec![usize::MAX; n],
+            scene_x: vec![Vect::zeros(); n],
+            scene_v: vec![Vect::zeros(); n],
+            scene_spin: vec![0.0; n],
+            bond_force: vec![Vect::zeros(); n],
+            bond_torque: vec![0.0; n],
+            broken: Vec::new(),
             force: vec![[0.0; 2]; n],
             torque: vec![0.0; n],
             drive_force: vec![[0.0; 2]; n],
             drive_torque: vec![0.0; n],
             pin_torque: vec![0.0; n],
             prescribed_x: job.particles.iter().map(|p| Vect::from(p.position_m)).collect(),
-            strain_energy: 0.0,
             initialised: false,
             first_softening_step: None,
             first_break_step: None,
@@ -222,6 +235,35 @@ impl Bonds {
             }
         }
         fits.iter().map(StrainFit::dilatation).collect()
+    }
+
+    /// The native solver's `PairKinematics` of the pair (i, j), on this step's
+    /// gathered state.
+    #[inline(always)]
+    fn kinematics(&self, i: usize, j: usize, lever_fraction: f64) -> PairMotion {
+        let d = self.scene_x[j] - self.scene_x[i];
+        let distance = d.norm();
+        let normal = d / distance;
+        let tangent = dim::perp(normal);
+        let lever_i = lever_fraction * distance;
+        let lever_j = distance - lever_i;
+        let relative = self.scene_v[j] - self.scene_v[i];
+        let slip = relative.dot(&tangent) - (self.scene_spin[i] * lever_i + self.scene_spin[j] * lever_j);
+        PairMotion { distance, normal, tangent, lever_i, lever_j, relative, slip }
+    }
+
+    /// Elastic energy in the bonds and the broken bonds' contacts after the
+    /// last step (J), summed in bond order.
+    fn strain_energy(&self) -> f64 {
+        let mut energy = 0.0;
+        for k in 0..self.law.len() {
+            energy += if self.history[k].state.is_broken() {
+                self.contact_energy[k]
+            } else {
+                self.law[k].stored_energy(&self.history[k], &self.response[k])
+            };
+        }
+        energy
     }
 
     /// The callback body. `a` is valid for the duration of the call (LIGGGHTS's arrays).
@@ -260,7 +302,6 @@ impl Bonds {
         let dt = if setup { 0.0 } else { self.job.timestep_s };
         let step = a.step;
         let particles = &self.job.particles;
-        let spin = |k: usize| *row(a.omega, self.local[k]).add(2);
         if !setup {
             let speed = self.job.speed_up.map_or(1.0, |s| s.factor_at(step.max(0) as u64));
             for k in 0..n {
@@ -283,100 +324,81 @@ impl Bonds {
                 }
             }
         }
-        let vec2 = |p: *mut *mut f64, k: usize| {
-            let r = row(p, self.local[k]);
-            Vect::new(*r, *r.add(1))
-        };
-        let dilatation = self.dilatation(|k| vec2(a.x, k));
-        let mut force = vec![Vect::zeros(); n];
-        let mut torque = vec![0.0; n];
-        let mut energy = 0.0;
+        for k in 0..n {
+            let l = self.local[k];
+            let (x, v) = (row(a.x, l), row(a.v, l));
+            self.scene_x[k] = Vect::new(*x, *x.add(1));
+            self.scene_v[k] = Vect::new(*v, *v.add(1));
+            self.scene_spin[k] = *row(a.omega, l).add(2);
+        }
+        let dilatation = self.dilatation(|k| self.scene_x[k]);
+        self.bond_force.fill(Vect::zeros());
+        self.bond_torque.fill(0.0);
+        let newly_broken = self.broken.len();
         // Bonds in scene order, so each particle sums its bonds in the order the
         // native solver's incidence lists do; broken bonds' contacts after all bonds.
-        for pass in 0..2 {
-            for (k, b) in self.job.bonds.iter().enumerate() {
-                let (i, j) = (b.i as usize, b.j as usize);
-                let broken = self.history[k].state.is_broken();
-                if (pass == 0) == broken {
-                    continue;
-                }
-                // The native solver's PairKinematics, on LIGGGHTS's state.
-                let lever_fraction = if broken { self.contact[k].lever_i } else { self.law[k].lever_i };
-                let d = vec2(a.x, j) - vec2(a.x, i);
-                let distance = d.norm();
-                let nrm = d / distance;
-                let t = dim::perp(nrm);
-                let lever_i = lever_fraction * distance;
-                let lever_j = distance - lever_i;
-                let relative = vec2(a.v, j) - vec2(a.v, i);
-                let slip = relative.dot(&t) - (spin(i) * lever_i + spin(j) * lever_j);
-                let (on_j, torque_i, torque_j) = if !broken {
-                    let law = &self.law[k];
-                    let change = law.update(
-                        &mut self.history[k],
-                        distance,
-                        slip * dt,
-                        (spin(j) - spin(i)) * dt,
-                        if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) },
-                        &mut self.response[k],
-                    );
-                    if let Some(state) = change {
-                        let label = step.max(0) as u64;
-                        if state.is_broken() {
-                            self.first_break_step.get_or_insert(label);
-                            self.broke_at[k] = Some(step);
-                            self.contact_shear[k] = 0.0;
-                        } else if state == BondState::Softening {
-                            self.first_softening_step.get_or_insert(label);
-                        }
-                    }
-                    if self.history[k].state.is_broken() {
-                        self.response[k] = BondResponse::default();
-                        continue;
-                    }
-                    let r = &self.response[k];
-                    let normal = r.normal_force + self.job.bonds[k].dashpot * relative.dot(&nrm);
-                    (
-                        -nrm * normal + t * r.shear_force,
-                        -lever_i * r.shear_force - r.moment,
-                        -lever_j * r.shear_force + r.moment,
-                    )
-                } else {
-                    if self.broke_at[k] == Some(step) {
-                        continue;
-                    }
-                    let overlap = particles[i].radius_m + particles[j].radius_m - distance;
-                    let r = self.contact[k].update(overlap, &mut self.contact_shear[k], slip * dt);
-                    self.contact_energy[k] = self.contact[k].stored_energy(r.overlap, r.shear_force);
-                    (nrm * r.normal_force + t * r.shear_force, -lever_i * r.shear_force, -lever_j * r.shear_force)
-                };
-                force[j] += on_j;
-                force[i] -= on_j;
-                torque[i] += torque_i;
-                torque[j] += torque_j;
+        for k in 0..self.job.bonds.len() {
+            if self.history[k].state.is_broken() {
+                continue;
             }
+            let b = &self.job.bonds[k];
+            let (i, j, dashpot) = (b.i as usize, b.j as usize, b.dashpot);
+            let kin = self.kinematics(i, j, self.law[k].lever_i);
+            let law = &self.law[k];
+            let change = law.update(
+                &mut self.history[k],
+                kin.distance,
+                kin.slip * dt,
+                (self.scene_spin[j] - self.scene_spin[i]) * dt,
+                if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) },
+                &mut self.response[k],
+            );
+            if let Some(state) = change {
+                let label = step.max(0) as u64;
+                if state.is_broken() {
+                    self.first_break_step.get_or_insert(label);
+                    self.contact_shear[k] = 0.0;
+                    self.broken.push(k);
+                    self.response[k] = BondResponse::default();
+                    continue;
+                } else if state == BondState::Softening {
+                    self.first_softening_step.get_or_insert(label);
+                }
+            }
+            let r = self.response[k];
+            let normal = r.normal_force + dashpot * kin.relative.dot(&kin.normal);
+            let on_j = -kin.normal * normal + kin.tangent * r.shear_force;
+            let torques = (-kin.lever_i * r.shear_force - r.moment, -kin.lever_j * r.shear_force + r.moment);
+            add_kick((&mut self.bond_force, &mut self.bond_torque), (i, j), on_j, torques);
         }
-        for k in 0..self.law.len() {
-            energy += if self.history[k].state.is_broken() {
-                self.contact_energy[k]
-            } else {
-                self.law[k].stored_energy(&self.history[k], &self.response[k])
-            };
+        for at in 0..newly_broken {
+            let k = self.broken[at];
+            let b = &self.job.bonds[k];
+            let (i, j) = (b.i as usize, b.j as usize);
+            let kin = self.kinematics(i, j, self.contact[k].lever_i);
+            let overlap = particles[i].radius_m + particles[j].radius_m - kin.distance;
+            let r = self.contact[k].update(overlap, &mut self.contact_shear[k], kin.slip * dt);
+            self.contact_energy[k] = self.contact[k].stored_energy(r.overlap, r.shear_force);
+            let on_j = kin.normal * r.normal_force + kin.tangent * r.shear_force;
+            let torques = (-kin.lever_i * r.shear_force, -kin.lever_j * r.shear_force);
+            add_kick((&mut self.bond_force, &mut self.bond_torque), (i, j), on_j, torques);
         }
-        self.strain_energy = energy;
+        if self.broken.len() > newly_broken {
+            self.broken.sort_unstable();
+        }
         let alpha = self.job.local_damping;
         for k in 0..n {
             let l = self.local[k];
             let (f, tq, v) = (row(a.f, l), row(a.torque, l), row(a.v, l));
             // LIGGGHTS's own contacts (never-bonded pairs) are already in f and torque.
-            let total = [force[k].x + *f, force[k].y + *f.add(1)];
-            let total_torque = torque[k] + *tq.add(2);
+            let total = [self.bond_force[k].x + *f, self.bond_force[k].y + *f.add(1)];
+            let total_torque = self.bond_torque[k] + *tq.add(2);
             self.force[k] = total;
             self.torque[k] = total_torque;
             let p = &particles[k];
             let drive =
                 if p.prescribed { total } else { [0usize, 1].map(|d| locally_damped(total[d], alpha, *v.add(d))) };
-            let w = spin(k);
+            let w = self.scene_spin[k];
             let drive_torque = locally_damped(total_torque, alpha, w);
             if p.prescribed && p.turns_freely {
                 // The pin's second half kick, here: LIGGGHTS does not integrate it.
@@ -405,6 +427,26 @@ extern "C" fn post_force(ctx: *mut c_void, atoms: *const Atoms) {
     if result.is_err() && bonds.error.is_none() {
         bonds.error = Some("the bond callback panicked".into());
     }
+}
+
+/// A bond's kick on j (−on_j on i) and its torques on i and j, summed in the
+/// order the native solver sums them.
+fn add_kick((force, torque): (&mut [Vect], &mut [f64]), (i, j): (usize, usize), on_j: Vect, (ti, tj): (f64, f64)) {
+    force[j] += on_j;
+    force[i] -= on_j;
+    torque[i] += ti;
+    torque[j] += tj;
+}
+
+/// How a pair moves this step, as the native solver's `PairKinematics` has it.
+struct PairMotion {
+    distance: f64,
+    normal: Vect,
+    tangent: Vect,
+    lever_i: f64,
+    lever_j: f64,
+    relative: Vect,
+    slip: f64,
 }
 
 /// Every atom's state, ordered by tag (= scene index + 1).
@@ -592,7 +634,7 @@ fn sample(bonds: &Bonds, state: &State, step: u64, time_s: f64) -> Sample {
         probe_force_n,
         probe_position_m,
         kinetic_energy_j: kinetic,
-        strain_energy_j: bonds.strain_energy,
+        strain_energy_j: bonds.strain_energy(),
         bonds: counts,
     }
 }
