@@ -228,14 +228,16 @@ class BondGepdemSoft : public Bond {
             fjy = -ny * r.normal_force + ty * r.shear_force;
             ti = -lever_i * r.shear_force - r.moment;
             tj = -lever_j * r.shear_force + r.moment;
-            e = gepdem_soft_bond_stored_energy(&bond, &hist, &r);
+            if (eflag) e = gepdem_soft_bond_stored_energy(&bond, &hist, &r);
             edge = r.edge_stress;
           } else {
             hist.shear_disp = 0.0;    // the contact that replaces it starts without history
           }
         } else {
           // A broken bond leaves its pair to the frictional contact law.
-          GepdemLinearContact c = contact_between(contact_params, friction, radius[i], radius[j]);
+          if (cache.contact.normal_stiffness == 0.0)
+            cache.contact = contact_between(contact_params, friction, radius[i], radius[j]);
+          const GepdemLinearContact &c = cache.contact;
           lever_i = c.lever_i * distance;
           lever_j = distance - lever_i;
           slip = rvx * tx + rvy * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
@@ -270,11 +272,13 @@ class BondGepdemSoft : public Bond {
   std::vector<GepdemStrainFit> fits;
   std::vector<double> dilatation;
   // Per bond slot (atom i, slot m): the partner's local index (-1: not looked
-  // up since the last rebuild) and the law's constants (a rest length of 0:
-  // not built), so that a step neither maps tags nor rebuilds constants.
+  // up since the last rebuild), the law's constants (a rest length of 0: not
+  // built) and, once broken, its contact's (a stiffness of 0: not built), so
+  // that a step neither maps tags nor rebuilds constants.
   struct CachedBond {
     int partner = -1;
     GepdemSoftBond constants{};
+    GepdemLinearContact contact{};
   };
   std::vector<CachedBond> cached;
 
@@ -531,7 +535,8 @@ class PairGepdemContact : public Pair {
         double overlap = reach - distance;
         if (!apart) slot = find_slot(history, a, b, now, overlap > 0.0);
         if (!slot) continue;
-        GepdemLinearContact c = contact_between(params, friction, radius[i], radius[j]);
+        GepdemLinearContact &c = reach_law[k];
+        if (c.normal_stiffness == 0.0) c = contact_between(params, friction, radius[i], radius[j]);
         double nx = dx / distance, ny = dy / distance, tx = -ny, ty = nx;
         double lever_i = c.lever_i * distance, lever_j = distance - lever_i;
         double slip = (v[j][0] - v[i][0]) * tx + (v[j][1] - v[i][1]) * ty - (omega[i][2] * lever_i + omega[j][2] * lever_j);
@@ -556,8 +561,11 @@ class PairGepdemContact : public Pair {
   int slots = 0;
   GepdemSoftBondParams params{};
   // The list's pairs whose discs can touch before the next rebuild, per
-  // list->ilist entry (in_reach[reach_first[ii] .. reach_first[ii + 1]]).
+  // list->ilist entry (in_reach[reach_first[ii] .. reach_first[ii + 1]]),
+  // and each one's contact law, built when it first touches (a stiffness
+  // of 0: not yet).
   std::vector<int> reach_first, in_reach;
+  std::vector<GepdemLinearContact> reach_law;
   bigint thinned_at_build = -1;    // neighbor->ncalls when they were picked
 
   // The list's one cutoff is the largest discs' reach, so around a small disc
@@ -586,6 +594,7 @@ class PairGepdemContact : public Pair {
       }
       reach_first.push_back((int) in_reach.size());
     }
+    reach_law.assign(in_reach.size(), GepdemLinearContact{});
   }
 
   int used_slots(const double *row) const
