@@ -6,6 +6,7 @@
 //! * [`solver`]: the time step, a pipeline of named stages;
 //! * `shares`: how the force stages share out among threads, bit for bit;
 //! * `bond_lanes`: the bond stage's kinematics, law and kicks, several bonds per instruction;
+//! * [`bond_batch`]: those lanes for an engine that keeps the discs' state itself;
 //! * `team`: the threads those stages run on;
 //! * [`stage_clock`]: where the steps' wall time went, stage by stage;
 //! * [`timestep`]: the critical timestep estimate;
@@ -14,6 +15,7 @@
 //! Units are SI throughout (m, kg, s, N, Pa).
 
 mod affine_frame;
+pub mod bond_batch;
 mod bond_lanes;
 pub mod dim;
 pub mod ffi;

@@ -14,6 +14,7 @@ use std::io::{BufRead, Write};
 use std::path::Path;
 
 use anyhow::{bail, Context};
+use native_dem::bond_batch::BondBatch;
 use native_dem::dim::{self, Vect};
 use native_dem::laws::void_growth_bond::StrainFit;
 use native_dem::laws::{BondHistory, BondResponse, BondState, LinearContact, SoftBond};
@@ -121,9 +122,10 @@ impl Drop for Liggghts {
 struct Bonds {
     job: Job,
     law: Vec<SoftBond>,
+    /// The intact bonds' stage, as the native solver runs it.
+    batch: BondBatch,
     contact: Vec<LinearContact>,
     history: Vec<BondHistory>,
-    response: Vec<BondResponse>,
     /// Each bond's rest vector, kept only when some bond's law reads the
     /// dilatation around it (native's `rest_vectors`).
     rest_vectors: Vec<Vect>,
@@ -138,6 +140,8 @@ struct Bonds {
     scene_x: Vec<Vect>,
     scene_v: Vec<Vect>,
     scene_spin: Vec<f64>,
+    /// Each disc's J − 1 at this step, when some bond's law reads it.
+    dilatation: Vec<f64>,
     /// The bonds' kicks this step, summed per scene particle.
     bond_force: Vec<Vect>,
     bond_torque: Vec<f64>,
@@ -191,18 +195,21 @@ impl Bonds {
         } else {
             Vec::new()
         };
+        let pairs = job.bonds.iter().map(|b| [b.i, b.j]).collect();
+        let dashpots: Vec<f64> = job.bonds.iter().map(|b| b.dashpot).collect();
         Ok(Bonds {
             rest_vectors,
+            batch: BondBatch::new(pairs, law.clone(), &dashpots),
             law,
             contact,
             history: vec![BondHistory::default(); m],
-            response: vec![BondResponse::default(); m],
             contact_shear: vec![0.0; m],
             contact_energy: vec![0.0; m],
             local: vec![usize::MAX; n],
             scene_x: vec![Vect::zeros(); n],
             scene_v: vec![Vect::zeros(); n],
             scene_spin: vec![0.0; n],
+            dilatation: Vec::new(),
             bond_force: vec![Vect::zeros(); n],
             bond_torque: vec![0.0; n],
             broken: Vec::new(),
@@ -222,7 +229,7 @@ impl Bonds {
 
     /// Each scene particle's J − 1 fitted to its intact bonds, summed in bond
     /// order as native's incidence lists do; empty when no bond reads it.
-    fn dilatation(&self, position: impl Fn(usize) -> Vect) -> Vec<f64> {
+    fn dilatation_at(&self, position: impl Fn(usize) -> Vect) -> Vec<f64> {
         if self.rest_vectors.is_empty() {
             return Vec::new();
         }
@@ -238,7 +245,7 @@ impl Bonds {
     }
 
     /// The native solver's `PairKinematics` of the pair (i, j), on this step's
-    /// gathered state.
+    /// gathered state: for the broken bonds' contacts.
     #[inline(always)]
     fn kinematics(&self, i: usize, j: usize, lever_fraction: f64) -> PairMotion {
         let d = self.scene_x[j] - self.scene_x[i];
@@ -249,7 +256,21 @@ impl Bonds {
         let lever_j = distance - lever_i;
         let relative = self.scene_v[j] - self.scene_v[i];
         let slip = relative.dot(&tangent) - (self.scene_spin[i] * lever_i + self.scene_spin[j] * lever_j);
-        PairMotion { distance, normal, tangent, lever_i, lever_j, relative, slip }
+        PairMotion { distance, normal, tangent, lever_i, lever_j, slip }
+    }
+
+    /// What bond k carries after the last step (zero once broken). As
+    /// natively (`Solver::bond_response`), its law is evaluated again at the
+    /// positions that step's forces were taken at, on a copy of its history
+    /// with no further increment: the numbers the step had.
+    fn bond_response(&self, k: usize) -> BondResponse {
+        let b = &self.job.bonds[k];
+        let (i, j) = (b.i as usize, b.j as usize);
+        let distance = (self.scene_x[j] - self.scene_x[i]).norm();
+        let around = if self.dilatation.is_empty() { 0.0 } else { 0.5 * (self.dilatation[i] + self.dilatation[j]) };
+        let (mut history, mut response) = (self.history[k], BondResponse::default());
+        self.law[k].update(&mut history, distance, 0.0, 0.0, around, &mut response);
+        response
     }
 
     /// Elastic energy in the bonds and the broken bonds' contacts after the
@@ -260,7 +281,7 @@ impl Bonds {
             energy += if self.history[k].state.is_broken() {
                 self.contact_energy[k]
             } else {
-                self.law[k].stored_energy(&self.history[k], &self.response[k])
+                self.law[k].stored_energy(&self.history[k], &self.bond_response(k))
             };
         }
         energy
@@ -331,46 +352,35 @@ impl Bonds {
             self.scene_v[k] = Vect::new(*v, *v.add(1));
             self.scene_spin[k] = *row(a.omega, l).add(2);
         }
-        let dilatation = self.dilatation(|k| self.scene_x[k]);
+        self.dilatation = self.dilatation_at(|k| self.scene_x[k]);
         self.bond_force.fill(Vect::zeros());
         self.bond_torque.fill(0.0);
         let newly_broken = self.broken.len();
         // Bonds in scene order, so each particle sums its bonds in the order the
         // native solver's incidence lists do; broken bonds' contacts after all bonds.
-        for k in 0..self.job.bonds.len() {
-            if self.history[k].state.is_broken() {
-                continue;
+        let label = step.max(0) as u64;
+        let (bonds, kicks) = (&self.job.bonds, (&mut self.bond_force, &mut self.bond_torque));
+        let (first_softening, first_break) = (&mut self.first_softening_step, &mut self.first_break_step);
+        let (broken, contact_shear) = (&mut self.broken, &mut self.contact_shear);
+        let state = (&self.scene_x[..], &self.scene_v[..], &self.scene_spin[..]);
+        self.batch.step(state, &self.dilatation, &mut self.history, dt, |bond| {
+            if bond.after.is_broken() {
+                first_break.get_or_insert(label);
+                contact_shear[bond.bond] = 0.0;
+                broken.push(bond.bond);
+                return;
             }
-            let b = &self.job.bonds[k];
-            let (i, j, dashpot) = (b.i as usize, b.j as usize, b.dashpot);
-            let kin = self.kinematics(i, j, self.law[k].lever_i);
-            let law = &self.law[k];
-            let change = law.update(
-                &mut self.history[k],
-                kin.distance,
-                kin.slip * dt,
-                (self.scene_spin[j] - self.scene_spin[i]) * dt,
-                if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) },
-                &mut self.response[k],
+            if bond.after == BondState::Softening && bond.before != bond.after {
+                first_softening.get_or_insert(label);
+            }
+            let b = &bonds[bond.bond];
+            add_kick(
+                (&mut *kicks.0, &mut *kicks.1),
+                (b.i as usize, b.j as usize),
+                bond.on_j,
+                (bond.torque_i, bond.torque_j),
             );
-            if let Some(state) = change {
-                let label = step.max(0) as u64;
-                if state.is_broken() {
-                    self.first_break_step.get_or_insert(label);
-                    self.contact_shear[k] = 0.0;
-                    self.broken.push(k);
-                    self.response[k] = BondResponse::default();
-                    continue;
-                } else if state == BondState::Softening {
-                    self.first_softening_step.get_or_insert(label);
-                }
-            }
-            let r = self.response[k];
-            let normal = r.normal_force + dashpot * kin.relative.dot(&kin.normal);
-            let on_j = -kin.normal * normal + kin.tangent * r.shear_force;
-            let torques = (-kin.lever_i * r.shear_force - r.moment, -kin.lever_j * r.shear_force + r.moment);
-            add_kick((&mut self.bond_force, &mut self.bond_torque), (i, j), on_j, torques);
-        }
+        });
         for at in 0..newly_broken {
             let k = self.broken[at];
             let b = &self.job.bonds[k];
@@ -445,7 +455,6 @@ struct PairMotion {
     tangent: Vect,
     lever_i: f64,
     lever_j: f64,
-    relative: Vect,
     slip: f64,
 }
 
@@ -661,6 +670,6 @@ fn frame(bonds: &Bonds, state: &State, step: u64, time_s: f64) -> Frame {
         group: particles.iter().map(|p| p.group_code).collect(),
         bond_pair: bonds.job.bonds.iter().map(|b| [b.i, b.j]).collect(),
         bond_state: bonds.history.iter().map(|h| h.state.frame_code()).collect(),
-        bond_normal_stress_pa: bonds.response.iter().map(|r| r.edge_stress).collect(),
+        bond_normal_stress_pa: (0..bonds.law.len()).map(|k| bonds.bond_response(k).edge_stress).collect(),
     }
 }
