@@ -28,6 +28,8 @@ pub struct BondBatch {
     scaled: bool,
     lanes: Box<Lanes>,
     avx2: bool,
+    /// One more than the highest disc a bond names.
+    discs_named: usize,
 }
 
 impl BondBatch {
@@ -44,7 +46,8 @@ impl BondBatch {
         #[cfg(not(target_arch = "x86_64"))]
         let avx2 = false;
         let scaled = law.iter().any(|b| b.law != BondLaw::Soft);
-        BondBatch { pair, law, constants, scaled, lanes: Box::default(), avx2 }
+        let discs_named = pair.iter().flatten().map(|&p| p as usize + 1).max().unwrap_or(0);
+        BondBatch { pair, law, constants, scaled, lanes: Box::default(), avx2, discs_named }
     }
 
     /// Steps every bond not broken before the step over `dt`, from the discs'
@@ -61,10 +64,7 @@ impl BondBatch {
     ) {
         assert!(history.len() == self.pair.len(), "one history per bond");
         assert!(v.len() == x.len() && w.len() == x.len() && (dilatation.is_empty() || dilatation.len() == x.len()));
-        assert!(
-            self.pair.iter().all(|&[i, j]| (i as usize) < x.len() && (j as usize) < x.len()),
-            "a bond names a missing disc"
-        );
+        assert!(self.discs_named <= x.len(), "a bond names a missing disc");
         #[cfg(target_arch = "x86_64")]
         if self.avx2 {
             // SAFETY: `avx2` is set only on a CPU that has AVX2.
