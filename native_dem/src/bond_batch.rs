@@ -50,6 +50,11 @@ impl BondBatch {
         BondBatch { pair, law, constants, scaled, lanes: Box::default(), avx2, discs_named }
     }
 
+    /// Each bond's law, in bond order.
+    pub fn laws(&self) -> &[SoftBond] {
+        &self.law
+    }
+
     /// Steps every bond not broken before the step over `dt`, from the discs'
     /// positions `x`, velocities `v` and spins `w` (and each disc's
     /// dilatation J − 1, empty when no law reads it): writes its history and

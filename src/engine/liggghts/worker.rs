@@ -121,8 +121,7 @@ impl Drop for Liggghts {
 /// identity, never with a neighbour-list slot.
 struct Bonds {
     job: Job,
-    law: Vec<SoftBond>,
-    /// The intact bonds' stage, as the native solver runs it.
+    /// The intact bonds' stage, as the native solver runs it, and their laws.
     batch: BondBatch,
     contact: Vec<LinearContact>,
     history: Vec<BondHistory>,
@@ -199,8 +198,7 @@ impl Bonds {
         let dashpots: Vec<f64> = job.bonds.iter().map(|b| b.dashpot).collect();
         Ok(Bonds {
             rest_vectors,
-            batch: BondBatch::new(pairs, law.clone(), &dashpots),
-            law,
+            batch: BondBatch::new(pairs, law, &dashpots),
             contact,
             history: vec![BondHistory::default(); m],
             contact_shear: vec![0.0; m],
@@ -269,7 +267,7 @@ impl Bonds {
         let distance = (self.scene_x[j] - self.scene_x[i]).norm();
         let around = if self.dilatation.is_empty() { 0.0 } else { 0.5 * (self.dilatation[i] + self.dilatation[j]) };
         let (mut history, mut response) = (self.history[k], BondResponse::default());
-        self.law[k].update(&mut history, distance, 0.0, 0.0, around, &mut response);
+        self.batch.laws()[k].update(&mut history, distance, 0.0, 0.0, around, &mut response);
         response
     }
 
@@ -277,11 +275,11 @@ impl Bonds {
     /// last step (J), summed in bond order.
     fn strain_energy(&self) -> f64 {
         let mut energy = 0.0;
-        for k in 0..self.law.len() {
+        for (k, law) in self.batch.laws().iter().enumerate() {
             energy += if self.history[k].state.is_broken() {
                 self.contact_energy[k]
             } else {
-                self.law[k].stored_energy(&self.history[k], &self.bond_response(k))
+                law.stored_energy(&self.history[k], &self.bond_response(k))
             };
         }
         energy
@@ -670,6 +668,6 @@ fn frame(bonds: &Bonds, state: &State, step: u64, time_s: f64) -> Frame {
         group: particles.iter().map(|p| p.group_code).collect(),
         bond_pair: bonds.job.bonds.iter().map(|b| [b.i, b.j]).collect(),
         bond_state: bonds.history.iter().map(|h| h.state.frame_code()).collect(),
-        bond_normal_stress_pa: (0..bonds.law.len()).map(|k| bonds.bond_response(k).edge_stress).collect(),
+        bond_normal_stress_pa: (0..bonds.history.len()).map(|k| bonds.bond_response(k).edge_stress).collect(),
     }
 }
