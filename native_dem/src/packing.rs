@@ -21,9 +21,13 @@ impl Packing {
 
     /// Pairs whose surface gap is at most `gap_tolerance` (m), sorted.
     pub fn touching_pairs(&self, gap_tolerance: f64) -> Vec<[u32; 2]> {
-        let rmax = self.radius.iter().cloned().fold(0.0, f64::max);
-        let grid = CellGrid::build(&self.position, 2.0 * rmax + gap_tolerance);
-        grid.pairs_within(&self.position, |i, j| self.radius[i] + self.radius[j] + gap_tolerance, |_, _| true)
+        let grid = CellGrid::build(&self.position, &self.radius, gap_tolerance);
+        grid.pairs_within(
+            &self.position,
+            &self.radius,
+            |i, j| self.radius[i] + self.radius[j] + gap_tolerance,
+            |_, _| true,
+        )
     }
 }
 
@@ -96,7 +100,6 @@ fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
     let mass: Vec<f64> = final_radius.iter().map(|&r| r * r).collect();
     let dt = 0.3 * mass.iter().cloned().fold(f64::INFINITY, f64::min).sqrt();
     let skin = 0.5 * spec.rmin_m;
-    let rmax = final_radius.iter().cloned().fold(0.0, f64::max);
     let mut velocity = vec![Vect::zeros(); n];
     let mut force = vec![Vect::zeros(); n];
     let mut pairs = Vec::new();
@@ -109,9 +112,9 @@ fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
         let stale = at_build.is_empty()
             || packing.position.iter().zip(&at_build).any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin);
         if stale || step <= GROW_STEPS && step % 50 == 0 {
-            let grid = CellGrid::build(&packing.position, 2.0 * rmax + skin);
             let radius = &packing.radius;
-            pairs = grid.pairs_within(&packing.position, |i, j| radius[i] + radius[j] + skin, |_, _| true);
+            let grid = CellGrid::build(&packing.position, radius, skin);
+            pairs = grid.pairs_within(&packing.position, radius, |i, j| radius[i] + radius[j] + skin, |_, _| true);
             at_build = packing.position.clone();
         }
         force.iter_mut().for_each(|f| *f = Vect::zeros());

@@ -405,7 +405,8 @@ impl Solver {
 
     /// Whether some free-flying particle is now within contact reach of another.
     /// Every other particle has moved less than half a skin since the grid was
-    /// built, so the grid's 3×3 neighbourhood still holds all candidates.
+    /// built, which the grid's margin of one and a half skins allows for, so
+    /// the grid still offers every candidate.
     fn free_flyer_within_reach(&self) -> bool {
         let (Some(grid), p, skin) = (&self.grid, &self.particles, self.settings.skin_m) else {
             return false;
@@ -416,7 +417,7 @@ impl Solver {
         };
         self.free_flying.iter().enumerate().any(|(k, &f)| {
             let f = f as usize;
-            grid.near(p.position[f]).any(|j| !self.is_free_flying[j] && within(f, j))
+            grid.near(p.position[f], p.radius[f]).any(|j| !self.is_free_flying[j] && within(f, j))
                 || self.free_flying[k + 1..].iter().any(|&g| within(f, g as usize))
         })
     }
@@ -429,8 +430,8 @@ impl Solver {
         self.rebuilds += 1;
         let p = &self.particles;
         let skin = self.settings.skin_m;
-        // Half a skin wider than the reach, for the free-flyer watch between rebuilds.
-        let grid = CellGrid::build(&p.position, 2.0 * self.max_radius + 1.5 * skin);
+        // Half a skin beyond the reach, for the free-flyer watch between rebuilds.
+        let grid = CellGrid::build(&p.position, &p.radius, 1.5 * skin);
         let bonds = &self.bonds;
         let incidence = &self.bond_incidence;
         let bonded = |i: usize, j: usize| {
@@ -448,9 +449,11 @@ impl Solver {
                 // need not spread evenly (in the lap joint the first half of
                 // the discs cost three times the second).
                 let runs = (PAIR_SEARCH_RUNS_PER_MEMBER * team.size()).min(team::MAX_ITEMS);
-                grid.pairs_within_on(&p.position, runs, &|items, job| team.run(items, job), reach, |i, j| !bonded(i, j))
+                grid.pairs_within_on(&p.position, &p.radius, runs, &|items, job| team.run(items, job), reach, |i, j| {
+                    !bonded(i, j)
+                })
             }
-            None => grid.pairs_within(&p.position, reach, |i, j| !bonded(i, j)),
+            None => grid.pairs_within(&p.position, &p.radius, reach, |i, j| !bonded(i, j)),
         };
         let old = std::mem::take(&mut self.contacts);
         let mut contacts = Contacts::default();
