@@ -5,6 +5,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::dim::{self, Vect};
 use crate::neighbors::CellGrid;
+use crate::world::unchecked;
 
 #[derive(Clone, Debug, Default)]
 pub struct Packing {
@@ -90,7 +91,26 @@ pub fn expansive(spec: &ExpansiveSpec) -> Packing {
     packing.numbered_in_bands(spec.width_m, spec.height_m)
 }
 
+/// The relaxation, compiled for AVX2 on a CPU that has it: the discs'
+/// loops then run four lanes wide. No fused multiply-add either way, so
+/// the packing has the same bits on every CPU.
 fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
+    #[cfg(target_arch = "x86_64")]
+    if crate::solver::cpu_has_avx2() {
+        // SAFETY: this CPU has AVX2.
+        return unsafe { relax_avx2(packing, spec) };
+    }
+    relax_steps(packing, spec)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn relax_avx2(packing: &mut Packing, spec: &ExpansiveSpec) {
+    relax_steps(packing, spec)
+}
+
+#[inline(always)]
+fn relax_steps(packing: &mut Packing, spec: &ExpansiveSpec) {
     const GROW_STEPS: usize = 3000;
     const SETTLE_STEPS: usize = 2000;
     const START_SCALE: f64 = 0.5;
@@ -116,32 +136,49 @@ fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
             let grid = CellGrid::build(&packing.position, radius, skin);
             pairs = grid.pairs_within(&packing.position, radius, |i, j| radius[i] + radius[j] + skin, |_, _| true);
             at_build = packing.position.clone();
+            assert!(pairs.iter().all(|&[i, j]| i.max(j) < n as u32), "a pair of discs that do not exist");
         }
-        force.iter_mut().for_each(|f| *f = Vect::zeros());
-        for &[i, j] in &pairs {
-            let (i, j) = (i as usize, j as usize);
-            let d = packing.position[j] - packing.position[i];
-            let dist = d.norm();
-            let overlap = packing.radius[i] + packing.radius[j] - dist;
-            if overlap > 0.0 && dist > 0.0 {
-                let push = d * (overlap / dist);
-                force[j] += push;
-                force[i] -= push;
-            }
-        }
-        for i in 0..n {
-            let r = packing.radius[i];
-            let p = packing.position[i];
-            let f = &mut force[i];
+        // SAFETY: the pairs' indices were checked against n when they were found.
+        unsafe { push_apart(&pairs, &packing.position, &packing.radius, &mut force) };
+        let walls = packing.radius.iter().zip(packing.position.iter_mut()).zip(force.iter_mut());
+        for (((&r, p), f), (v, &m)) in walls.zip(velocity.iter_mut().zip(&mass)) {
+            // Taken, and left zero for the next step's pushes.
+            let mut f = std::mem::replace(f, Vect::zeros());
             f.x += (r - p.x).max(0.0) - (p.x + r - spec.width_m).max(0.0);
             f.y += (r - p.y).max(0.0) - (p.y + r - spec.height_m).max(0.0);
             // Strong local damping settles the packing without a velocity-dependent bias.
-            let drive = Vect::from_fn(|d, _| f[d] - 0.7 * f[d].abs() * velocity[i][d].signum());
-            velocity[i] += drive * (dt / mass[i]);
-            packing.position[i] += velocity[i] * dt;
+            let drive = Vect::from_fn(|d, _| f[d] - 0.7 * f[d].abs() * v[d].signum());
+            *v += drive * (dt / m);
+            *p += *v * dt;
         }
     }
     packing.radius = final_radius;
+}
+
+/// Each overlapping pair pushes its discs apart by their overlap, in pair
+/// order.
+///
+/// # Safety
+/// Every index of `pairs` is below `position.len()`.
+#[inline(always)]
+unsafe fn push_apart(pairs: &[[u32; 2]], position: &[Vect], radius: &[f64], force: &mut [Vect]) {
+    let n = position.len();
+    assert!(radius.len() == n && force.len() == n);
+    for &[i, j] in pairs {
+        let (i, j) = (i as usize, j as usize);
+        debug_assert!(i < n && j < n);
+        // SAFETY: i, j < n by the caller's contract, and every slice holds n.
+        unsafe {
+            let d = *unchecked(position, j) - *unchecked(position, i);
+            let dist = d.norm();
+            let overlap = *unchecked(radius, i) + *unchecked(radius, j) - dist;
+            if overlap > 0.0 && dist > 0.0 {
+                let push = d * (overlap / dist);
+                *force.get_unchecked_mut(j) += push;
+                *force.get_unchecked_mut(i) -= push;
+            }
+        }
+    }
 }
 
 /// Hexagonal (triangular-lattice) packing of equal discs of radius `r` filling
@@ -164,6 +201,22 @@ pub fn hexagonal(width_m: f64, height_m: f64, r: f64) -> Packing {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The relaxation compiled for AVX2, where this CPU has it, and for every
+    /// CPU of the architecture put every disc in the same place.
+    #[test]
+    fn the_packing_has_the_same_bits_on_every_instruction_set() {
+        let spec =
+            ExpansiveSpec { width_m: 3e-3, height_m: 5e-3, rmin_m: 1e-4, rmax_m: 1.6e-4, porosity: 0.1, seed: 11 };
+        let fresh = expansive(&ExpansiveSpec { seed: 12, ..spec });
+        let mut dispatched = Packing { position: fresh.position.clone(), radius: fresh.radius.clone() };
+        let mut portable = dispatched.clone();
+        relax(&mut dispatched, &spec);
+        relax_steps(&mut portable, &spec);
+        let bits = |p: &Packing| p.position.iter().map(|x| (x.x.to_bits(), x.y.to_bits())).collect::<Vec<_>>();
+        assert_eq!(bits(&dispatched), bits(&portable));
+        assert_ne!(bits(&dispatched), bits(&fresh), "the relaxation moved the discs");
+    }
 
     #[test]
     fn banded_numbering_keeps_the_discs_and_puts_neighbours_close_in_memory() {

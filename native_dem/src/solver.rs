@@ -933,7 +933,7 @@ fn blow_up(step_number: u64, particle: usize, step: Vect, rotation: f64, limit: 
 }
 
 /// Whether this CPU has AVX2.
-fn cpu_has_avx2() -> bool {
+pub(crate) fn cpu_has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     return std::arch::is_x86_feature_detected!("avx2");
     #[cfg(not(target_arch = "x86_64"))]
