@@ -18,7 +18,7 @@
 use std::ops::{Deref, DerefMut};
 
 use crate::dim::Vect;
-use crate::laws::{BondHistory, BondLaw, BondState, SoftBond};
+use crate::laws::{BondHistory, BondLaw, BondResponse, BondState, SoftBond};
 
 /// Bonds per chunk: the columns of one chunk (about 18 kB) stay in L1
 /// between the three loops.
@@ -152,6 +152,8 @@ pub(crate) struct Lanes {
     force_y: Column<f64>,
     torque_i: Column<f64>,
     torque_j: Column<f64>,
+    /// Each lane's stored energy, when asked for.
+    energy: Column<f64>,
 }
 
 impl Lanes {
@@ -224,6 +226,30 @@ impl Lanes {
         if new_max.iter().zip(c.onset_stretch.iter()).any(|(umax, onset)| umax > onset) {
             self.laws::<false, true>(c, dt);
         }
+    }
+
+    /// Every lane's elastic energy (J) at the positions gathered: the bits of
+    /// [`SoftBond::stored_energy`] after a [`SoftBond::update`] with no
+    /// increment, as the solver takes it one bond at a time, but four lanes
+    /// per instruction under AVX2. For soft bonds (no strength scale); a
+    /// broken lane holds what a bond with no response stores.
+    #[inline(always)]
+    pub fn stored_energies(&mut self, c: &ConstantColumns) -> &[f64] {
+        for l in 0..CHUNK {
+            let (dx, dy) = (self.dx[l], self.dy[l]);
+            let distance = (dx * dx + dy * dy).sqrt();
+            let before = BondHistory {
+                shear_disp: self.shear_disp[l],
+                rotation: self.rotation[l],
+                max_edge_stretch: self.max_edge_stretch[l],
+                state: self.state[l],
+            };
+            let bond = c.bond(l);
+            let (_, response) = bond.advance::<false, true>(before, distance, 0.0, 0.0, 1.0);
+            let response = if before.state.is_broken() { BondResponse::default() } else { response };
+            self.energy[l] = bond.stored_energy(&before, &response);
+        }
+        &self.energy[..self.len]
     }
 
     #[inline(always)]

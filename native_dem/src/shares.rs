@@ -550,6 +550,52 @@ impl Shares {
         }
     }
 
+    /// Each bond's stored energy (J), by bond index, from the shares'
+    /// columns ([`Lanes::stored_energies`]); `None` when the shares do not
+    /// hold every bond of `history` or some follow a law with a strength
+    /// scale, which the caller then takes one bond at a time. Compiled for
+    /// AVX2 if `avx2` (which the caller has checked this CPU to have).
+    pub fn stored_energies(&self, avx2: bool, position: &[Vect], history: &[BondHistory]) -> Option<Vec<f64>> {
+        let held = self.bonds_shared == history.len() && self.slab.len() == position.len();
+        if !held || self.shares.iter().any(|s| s.scaled) {
+            return None;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the caller checked that this CPU has AVX2.
+            return Some(unsafe { self.stored_energies_avx2(position, history) });
+        }
+        let _ = avx2;
+        Some(self.stored_energies_in_lanes(position, history))
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn stored_energies_avx2(&self, position: &[Vect], history: &[BondHistory]) -> Vec<f64> {
+        self.stored_energies_in_lanes(position, history)
+    }
+
+    #[inline(always)]
+    fn stored_energies_in_lanes(&self, position: &[Vect], history: &[BondHistory]) -> Vec<f64> {
+        let mut energy = vec![0.0; history.len()];
+        let mut lanes = Box::<Lanes>::default();
+        let at_rest = Vect::zeros();
+        for share in &self.shares {
+            let chunks = share.bonds.chunks(CHUNK).zip(share.bond_pair.chunks(CHUNK)).zip(&share.bond_constants);
+            for ((bonds, pairs), constants) in chunks {
+                lanes.start_chunk(bonds.len());
+                for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
+                    let (xi, xj) = (position[i as usize], position[j as usize]);
+                    lanes.gather(l, xi, xj, at_rest, at_rest, 0.0, 0.0, &history[k as usize]);
+                }
+                for (&k, &e) in bonds.iter().zip(lanes.stored_energies(constants)) {
+                    energy[k as usize] = e;
+                }
+            }
+        }
+        energy
+    }
+
     /// Every share's bond state changes, in bond order.
     pub fn changes(&self) -> Vec<(u32, BondState)> {
         let mut all: Vec<(u32, BondState)> = self.shares.iter().flat_map(|s| s.changes.iter().copied()).collect();
@@ -655,5 +701,78 @@ mod tests {
             assert!(shares.halo.len() <= cuts * 3 * 30, "{threads} threads: {} halo discs", shares.halo.len());
             assert_eq!(shares.halo.is_empty(), threads == 1);
         }
+    }
+
+    /// The shares' packed energy sum gives every bond the bits of its law
+    /// taken on its own, on one to three threads, intact, softened and broken,
+    /// with and without the law's extensions; a law with a strength scale
+    /// leaves it to the caller.
+    #[test]
+    fn each_bond_s_stored_energy_has_the_bits_of_its_law_taken_alone() {
+        use crate::laws::{BondResponse, SoftBondParams};
+        let (mut position, bond_pair, contact_pair) = grid();
+        // Stretched, compressed and sheared: each disc moved by up to a third.
+        for (k, x) in position.iter_mut().enumerate() {
+            let wobble = |m: usize| ((k * m) % 97) as f64 / 97.0 - 0.5;
+            *x += Vect::new(0.6 * wobble(31), 0.6 * wobble(57));
+        }
+        let laws: Vec<SoftBond> = (0..bond_pair.len())
+            .map(|k| {
+                let params = SoftBondParams {
+                    compression_ratio: [1.0, 3.0, 0.7][k % 3],
+                    tension_stiffening: [0.0, 0.0, 1.5, 4.0][k % 4],
+                    ..SoftBondParams::table4()
+                };
+                // Onset at a stretch of 0.15: a third of the bonds past it.
+                let law = SoftBond::new(&params, 0.5, 0.5, 1.0);
+                SoftBond { onset_stretch: 0.15, break_stretch: 0.6, ..law }
+            })
+            .collect();
+        let history: Vec<BondHistory> = (0..bond_pair.len())
+            .map(|k| {
+                let reached = ((k * 13) % 10) as f64 * 0.04;
+                let state = match k % 7 {
+                    0 => BondState::BrokenTension,
+                    3 => BondState::BrokenShear,
+                    _ if reached > 0.15 => BondState::Softening,
+                    _ => BondState::Intact,
+                };
+                let shear_disp = ((k * 7) % 11) as f64 * 0.01 - 0.05;
+                BondHistory {
+                    shear_disp,
+                    rotation: ((k * 5) % 9) as f64 * 0.02 - 0.08,
+                    max_edge_stretch: reached,
+                    state,
+                }
+            })
+            .collect();
+        let expected: Vec<u64> = (0..bond_pair.len())
+            .map(|k| {
+                let [i, j] = bond_pair[k];
+                let distance = (position[j as usize] - position[i as usize]).norm();
+                let (mut after, mut response) = (history[k], BondResponse::default());
+                laws[k].update(&mut after, distance, 0.0, 0.0, 0.0, &mut response);
+                laws[k].stored_energy(&history[k], &response).to_bits()
+            })
+            .collect();
+        let past_onset = history.iter().filter(|h| h.state == BondState::Softening).count();
+        let stretched = expected.iter().filter(|&&e| f64::from_bits(e) != 0.0).count();
+        assert!(past_onset > 50 && stretched > bond_pair.len() / 2, "{past_onset} softened, {stretched} loaded");
+        let dashpot = vec![0.0; bond_pair.len()];
+        for threads in [1, 2, 3] {
+            let mut shares = Shares::default();
+            shares.share_out(threads, &position, &bond_pair, &laws, &dashpot, &history, &contact_pair);
+            for avx2 in [false, crate::solver::cpu_has_avx2()] {
+                let got = shares.stored_energies(avx2, &position, &history).expect("soft bonds only");
+                let got: Vec<u64> = got.iter().map(|e| e.to_bits()).collect();
+                let differ = got.iter().zip(&expected).filter(|(a, b)| a != b).count();
+                assert_eq!(differ, 0, "{threads} threads, AVX2 {avx2}: {differ} bonds' energies differ");
+            }
+        }
+        let mut scaled = laws.clone();
+        scaled[17].law = BondLaw::VoidGrowth;
+        let mut shares = Shares::default();
+        shares.share_out(2, &position, &bond_pair, &scaled, &dashpot, &history, &contact_pair);
+        assert!(shares.stored_energies(false, &position, &history).is_none());
     }
 }

@@ -719,14 +719,29 @@ impl Solver {
         response
     }
 
-    /// Elastic energy stored in bonds and contacts (J).
+    /// Elastic energy stored in bonds and contacts (J). The bonds' energies
+    /// are taken several bonds per instruction where the shares allow, and
+    /// summed in bond order: the bits of
+    /// [`strain_energy_one_bond_at_a_time`](Self::strain_energy_one_bond_at_a_time).
     pub fn strain_energy(&self) -> f64 {
+        let (position, history) = (&self.particles.position, &self.bonds.history);
+        match self.shares.stored_energies(self.avx2, position, history) {
+            Some(per_bond) => per_bond.iter().sum::<f64>() + self.contact_energy(),
+            None => self.strain_energy_one_bond_at_a_time(),
+        }
+    }
+
+    /// [`strain_energy`](Self::strain_energy) with each bond's law evaluated
+    /// on its own: what the packed sum is checked against.
+    pub fn strain_energy_one_bond_at_a_time(&self) -> f64 {
         let b = &self.bonds;
         let bonds: f64 = (0..b.len()).map(|k| b.law[k].stored_energy(&b.history[k], &self.bond_response(k))).sum();
+        bonds + self.contact_energy()
+    }
+
+    fn contact_energy(&self) -> f64 {
         let c = &self.contacts;
-        let contacts: f64 =
-            c.law.iter().zip(&c.overlap).zip(&c.shear_force).map(|((law, &o), &f)| law.stored_energy(o, f)).sum();
-        bonds + contacts
+        c.law.iter().zip(&c.overlap).zip(&c.shear_force).map(|((law, &o), &f)| law.stored_energy(o, f)).sum()
     }
 }
 

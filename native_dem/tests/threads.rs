@@ -153,3 +153,31 @@ fn the_time_by_stage_adds_up_to_the_steps_wall_time() {
         }
     }
 }
+
+/// The strain energy, its bonds' part taken several bonds per instruction
+/// from the threads' shares, has the bits of each bond's law taken alone,
+/// from the first step through softening and breaking, on one and two threads.
+#[test]
+fn the_packed_strain_energy_has_the_bits_of_one_bond_at_a_time() {
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut solver = pulled_block();
+            let mut broken = 0;
+            for step in 0..3000 {
+                solver.step().expect("stable step");
+                broken += solver.take_events().iter().filter(|e| e.state.is_broken()).count();
+                if step % 250 == 0 || step == 2999 {
+                    let (packed, alone) = (solver.strain_energy(), solver.strain_energy_one_bond_at_a_time());
+                    assert!(alone > 0.0, "{threads} threads, step {step}: no energy stored");
+                    assert_eq!(
+                        packed.to_bits(),
+                        alone.to_bits(),
+                        "{threads} threads, step {step}: {packed} against {alone}"
+                    );
+                }
+            }
+            assert!(broken > 0, "{threads} threads: the pull should break bonds");
+        });
+    }
+}

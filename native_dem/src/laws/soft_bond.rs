@@ -340,6 +340,7 @@ impl SoftBond {
     /// F_n = s·k_n·A·u(1 + x), x = h·u/d₀, and the exact integral
     /// ∫₀ᵘ s·k_n·A·v(1 + h·v/d₀)dv = s·k_n·A(u²/2 + h·u³/(3d₀)) = ½·F_n·u·(1 + 2x/3)/(1 + x).
     /// No approximation: for h = 0 it is ½·F_n·u, bit for bit as before.
+    #[inline(always)]
     pub fn stored_energy(&self, history: &BondHistory, response: &BondResponse) -> f64 {
         let mut axial_work = response.normal_force * response.stretch;
         if response.stretch > 0.0 && self.tension_stiffening_per_m != 0.0 {
