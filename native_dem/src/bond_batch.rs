@@ -3,7 +3,7 @@
 //! their own order, four per instruction where the CPU has AVX2, with the
 //! bits [`SoftBond::update`] gives one bond at a time.
 
-use crate::bond_lanes::{ConstantColumns, Lanes, CHUNK};
+use crate::bond_lanes::{ConstantColumns, HistoryColumns, Lanes, CHUNK};
 use crate::dim::Vect;
 use crate::laws::{BondHistory, BondLaw, BondState, SoftBond};
 
@@ -27,6 +27,9 @@ pub struct BondBatch {
     /// Some bond follows a law with a strength scale.
     scaled: bool,
     lanes: Box<Lanes>,
+    /// The chunk's histories before the step, copied from the caller's, and after it.
+    before: Box<HistoryColumns>,
+    after: Box<HistoryColumns>,
     avx2: bool,
     /// One more than the highest disc a bond names.
     discs_named: usize,
@@ -47,7 +50,17 @@ impl BondBatch {
         let avx2 = false;
         let scaled = law.iter().any(|b| b.law != BondLaw::Soft);
         let discs_named = pair.iter().flatten().map(|&p| p as usize + 1).max().unwrap_or(0);
-        BondBatch { pair, law, constants, scaled, lanes: Box::default(), avx2, discs_named }
+        BondBatch {
+            pair,
+            law,
+            constants,
+            scaled,
+            lanes: Box::default(),
+            before: Box::default(),
+            after: Box::default(),
+            avx2,
+            discs_named,
+        }
     }
 
     /// Each bond's law, in bond order.
@@ -100,14 +113,15 @@ impl BondBatch {
         dt: f64,
         mut each: impl FnMut(BondStep),
     ) {
-        let lanes = &mut *self.lanes;
+        let (lanes, before, after) = (&mut *self.lanes, &mut *self.before, &mut *self.after);
         for (c, constants) in self.constants.iter().enumerate() {
             let first = c * CHUNK;
             let pairs = &self.pair[first..(first + CHUNK).min(self.pair.len())];
             lanes.start_chunk(pairs.len());
             for (l, &[i, j]) in pairs.iter().enumerate() {
                 let (i, j) = (i as usize, j as usize);
-                lanes.gather(l, x[i], x[j], v[i], v[j], w[i], w[j], &history[first + l]);
+                lanes.gather(l, x[i], x[j], v[i], v[j], w[i], w[j]);
+                before.set(l, &history[first + l]);
                 if self.scaled {
                     let law = &self.law[first + l];
                     let around = if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) };
@@ -115,20 +129,20 @@ impl BondBatch {
                 }
             }
             if self.scaled {
-                lanes.run_laws::<true>(constants, dt);
+                lanes.run_laws::<true>(before, after, constants, dt);
             } else {
-                lanes.run_laws::<false>(constants, dt);
+                lanes.run_laws::<false>(before, after, constants, dt);
             }
             for l in 0..pairs.len() {
-                let before = lanes.state_before(l);
-                if before.is_broken() {
+                let state_before = before.state(l);
+                if state_before.is_broken() {
                     continue;
                 }
-                let after = lanes.history(l);
-                history[first + l] = after;
+                let now = after.get(l);
+                history[first + l] = now;
                 let (on_j, torque_i, torque_j) =
-                    if after.state.is_broken() { (Vect::zeros(), 0.0, 0.0) } else { lanes.kick(l) };
-                each(BondStep { bond: first + l, before, after: after.state, on_j, torque_i, torque_j });
+                    if now.state.is_broken() { (Vect::zeros(), 0.0, 0.0) } else { lanes.kick(l) };
+                each(BondStep { bond: first + l, before: state_before, after: now.state, on_j, torque_i, torque_j });
             }
         }
     }

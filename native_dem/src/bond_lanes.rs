@@ -1,15 +1,16 @@
 //! The bond stage's arithmetic, several bonds per instruction.
 //!
 //! A share's bonds run in chunks of [`CHUNK`], each in three loops:
-//! - **gather** reads every bond's two discs and its history, wherever they
-//!   sit in memory, into columns (one bond at a time: scattered reads do not
-//!   pack);
+//! - **gather** reads every bond's two discs, wherever they sit in memory,
+//!   into columns (one bond at a time: scattered reads do not pack); the
+//!   histories are in columns already ([`HistoryColumns`]);
 //! - **laws** works on columns only: the pair's kinematics, the bond law
 //!   ([`SoftBond::advance`], which has no jump on the data) and the kicks.
 //!   Every lane is independent, so the compiler packs the loop into vector
 //!   instructions: four bonds at a time in the step compiled for AVX2
 //!   (`Solver::step`), two in the portable one;
-//! - **scatter** writes the histories back and adds the kicks in bond order.
+//! - **scatter** adds the kicks in bond order, and the histories after the
+//!   step replace those before it.
 //!
 //! Each lane does the operations one bond at a time did, in the same order,
 //! and packed IEEE arithmetic rounds exactly as scalar arithmetic does (no
@@ -117,8 +118,47 @@ impl ConstantColumns {
     }
 }
 
-/// One chunk's bonds in flight: what gather reads, the laws loop turns into
-/// kicks and new histories, and scatter writes out.
+/// The histories of up to [`CHUNK`] bonds, one column per field: what the
+/// law loop reads before a step, and what it writes. A solver's shares keep
+/// their bonds' histories so from one step to the next, which saves each
+/// step copying them out of the bonds' own records and back.
+#[derive(Clone, Default)]
+pub(crate) struct HistoryColumns {
+    shear_disp: Column<f64>,
+    rotation: Column<f64>,
+    max_edge_stretch: Column<f64>,
+    state: Column<BondState>,
+}
+
+impl HistoryColumns {
+    /// Puts `h` in lane `l`.
+    #[inline(always)]
+    pub fn set(&mut self, l: usize, h: &BondHistory) {
+        (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
+            (h.shear_disp, h.rotation, h.max_edge_stretch);
+        self.state[l] = h.state;
+    }
+
+    /// Lane `l`'s history.
+    #[inline(always)]
+    pub fn get(&self, l: usize) -> BondHistory {
+        BondHistory {
+            shear_disp: self.shear_disp[l],
+            rotation: self.rotation[l],
+            max_edge_stretch: self.max_edge_stretch[l],
+            state: self.state[l],
+        }
+    }
+
+    /// Lane `l`'s state.
+    #[inline(always)]
+    pub fn state(&self, l: usize) -> BondState {
+        self.state[l]
+    }
+}
+
+/// One chunk's bonds in flight: the motion gather reads, which the laws
+/// loop turns into kicks for scatter to add.
 ///
 /// Aligned to whole pairs of cache lines, as each thread's share has its own
 /// and writes it at every chunk: two shares' lanes allocated one after the
@@ -136,15 +176,6 @@ pub(crate) struct Lanes {
     spin_j: Column<f64>,
     /// The strength scale of laws other than the soft bond (1 for the soft bond).
     strength_scale: Column<f64>,
-    /// The history before the step, and after it.
-    shear_disp: Column<f64>,
-    rotation: Column<f64>,
-    max_edge_stretch: Column<f64>,
-    state: Column<BondState>,
-    new_shear_disp: Column<f64>,
-    new_rotation: Column<f64>,
-    new_max_edge_stretch: Column<f64>,
-    new_state: Column<BondState>,
     /// The chunk's bonds.
     len: usize,
     /// The kick on j (i gets its opposite) and the torques on i and j.
@@ -163,37 +194,18 @@ impl Lanes {
         self.len = len;
     }
 
-    /// Lane `l` takes the pair's relative motion and the bond's history.
+    /// Lane `l` takes the pair's relative motion; its history stays in the
+    /// caller's columns ([`run_laws`](Self::run_laws)).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn gather(&mut self, l: usize, xi: Vect, xj: Vect, vi: Vect, vj: Vect, wi: f64, wj: f64, h: &BondHistory) {
+    pub fn gather(&mut self, l: usize, xi: Vect, xj: Vect, vi: Vect, vj: Vect, wi: f64, wj: f64) {
         let (d, relative) = (xj - xi, vj - vi);
         (self.dx[l], self.dy[l], self.dvx[l], self.dvy[l]) = (d.x, d.y, relative.x, relative.y);
         (self.spin_i[l], self.spin_j[l]) = (wi, wj);
-        (self.shear_disp[l], self.rotation[l], self.max_edge_stretch[l]) =
-            (h.shear_disp, h.rotation, h.max_edge_stretch);
-        self.state[l] = h.state;
     }
 
     pub fn set_strength_scale(&mut self, l: usize, scale: f64) {
         self.strength_scale[l] = scale;
-    }
-
-    /// Lane `l`'s state before the step, as gathered.
-    #[inline(always)]
-    pub fn state_before(&self, l: usize) -> BondState {
-        self.state[l]
-    }
-
-    /// Lane `l`'s history after the step.
-    #[inline(always)]
-    pub fn history(&self, l: usize) -> BondHistory {
-        BondHistory {
-            shear_disp: self.new_shear_disp[l],
-            rotation: self.new_rotation[l],
-            max_edge_stretch: self.new_max_edge_stretch[l],
-            state: self.new_state[l],
-        }
     }
 
     /// Lane `l`'s kick on j, and its torques on i and j.
@@ -202,8 +214,10 @@ impl Lanes {
         (Vect::new(self.force_x[l], self.force_y[l]), self.torque_i[l], self.torque_j[l])
     }
 
-    /// Every lane's kinematics, law and kicks over a step of `dt`. `SCALED`:
-    /// some bond of the chunk follows a law with a strength scale.
+    /// Every lane's kinematics, law and kicks over a step of `dt`, from the
+    /// histories `before`, and the histories after it into `after` (where a
+    /// bond broken before the step stays as it was). `SCALED`: some bond of
+    /// the chunk follows a law with a strength scale.
     ///
     /// Inlined into the step, which is compiled for AVX2 where the CPU has
     /// it (`Solver::step`): four lanes per instruction then, two without.
@@ -212,19 +226,25 @@ impl Lanes {
     /// damage's two divisions (of the four and a square root per bond that
     /// bound the loop), and is done again in full if some bond softened in it.
     #[inline(always)]
-    pub fn run_laws<const SCALED: bool>(&mut self, c: &ConstantColumns, dt: f64) {
-        // Read off the state column after the gather, not kept up in it: a
-        // flag and-ed per bond is a store and a reload on every bond's path.
-        let all_intact = self.state[..self.len].iter().all(|s| *s == BondState::Intact);
+    pub fn run_laws<const SCALED: bool>(
+        &mut self,
+        before: &HistoryColumns,
+        after: &mut HistoryColumns,
+        c: &ConstantColumns,
+        dt: f64,
+    ) {
+        // Read off the state column, not kept up while gathering: a flag
+        // and-ed per bond is a store and a reload on every bond's path.
+        let all_intact = before.state[..self.len].iter().all(|s| *s == BondState::Intact);
         if SCALED || !all_intact {
-            return self.laws::<SCALED, true>(c, dt);
+            return self.laws::<SCALED, true>(before, after, c, dt);
         }
-        self.laws::<false, false>(c, dt);
+        self.laws::<false, false>(before, after, c, dt);
         // Whether a bond softened is its stretch's to say, not its state's:
         // one that broke in shear at the intact stiffness may have held softened.
-        let new_max = &self.new_max_edge_stretch[..self.len];
+        let new_max = &after.max_edge_stretch[..self.len];
         if new_max.iter().zip(c.onset_stretch.iter()).any(|(umax, onset)| umax > onset) {
-            self.laws::<false, true>(c, dt);
+            self.laws::<false, true>(before, after, c, dt);
         }
     }
 
@@ -234,16 +254,11 @@ impl Lanes {
     /// per instruction under AVX2. For soft bonds (no strength scale); a
     /// broken lane holds what a bond with no response stores.
     #[inline(always)]
-    pub fn stored_energies(&mut self, c: &ConstantColumns) -> &[f64] {
+    pub fn stored_energies(&mut self, h: &HistoryColumns, c: &ConstantColumns) -> &[f64] {
         for l in 0..CHUNK {
             let (dx, dy) = (self.dx[l], self.dy[l]);
             let distance = (dx * dx + dy * dy).sqrt();
-            let before = BondHistory {
-                shear_disp: self.shear_disp[l],
-                rotation: self.rotation[l],
-                max_edge_stretch: self.max_edge_stretch[l],
-                state: self.state[l],
-            };
+            let before = h.get(l);
             let bond = c.bond(l);
             let (_, response) = bond.advance::<false, true>(before, distance, 0.0, 0.0, 1.0);
             let response = if before.state.is_broken() { BondResponse::default() } else { response };
@@ -253,7 +268,13 @@ impl Lanes {
     }
 
     #[inline(always)]
-    fn laws<const SCALED: bool, const MAY_SOFTEN: bool>(&mut self, c: &ConstantColumns, dt: f64) {
+    fn laws<const SCALED: bool, const MAY_SOFTEN: bool>(
+        &mut self,
+        h: &HistoryColumns,
+        written: &mut HistoryColumns,
+        c: &ConstantColumns,
+        dt: f64,
+    ) {
         for l in 0..CHUNK {
             let (dx, dy, dvx, dvy) = (self.dx[l], self.dy[l], self.dvx[l], self.dvy[l]);
             // The pair's kinematics at the bond point, as `PairKinematics` has them.
@@ -265,12 +286,7 @@ impl Lanes {
             let (wi, wj) = (self.spin_i[l], self.spin_j[l]);
             let slip = (dvx * tx + dvy * ty) - (wi * lever_i + wj * lever_j);
             let normal_velocity = dvx * nx + dvy * ny;
-            let before = BondHistory {
-                shear_disp: self.shear_disp[l],
-                rotation: self.rotation[l],
-                max_edge_stretch: self.max_edge_stretch[l],
-                state: self.state[l],
-            };
+            let before = h.get(l);
             let (after, response) = c.bond(l).advance::<SCALED, MAY_SOFTEN>(
                 before,
                 distance,
@@ -278,9 +294,9 @@ impl Lanes {
                 (wj - wi) * dt,
                 self.strength_scale[l],
             );
-            (self.new_shear_disp[l], self.new_rotation[l], self.new_max_edge_stretch[l]) =
-                (after.shear_disp, after.rotation, after.max_edge_stretch);
-            self.new_state[l] = after.state;
+            // A bond broken before the step is left as it was.
+            let after = if before.state.is_broken() { before } else { after };
+            written.set(l, &after);
             let normal = response.normal_force + c.dashpot[l] * normal_velocity;
             let shear = response.shear_force;
             self.force_x[l] = -nx * normal + tx * shear;
@@ -335,6 +351,7 @@ mod tests {
             let intact = chunk != Chunk::Mixed { scaled };
             let mut constants = ConstantColumns::default();
             let mut lanes = Lanes::default();
+            let (mut before, mut after) = (HistoryColumns::default(), HistoryColumns::default());
             let mut expected = Vec::new();
             let dt = 1.3e-6;
             lanes.start_chunk(CHUNK);
@@ -383,7 +400,8 @@ mod tests {
                     },
                     state: if softening { BondState::Softening } else { BondState::Intact },
                 };
-                lanes.gather(l, xi, xj, vi, vj, wi, wj, &history);
+                lanes.gather(l, xi, xj, vi, vj, wi, wj);
+                before.set(l, &history);
                 let around = rng.random_range(-0.2..0.9);
                 lanes.set_strength_scale(l, law.law.strength_scale(law.dilatation_sensitivity, around));
 
@@ -404,13 +422,13 @@ mod tests {
                 expected.push((h, on_j, torques));
             }
             if scaled {
-                lanes.run_laws::<true>(&constants, dt);
+                lanes.run_laws::<true>(&before, &mut after, &constants, dt);
             } else {
-                lanes.run_laws::<false>(&constants, dt);
+                lanes.run_laws::<false>(&before, &mut after, &constants, dt);
             }
             let mut states = [0usize; 4];
             for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
-                let got = lanes.history(l);
+                let got = after.get(l);
                 if l % 8 == 3 {
                     eprintln!("{chunk:?} lane {l}: expected {:?} got {:?}", h.state, got.state);
                 }

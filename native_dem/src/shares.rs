@@ -13,7 +13,7 @@
 
 use std::marker::PhantomData;
 
-use crate::bond_lanes::{ConstantColumns, Lanes, CHUNK};
+use crate::bond_lanes::{ConstantColumns, HistoryColumns, Lanes, CHUNK};
 use crate::dim::{self, Vect};
 use crate::laws::{BondHistory, BondLaw, BondState, LinearContact, SoftBond};
 use crate::world::unchecked;
@@ -170,7 +170,6 @@ pub(crate) struct StageInputs<'a> {
 pub(crate) struct StageOutputs<'a> {
     pub force: Disjoint<'a, Vect>,
     pub torque: Disjoint<'a, f64>,
-    pub history: Disjoint<'a, BondHistory>,
     pub shear_disp: Disjoint<'a, f64>,
     pub overlap: Disjoint<'a, f64>,
     pub shear_force: Disjoint<'a, f64>,
@@ -200,13 +199,18 @@ pub(crate) struct Share {
     /// out: bond constants and dashpots do not change once stepping starts.
     bond_pair: Vec<[u32; 2]>,
     bond_constants: Vec<ConstantColumns>,
+    /// The same bonds' histories, kept here from one step to the next: the
+    /// solver's own records of them hold only their states.
+    bond_history: Vec<Box<HistoryColumns>>,
     /// Whether some bond of the share follows a law with a strength scale.
     scaled: bool,
     pub contacts: Vec<u32>,
     /// Discs only this share's interactions touch.
     pub owned: Vec<u32>,
-    /// The chunk of bonds in flight.
+    /// The chunk of bonds in flight, and the columns its histories after
+    /// the step go to, which then change places with the chunk's own.
     lanes: Box<Lanes>,
+    spare_history: Box<HistoryColumns>,
     pub halo: Vec<HaloKick>,
     /// Bonds that changed state this step, in bond order.
     pub changes: Vec<(u32, BondState)>,
@@ -271,7 +275,7 @@ impl Share {
         // index against these lengths; here the slices are held to them.
         let [particles, bonds, contacts] = self.checked_lengths;
         let per_particle = [input.position.len(), input.velocity.len(), input.spin.len(), input.radius.len()];
-        let per_bond = [input.bond_law.len(), out.history.len()];
+        let per_bond = [input.bond_law.len()];
         let per_contact = [input.contact_pair.len(), input.contact_law.len(), out.shear_disp.len()];
         assert!(
             per_particle.iter().chain(&[out.force.len(), out.torque.len(), input.owner.len()]).all(|&n| n == particles)
@@ -332,9 +336,9 @@ impl Share {
         out: &StageOutputs,
     ) {
         let StageInputs { position, velocity, spin, dilatation, bond_law, dt, .. } = *input;
-        let lanes = &mut *self.lanes;
-        for ((bonds, pairs), constants) in
-            self.bonds.chunks(CHUNK).zip(self.bond_pair.chunks(CHUNK)).zip(&self.bond_constants)
+        let (lanes, spare) = (&mut *self.lanes, &mut self.spare_history);
+        let chunks = self.bonds.chunks(CHUNK).zip(self.bond_pair.chunks(CHUNK));
+        for ((bonds, pairs), (constants, history)) in chunks.zip(self.bond_constants.iter().zip(&mut self.bond_history))
         {
             lanes.start_chunk(bonds.len());
             for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
@@ -345,7 +349,7 @@ impl Share {
                     let (xi, xj) = (*unchecked(position, i), *unchecked(position, j));
                     let (vi, vj) = (velocity.get(i), velocity.get(j));
                     let (wi, wj) = (spin.get(i), spin.get(j));
-                    lanes.gather(l, xi, xj, vi, vj, wi, wj, out.history.at(k as usize));
+                    lanes.gather(l, xi, xj, vi, vj, wi, wj);
                     if SCALED {
                         let law = unchecked(bond_law, k as usize);
                         let around = if dilatation.is_empty() { 0.0 } else { 0.5 * (dilatation[i] + dilatation[j]) };
@@ -357,19 +361,17 @@ impl Share {
                     }
                 }
             }
-            lanes.run_laws::<SCALED>(constants, dt);
+            lanes.run_laws::<SCALED>(history, spare, constants, dt);
             for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
                 // A bond broken before this step keeps its lane but is done with.
-                let previous = lanes.state_before(l);
+                let previous = history.state(l);
                 if previous.is_broken() {
                     continue;
                 }
-                // SAFETY: bond k belongs to this share alone.
-                let hist = unsafe { out.history.at(k as usize) };
-                *hist = lanes.history(l);
-                if hist.state != previous {
-                    self.changes.push((k, hist.state));
-                    if hist.state.is_broken() {
+                let state = spare.state(l);
+                if state != previous {
+                    self.changes.push((k, state));
+                    if state.is_broken() {
                         continue;
                     }
                 }
@@ -378,6 +380,8 @@ impl Share {
                 Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, torque_i);
                 Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, torque_j);
             }
+            // The histories after the step become the chunk's; no copy.
+            std::mem::swap(history, spare);
         }
     }
 
@@ -429,6 +433,8 @@ pub(crate) struct Shares {
     /// Each disc's owner as the bonds alone make it, and how many bonds were shared out.
     owner_by_bonds: Vec<u32>,
     bonds_shared: usize,
+    /// Each bond's share and place in that share's list.
+    bond_slot: Vec<[u32; 2]>,
 }
 
 /// `owner` of a disc no interaction has claimed yet.
@@ -471,9 +477,12 @@ impl Shares {
         assert!(bond_law.len() == bonds && bond_dashpot.len() == bonds && bond_history.len() == bonds);
         if self.shares.len() != threads || self.slab.len() != n || self.bonds_shared != bonds {
             assert!(bond_pair.iter().all(in_bounds), "a bond names a particle past the last of {n}");
+            // Bonds shared out before carry their histories over: once a
+            // step has run, the shares hold the only current ones.
+            let carried = (bonds > 0 && self.bonds_shared == bonds).then(|| self.histories());
             self.shares = (0..threads).map(|_| Share::default()).collect();
             self.slab = slabs(position, threads);
-            self.share_bonds(bond_pair, bond_law, bond_dashpot);
+            self.share_bonds(bond_pair, bond_law, bond_dashpot, carried.as_deref().unwrap_or(bond_history));
         }
         self.owner.clone_from(&self.owner_by_bonds);
         for share in &mut self.shares {
@@ -503,17 +512,27 @@ impl Shares {
 
     /// Every bond to the share of its first disc's slab, its constants into
     /// that share's columns, and the discs' owners as the bonds alone make them.
-    fn share_bonds(&mut self, bond_pair: &[[u32; 2]], bond_law: &[SoftBond], bond_dashpot: &[f64]) {
+    fn share_bonds(
+        &mut self,
+        bond_pair: &[[u32; 2]],
+        bond_law: &[SoftBond],
+        bond_dashpot: &[f64],
+        bond_history: &[BondHistory],
+    ) {
         self.owner_by_bonds.clear();
         self.owner_by_bonds.resize(self.slab.len(), UNCLAIMED);
+        self.bond_slot.clear();
         for (k, &[i, j]) in bond_pair.iter().enumerate() {
             let s = self.slab[i as usize];
             let share = &mut self.shares[s as usize];
             let lane = share.bonds.len() % CHUNK;
             if lane == 0 {
                 share.bond_constants.push(ConstantColumns::default());
+                share.bond_history.push(Box::default());
             }
+            self.bond_slot.push([s, share.bonds.len() as u32]);
             share.bond_constants.last_mut().unwrap().set(lane, &bond_law[k], bond_dashpot[k]);
+            share.bond_history.last_mut().unwrap().set(lane, &bond_history[k]);
             share.scaled |= bond_law[k].law != BondLaw::Soft;
             share.bonds.push(k as u32);
             share.bond_pair.push([i, j]);
@@ -550,45 +569,64 @@ impl Shares {
         }
     }
 
+    /// Whether the shares hold every one of `bonds` bonds, with their
+    /// histories: from the first time the work was shared out on.
+    pub fn hold_bonds(&self, bonds: usize) -> bool {
+        self.bonds_shared == bonds && self.bond_slot.len() == bonds
+    }
+
+    /// Bond k's history. The shares must [`hold`](Self::hold_bonds) it.
+    pub fn history_of(&self, k: usize) -> BondHistory {
+        let [s, m] = self.bond_slot[k];
+        self.shares[s as usize].bond_history[m as usize / CHUNK].get(m as usize % CHUNK)
+    }
+
+    /// Every bond's history, in bond order.
+    pub fn histories(&self) -> Vec<BondHistory> {
+        (0..self.bond_slot.len()).map(|k| self.history_of(k)).collect()
+    }
+
     /// Each bond's stored energy (J), by bond index, from the shares'
-    /// columns ([`Lanes::stored_energies`]); `None` when the shares do not
-    /// hold every bond of `history` or some follow a law with a strength
-    /// scale, which the caller then takes one bond at a time. Compiled for
-    /// AVX2 if `avx2` (which the caller has checked this CPU to have).
-    pub fn stored_energies(&self, avx2: bool, position: &[Vect], history: &[BondHistory]) -> Option<Vec<f64>> {
-        let held = self.bonds_shared == history.len() && self.slab.len() == position.len();
-        if !held || self.shares.iter().any(|s| s.scaled) {
+    /// columns ([`Lanes::stored_energies`]); `None` when some bonds follow
+    /// a law with a strength scale, which the caller then takes one bond at
+    /// a time. The shares must [`hold`](Self::hold_bonds) every bond.
+    /// Compiled for AVX2 if `avx2` (which the caller has checked this CPU to have).
+    pub fn stored_energies(&self, avx2: bool, position: &[Vect]) -> Option<Vec<f64>> {
+        assert_eq!(self.slab.len(), position.len(), "the discs changed in number since the work was shared out");
+        if self.shares.iter().any(|s| s.scaled) {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the caller checked that this CPU has AVX2.
-            return Some(unsafe { self.stored_energies_avx2(position, history) });
+            return Some(unsafe { self.stored_energies_avx2(position) });
         }
         let _ = avx2;
-        Some(self.stored_energies_in_lanes(position, history))
+        Some(self.stored_energies_in_lanes(position))
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn stored_energies_avx2(&self, position: &[Vect], history: &[BondHistory]) -> Vec<f64> {
-        self.stored_energies_in_lanes(position, history)
+    unsafe fn stored_energies_avx2(&self, position: &[Vect]) -> Vec<f64> {
+        self.stored_energies_in_lanes(position)
     }
 
     #[inline(always)]
-    fn stored_energies_in_lanes(&self, position: &[Vect], history: &[BondHistory]) -> Vec<f64> {
-        let mut energy = vec![0.0; history.len()];
+    fn stored_energies_in_lanes(&self, position: &[Vect]) -> Vec<f64> {
+        let mut energy = vec![0.0; self.bond_slot.len()];
         let mut lanes = Box::<Lanes>::default();
         let at_rest = Vect::zeros();
         for share in &self.shares {
-            let chunks = share.bonds.chunks(CHUNK).zip(share.bond_pair.chunks(CHUNK)).zip(&share.bond_constants);
-            for ((bonds, pairs), constants) in chunks {
+            let chunks = share.bonds.chunks(CHUNK).zip(share.bond_pair.chunks(CHUNK));
+            for ((bonds, pairs), (constants, history)) in
+                chunks.zip(share.bond_constants.iter().zip(&share.bond_history))
+            {
                 lanes.start_chunk(bonds.len());
-                for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
+                for (l, &[i, j]) in pairs.iter().enumerate() {
                     let (xi, xj) = (position[i as usize], position[j as usize]);
-                    lanes.gather(l, xi, xj, at_rest, at_rest, 0.0, 0.0, &history[k as usize]);
+                    lanes.gather(l, xi, xj, at_rest, at_rest, 0.0, 0.0);
                 }
-                for (&k, &e) in bonds.iter().zip(lanes.stored_energies(constants)) {
+                for (&k, &e) in bonds.iter().zip(lanes.stored_energies(history, constants)) {
                     energy[k as usize] = e;
                 }
             }
@@ -763,7 +801,7 @@ mod tests {
             let mut shares = Shares::default();
             shares.share_out(threads, &position, &bond_pair, &laws, &dashpot, &history, &contact_pair);
             for avx2 in [false, crate::solver::cpu_has_avx2()] {
-                let got = shares.stored_energies(avx2, &position, &history).expect("soft bonds only");
+                let got = shares.stored_energies(avx2, &position).expect("soft bonds only");
                 let got: Vec<u64> = got.iter().map(|e| e.to_bits()).collect();
                 let differ = got.iter().zip(&expected).filter(|(a, b)| a != b).count();
                 assert_eq!(differ, 0, "{threads} threads, AVX2 {avx2}: {differ} bonds' energies differ");
@@ -773,6 +811,6 @@ mod tests {
         scaled[17].law = BondLaw::VoidGrowth;
         let mut shares = Shares::default();
         shares.share_out(2, &position, &bond_pair, &scaled, &dashpot, &history, &contact_pair);
-        assert!(shares.stored_energies(false, &position, &history).is_none());
+        assert!(shares.stored_energies(false, &position).is_none());
     }
 }

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::affine_frame::AffineFrame;
 use crate::dim::Vect;
-use crate::laws::{void_growth_bond, BondResponse, BondState};
+use crate::laws::{void_growth_bond, BondHistory, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
 use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
 use crate::stage_clock::{Stage, StageClock, TimeByStage};
@@ -210,6 +210,11 @@ impl Solver {
         solver.update_neighbours();
         solver.assemble_team();
         solver.compute_forces(0.0, false);
+        // From here on the bond stage keeps the histories, and the states
+        // here follow theirs: what is left would only go stale.
+        for h in &mut solver.bonds.history {
+            (h.shear_disp, h.rotation, h.max_edge_stretch) = (f64::NAN, f64::NAN, f64::NAN);
+        }
         solver.apply_local_damping();
         solver.supplied_energy = solver.kinetic_energy() + solver.strain_energy();
         solver
@@ -521,7 +526,7 @@ impl Solver {
             turns_freely,
             ..
         } = &mut self.particles;
-        let Bonds { law, history, .. } = &mut self.bonds;
+        let Bonds { law, .. } = &self.bonds;
         let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
         let Shares { shares, owner, halo, .. } = &mut self.shares;
         let n = position.len();
@@ -541,7 +546,6 @@ impl Solver {
         let out = StageOutputs {
             force: Disjoint::new(force),
             torque: Disjoint::new(torque),
-            history: Disjoint::new(history),
             shear_disp: Disjoint::new(shear_disp),
             overlap: Disjoint::new(overlap),
             shear_force: Disjoint::new(shear_force),
@@ -598,6 +602,7 @@ impl Solver {
         }
         let mut broken = Vec::new();
         for (bond, state) in self.shares.changes() {
+            self.bonds.history[bond as usize].state = state;
             if state.is_broken() {
                 broken.push(bond as usize);
             }
@@ -713,7 +718,7 @@ impl Solver {
         let distance = (position[j] - position[i]).norm();
         let local_dilatation =
             if self.dilatation.is_empty() { 0.0 } else { 0.5 * (self.dilatation[i] + self.dilatation[j]) };
-        let mut history = self.bonds.history[k];
+        let mut history = self.bond_history(k);
         let mut response = BondResponse::default();
         self.bonds.law[k].update(&mut history, distance, 0.0, 0.0, local_dilatation, &mut response);
         response
@@ -724,8 +729,12 @@ impl Solver {
     /// summed in bond order: the bits of
     /// [`strain_energy_one_bond_at_a_time`](Self::strain_energy_one_bond_at_a_time).
     pub fn strain_energy(&self) -> f64 {
-        let (position, history) = (&self.particles.position, &self.bonds.history);
-        match self.shares.stored_energies(self.avx2, position, history) {
+        let packed = if self.shares.hold_bonds(self.bonds.len()) {
+            self.shares.stored_energies(self.avx2, &self.particles.position)
+        } else {
+            None
+        };
+        match packed {
             Some(per_bond) => per_bond.iter().sum::<f64>() + self.contact_energy(),
             None => self.strain_energy_one_bond_at_a_time(),
         }
@@ -734,9 +743,21 @@ impl Solver {
     /// [`strain_energy`](Self::strain_energy) with each bond's law evaluated
     /// on its own: what the packed sum is checked against.
     pub fn strain_energy_one_bond_at_a_time(&self) -> f64 {
-        let b = &self.bonds;
-        let bonds: f64 = (0..b.len()).map(|k| b.law[k].stored_energy(&b.history[k], &self.bond_response(k))).sum();
+        let law = &self.bonds.law;
+        let bonds: f64 =
+            (0..law.len()).map(|k| law[k].stored_energy(&self.bond_history(k), &self.bond_response(k))).sum();
         bonds + self.contact_energy()
+    }
+
+    /// Bond k's history at the end of the last step. The bond stage keeps
+    /// the histories (`shares.rs`); `bonds.history` holds only their states
+    /// once the solver is built.
+    pub fn bond_history(&self, k: usize) -> BondHistory {
+        if self.shares.hold_bonds(self.bonds.len()) {
+            self.shares.history_of(k)
+        } else {
+            self.bonds.history[k]
+        }
     }
 
     fn contact_energy(&self) -> f64 {

@@ -156,6 +156,9 @@ pub struct Bonds {
     /// Fixed, with `dashpot`, once the solver has stepped: the bond stage
     /// keeps its own copy in columns.
     pub law: Vec<SoftBond>,
+    /// Each bond's history when the solver is built. From then on only the
+    /// states here are kept up; the rest is the bond stage's
+    /// (`Solver::bond_history`) and reads NaN here.
     pub history: Vec<BondHistory>,
     /// Viscous normal dashpot coefficient of each bond (N·s/m); zero when off.
     pub dashpot: Vec<f64>,

@@ -59,7 +59,7 @@ fn undamped_bonded_pair_conserves_energy_over_1e5_steps() {
             worst = worst.max(((e - e0) / e0).abs());
         }
     }
-    assert!(s.strain_energy() > 0.0 && s.bonds.history[0].max_edge_stretch < s.bonds.law[0].onset_stretch);
+    assert!(s.strain_energy() > 0.0 && s.bond_history(0).max_edge_stretch < s.bonds.law[0].onset_stretch);
     println!("bonded pair, 1e5 undamped steps: worst relative energy error {worst:.2e}");
     assert!(worst < 1e-6, "relative energy error {worst:e}");
 }

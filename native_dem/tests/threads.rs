@@ -181,3 +181,35 @@ fn the_packed_strain_energy_has_the_bits_of_one_bond_at_a_time() {
         });
     }
 }
+
+/// A solver moved onto more threads part way through shares its bonds out
+/// again, and their histories go with them: it follows the run that stayed
+/// on one thread bit for bit.
+#[test]
+fn a_run_moved_onto_two_threads_midway_keeps_every_bond_s_history() {
+    let (steps, midway) = (3000, 1700);
+    let (x1, w1, e1, ..) = run_on(1, steps);
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let (mut solver, mut events) = one.install(|| {
+        let mut solver = pulled_block();
+        let mut events = Vec::new();
+        for _ in 0..midway {
+            solver.step().expect("stable step");
+            events.extend(solver.take_events());
+        }
+        (solver, events)
+    });
+    let softened_midway = events.iter().filter(|e| e.state == BondState::Softening).count();
+    assert!(softened_midway > 0, "some bonds should have softened by the move");
+    two.install(|| {
+        for _ in midway..steps {
+            solver.step().expect("stable step");
+            events.extend(solver.take_events());
+        }
+    });
+    assert_eq!(events, e1, "bond events differ after the move");
+    let (x2, w2) = (&solver.particles.position, &solver.particles.spin);
+    let differ = x1.iter().zip(x2).filter(|(a, b)| a != b).count() + w1.iter().zip(w2).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} positions or spins differ after the move");
+}
