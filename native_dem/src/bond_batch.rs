@@ -44,10 +44,7 @@ impl BondBatch {
         for (k, (law, &dashpot)) in law.iter().zip(dashpot).enumerate() {
             constants[k / CHUNK].set(k % CHUNK, law, dashpot);
         }
-        #[cfg(target_arch = "x86_64")]
-        let avx2 = std::arch::is_x86_feature_detected!("avx2");
-        #[cfg(not(target_arch = "x86_64"))]
-        let avx2 = false;
+        let avx2 = crate::cpu::has_avx2();
         let scaled = law.iter().any(|b| b.law != BondLaw::Soft);
         let discs_named = pair.iter().flatten().map(|&p| p as usize + 1).max().unwrap_or(0);
         BondBatch {

@@ -17,6 +17,7 @@
 mod affine_frame;
 pub mod bond_batch;
 mod bond_lanes;
+mod cpu;
 pub mod dim;
 pub mod ffi;
 pub mod laws;

@@ -96,7 +96,7 @@ pub fn expansive(spec: &ExpansiveSpec) -> Packing {
 /// the packing has the same bits on every CPU.
 fn relax(packing: &mut Packing, spec: &ExpansiveSpec) {
     #[cfg(target_arch = "x86_64")]
-    if crate::solver::cpu_has_avx2() {
+    if crate::cpu::has_avx2() {
         // SAFETY: this CPU has AVX2.
         return unsafe { relax_avx2(packing, spec) };
     }

@@ -800,7 +800,7 @@ mod tests {
         for threads in [1, 2, 3] {
             let mut shares = Shares::default();
             shares.share_out(threads, &position, &bond_pair, &laws, &dashpot, &history, &contact_pair);
-            for avx2 in [false, crate::solver::cpu_has_avx2()] {
+            for avx2 in [false, crate::cpu::has_avx2()] {
                 let got = shares.stored_energies(avx2, &position).expect("soft bonds only");
                 let got: Vec<u64> = got.iter().map(|e| e.to_bits()).collect();
                 let differ = got.iter().zip(&expected).filter(|(a, b)| a != b).count();

@@ -180,7 +180,7 @@ impl Solver {
         let mut solver = Solver {
             shares: Shares::default(),
             shares_stale: true,
-            avx2: cpu_has_avx2(),
+            avx2: crate::cpu::has_avx2(),
             team: None,
             past_team_waits: TeamWaits::default(),
             clock: StageClock::default(),
@@ -966,14 +966,6 @@ fn blow_up(step_number: u64, particle: usize, step: Vect, rotation: f64, limit: 
         step_displacement_m: moved,
         limit_m: limit,
     })
-}
-
-/// Whether this CPU has AVX2.
-pub(crate) fn cpu_has_avx2() -> bool {
-    #[cfg(target_arch = "x86_64")]
-    return std::arch::is_x86_feature_detected!("avx2");
-    #[cfg(not(target_arch = "x86_64"))]
-    false
 }
 
 /// Cundall's local damping of one force (or torque) component: reduced by
