@@ -569,13 +569,7 @@ impl Shares {
         }
     }
 
-    /// Whether the shares hold every one of `bonds` bonds, with their
-    /// histories: from the first time the work was shared out on.
-    pub fn hold_bonds(&self, bonds: usize) -> bool {
-        self.bonds_shared == bonds && self.bond_slot.len() == bonds
-    }
-
-    /// Bond k's history. The shares must [`hold`](Self::hold_bonds) it.
+    /// Bond k's history, once the work has been shared out.
     pub fn history_of(&self, k: usize) -> BondHistory {
         let [s, m] = self.bond_slot[k];
         self.shares[s as usize].bond_history[m as usize / CHUNK].get(m as usize % CHUNK)
@@ -589,8 +583,7 @@ impl Shares {
     /// Each bond's stored energy (J), by bond index, from the shares'
     /// columns ([`Lanes::stored_energies`]); `None` when some bonds follow
     /// a law with a strength scale, which the caller then takes one bond at
-    /// a time. The shares must [`hold`](Self::hold_bonds) every bond.
-    /// Compiled for AVX2 if `avx2` (which the caller has checked this CPU to have).
+    /// a time. Compiled for AVX2 if `avx2` (which the caller has checked this CPU to have).
     pub fn stored_energies(&self, avx2: bool, position: &[Vect]) -> Option<Vec<f64>> {
         assert_eq!(self.slab.len(), position.len(), "the discs changed in number since the work was shared out");
         if self.shares.iter().any(|s| s.scaled) {

@@ -729,12 +729,7 @@ impl Solver {
     /// summed in bond order: the bits of
     /// [`strain_energy_one_bond_at_a_time`](Self::strain_energy_one_bond_at_a_time).
     pub fn strain_energy(&self) -> f64 {
-        let packed = if self.shares.hold_bonds(self.bonds.len()) {
-            self.shares.stored_energies(self.avx2, &self.particles.position)
-        } else {
-            None
-        };
-        match packed {
+        match self.shares.stored_energies(self.avx2, &self.particles.position) {
             Some(per_bond) => per_bond.iter().sum::<f64>() + self.contact_energy(),
             None => self.strain_energy_one_bond_at_a_time(),
         }
@@ -750,14 +745,10 @@ impl Solver {
     }
 
     /// Bond k's history at the end of the last step. The bond stage keeps
-    /// the histories (`shares.rs`); `bonds.history` holds only their states
-    /// once the solver is built.
+    /// the histories from the solver's first force stage on (`shares.rs`);
+    /// `bonds.history` holds only their states.
     pub fn bond_history(&self, k: usize) -> BondHistory {
-        if self.shares.hold_bonds(self.bonds.len()) {
-            self.shares.history_of(k)
-        } else {
-            self.bonds.history[k]
-        }
+        self.shares.history_of(k)
     }
 
     fn contact_energy(&self) -> f64 {
