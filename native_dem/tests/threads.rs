@@ -213,3 +213,24 @@ fn a_run_moved_onto_two_threads_midway_keeps_every_bond_s_history() {
     let differ = x1.iter().zip(x2).filter(|(a, b)| a != b).count() + w1.iter().zip(w2).filter(|(a, b)| a != b).count();
     assert_eq!(differ, 0, "{differ} positions or spins differ after the move");
 }
+
+/// A step six times too long for the block blows up at the same step on any thread
+/// count, and the disc named is the same: the lowest-numbered one that
+/// moved too far, whichever thread drifted it.
+#[test]
+fn a_blow_up_names_the_same_step_and_disc_on_one_two_and_three_threads() {
+    let blow_up = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut solver = pulled_block();
+            solver.settings.timestep_s *= 6.0;
+            (0..3000).find_map(|_| solver.step().err()).expect("a step 6 times too long should blow up")
+        })
+    };
+    let one = blow_up(1);
+    // Late enough that the threads drift their own slabs' discs by then.
+    assert!(matches!(one, native_dem::StepError::Unstable { step: 10.., .. }), "{one:?}");
+    for threads in [2, 3] {
+        assert_eq!(blow_up(threads), one, "on {threads} threads");
+    }
+}
