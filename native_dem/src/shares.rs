@@ -435,12 +435,6 @@ pub(crate) struct Shares {
     bonds_shared: usize,
     /// Each bond's share and place in that share's list.
     bond_slot: Vec<[u32; 2]>,
-    /// The discs each share's thread drifts: the ones it owns and the halo
-    /// discs of its slab, ascending. A thread that moves the discs it then
-    /// reads and kicks keeps their cache lines in its core; drifting runs of
-    /// the index order instead moved a third of the SLJ's discs between the
-    /// cores every step. Every disc is in one list; built only by `share_out`.
-    drifted: Vec<Vec<u32>>,
 }
 
 /// `owner` of a disc no interaction has claimed yet.
@@ -503,8 +497,6 @@ impl Shares {
             claim(&mut self.owner, j, s);
         }
         self.halo.clear();
-        self.drifted.resize_with(threads, Vec::new);
-        self.drifted.iter_mut().for_each(Vec::clear);
         for p in 0..n {
             let o = &mut self.owner[p];
             if *o == UNCLAIMED {
@@ -512,19 +504,10 @@ impl Shares {
             }
             if *o == HALO {
                 self.halo.push(p as u32);
-                self.drifted[self.slab[p] as usize].push(p as u32);
             } else {
                 self.shares[*o as usize].owned.push(p as u32);
-                self.drifted[*o as usize].push(p as u32);
             }
         }
-    }
-
-    /// The discs each of `threads` threads drifts, every one of `n` discs
-    /// in one list, below `n` and ascending; `None` until the work has been
-    /// shared out among that many threads for that many discs.
-    pub fn drifted(&self, n: usize, threads: usize) -> Option<&[Vec<u32>]> {
-        (self.slab.len() == n && self.drifted.len() == threads).then_some(&self.drifted[..])
     }
 
     /// Every bond to the share of its first disc's slab, its constants into

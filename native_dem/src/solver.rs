@@ -339,9 +339,8 @@ impl Solver {
         );
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
-        let team_and_lists = self.team.as_ref().and_then(|t| Some((t, self.shares.drifted(n, t.size())?)));
-        let moved = if let Some((team, lists)) = team_and_lists {
-            drift_on_team(team, &drift, lists, position, velocity, spin, &check)?
+        let moved = if let Some(team) = &self.team {
+            drift_on_team(team, &drift, position, velocity, spin, &check)?
         } else {
             let mut moved = Moved::default();
             for (i, ((x, v), w)) in position.iter_mut().zip(velocity.iter_mut()).zip(spin.iter_mut()).enumerate() {
@@ -897,57 +896,49 @@ unsafe fn damp_and_kick_disc(
     unsafe { inertia.half_kick(i, v, w, *drive, *drive_torque) };
 }
 
-/// The drift over the team, each member over its list of discs (every
-/// disc in one list, below the slices' length), and the largest move.
-/// Kept out of the step's own code, which one thread runs alone: in it,
-/// this code slowed the one-thread step by 3 %.
+/// The drift over the team, a run of discs per member, and the largest
+/// move. Kept out of the step's own code, which one thread runs alone: in
+/// it, this code slowed the one-thread step by 3 %.
 #[inline(never)]
 fn drift_on_team(
     team: &Team,
     drift: &Drift,
-    lists: &[Vec<u32>],
     position: &mut [Vect],
     velocity: &mut [Vect],
     spin: &mut [f64],
     check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
 ) -> Result<Moved, StepError> {
-    let n = position.len();
-    assert!(velocity.len() == n && spin.len() == n, "positions, velocities and spins disagree in number");
-    let (position, velocity, spin) = (Disjoint::new(position), Disjoint::new(velocity), Disjoint::new(spin));
-    let found: Vec<Mutex<(Moved, Option<(usize, StepError)>)>> =
-        lists.iter().map(|_| Mutex::new((Moved::default(), None))).collect();
-    team.run(lists.len(), &|member| {
+    let per = position.len().div_ceil(team.size());
+    let runs: Vec<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>> =
+        (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
+            .enumerate()
+            .map(|(r, ((x, v), w))| Mutex::new((r * per, x, v, w)))
+            .collect();
+    let found: Vec<Mutex<(Moved, Option<StepError>)>> =
+        runs.iter().map(|_| Mutex::new((Moved::default(), None))).collect();
+    team.run(runs.len(), &|member| {
+        let Some(run) = runs.get(member) else { return };
+        let (first, x, v, w) = &mut *run.lock().unwrap();
         let (mut moved, mut error) = (Moved::default(), None);
-        for &i in &lists[member] {
-            let i = i as usize;
-            debug_assert!(i < n);
-            // SAFETY: i < n by the lists' contract, and disc i is in this
-            // member's list alone.
-            let (x, v, w) = unsafe { (position.at(i), velocity.at(i), spin.at(i)) };
-            let (m, suspect) = drift.one(i, x, v, w);
+        for k in 0..x.len() {
+            let (m, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
             moved = moved.max(m);
             if suspect && error.is_none() {
-                error = check(i, v, *w).map(|e| (i, e));
+                error = check(*first + k, &v[k], w[k]);
             }
         }
         *found[member].lock().unwrap() = (moved, error);
     });
     let mut moved = Moved::default();
-    let mut first_error: Option<(usize, StepError)> = None;
+    // Runs in index order: the particle reported is the lowest, as on one thread.
     for result in found {
         let (r, error) = result.into_inner().unwrap();
-        moved = moved.max(r);
-        // The particle reported is the lowest, as on one thread.
-        if let Some((i, e)) = error {
-            if first_error.as_ref().is_none_or(|(j, _)| i < *j) {
-                first_error = Some((i, e));
-            }
+        if let Some(error) = error {
+            return Err(error);
         }
+        moved = moved.max(r);
     }
-    match first_error {
-        Some((_, error)) => Err(error),
-        None => Ok(moved),
-    }
+    Ok(moved)
 }
 
 /// The blow-up a free particle's step of `step` and turn of `rotation` shows, if any.
