@@ -155,6 +155,13 @@ impl HistoryColumns {
     pub fn state(&self, l: usize) -> BondState {
         self.state[l]
     }
+
+    /// Whether the first `len` lanes are all intact. Folded without an
+    /// early exit, so that the compiler compares several lanes at a time.
+    #[inline(always)]
+    fn all_intact(&self, len: usize) -> bool {
+        self.state[..len].iter().fold(true, |all, s| all & (*s == BondState::Intact))
+    }
 }
 
 /// One chunk's bonds in flight: the motion gather reads, which the laws
@@ -225,6 +232,10 @@ impl Lanes {
     /// Most chunks are intact, and stay so: their step skips the secant
     /// damage's two divisions (of the four and a square root per bond that
     /// bound the loop), and is done again in full if some bond softened in it.
+    ///
+    /// Returns whether every bond of the chunk was intact before the step
+    /// and is after it: then no bond's state needs a look when the kicks
+    /// are added.
     #[inline(always)]
     pub fn run_laws<const SCALED: bool>(
         &mut self,
@@ -232,12 +243,13 @@ impl Lanes {
         after: &mut HistoryColumns,
         c: &ConstantColumns,
         dt: f64,
-    ) {
+    ) -> bool {
         // Read off the state column, not kept up while gathering: a flag
         // and-ed per bond is a store and a reload on every bond's path.
         let all_intact = before.state[..self.len].iter().all(|s| *s == BondState::Intact);
         if SCALED || !all_intact {
-            return self.laws::<SCALED, true>(before, after, c, dt);
+            self.laws::<SCALED, true>(before, after, c, dt);
+            return all_intact && after.all_intact(self.len);
         }
         self.laws::<false, false>(before, after, c, dt);
         // Whether a bond softened is its stretch's to say, not its state's:
@@ -246,6 +258,7 @@ impl Lanes {
         if new_max.iter().zip(c.onset_stretch.iter()).any(|(umax, onset)| umax > onset) {
             self.laws::<false, true>(before, after, c, dt);
         }
+        after.all_intact(self.len)
     }
 
     /// Every lane's elastic energy (J) at the positions gathered: the bits of
@@ -421,11 +434,13 @@ mod tests {
                 let torques = (-lever_i * r.shear_force - r.moment, -lever_j * r.shear_force + r.moment);
                 expected.push((h, on_j, torques));
             }
-            if scaled {
-                lanes.run_laws::<true>(&before, &mut after, &constants, dt);
+            let steady = if scaled {
+                lanes.run_laws::<true>(&before, &mut after, &constants, dt)
             } else {
-                lanes.run_laws::<false>(&before, &mut after, &constants, dt);
-            }
+                lanes.run_laws::<false>(&before, &mut after, &constants, dt)
+            };
+            let intact = |h: &HistoryColumns| (0..CHUNK).all(|l| h.state(l) == BondState::Intact);
+            assert_eq!(steady, intact(&before) && intact(&after), "{chunk:?}: whether the chunk stayed intact");
             let mut states = [0usize; 4];
             for (l, (h, on_j, (ti, tj))) in expected.iter().enumerate() {
                 let got = after.get(l);

@@ -361,24 +361,35 @@ impl Share {
                     }
                 }
             }
-            lanes.run_laws::<SCALED>(history, spare, constants, dt);
-            for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
-                // A bond broken before this step keeps its lane but is done with.
-                let previous = history.state(l);
-                if previous.is_broken() {
-                    continue;
-                }
-                let state = spare.state(l);
-                if state != previous {
-                    self.changes.push((k, state));
-                    if state.is_broken() {
-                        continue;
-                    }
-                }
+            let steady = lanes.run_laws::<SCALED>(history, spare, constants, dt);
+            let halo = &mut self.halo;
+            let mut kick_pair = |l: usize, k: u32, i: u32, j: u32| {
                 let (on_j, torque_i, torque_j) = lanes.kick(l);
                 let order = k as u64;
-                Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, torque_i);
-                Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, torque_j);
+                Self::kick::<SHARED>(halo, me, input, out, order, i, -on_j, torque_i);
+                Self::kick::<SHARED>(halo, me, input, out, order, j, on_j, torque_j);
+            };
+            if steady {
+                // Every bond intact before and after: nothing to skip or record.
+                for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
+                    kick_pair(l, k, i, j);
+                }
+            } else {
+                for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
+                    // A bond broken before this step keeps its lane but is done with.
+                    let previous = history.state(l);
+                    if previous.is_broken() {
+                        continue;
+                    }
+                    let state = spare.state(l);
+                    if state != previous {
+                        self.changes.push((k, state));
+                        if state.is_broken() {
+                            continue;
+                        }
+                    }
+                    kick_pair(l, k, i, j);
+                }
             }
             // The histories after the step become the chunk's; no copy.
             std::mem::swap(history, spare);
