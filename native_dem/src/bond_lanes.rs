@@ -246,7 +246,7 @@ impl Lanes {
     ) -> bool {
         // Read off the state column, not kept up while gathering: a flag
         // and-ed per bond is a store and a reload on every bond's path.
-        let all_intact = before.state[..self.len].iter().all(|s| *s == BondState::Intact);
+        let all_intact = before.all_intact(self.len);
         if SCALED || !all_intact {
             self.laws::<SCALED, true>(before, after, c, dt);
             return all_intact && after.all_intact(self.len);

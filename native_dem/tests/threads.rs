@@ -228,7 +228,7 @@ fn a_blow_up_names_the_same_step_and_disc_on_one_two_and_three_threads() {
         })
     };
     let one = blow_up(1);
-    // Late enough that the threads drift their own slabs' discs by then.
+    // Many steps in, with bonds stretched and contacts made: not a start that is wrong from the first step.
     assert!(matches!(one, native_dem::StepError::Unstable { step: 10.., .. }), "{one:?}");
     for threads in [2, 3] {
         assert_eq!(blow_up(threads), one, "on {threads} threads");
