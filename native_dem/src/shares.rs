@@ -161,8 +161,6 @@ pub(crate) struct StageInputs<'a> {
     pub bond_law: &'a [SoftBond],
     pub contact_pair: &'a [[u32; 2]],
     pub contact_law: &'a [LinearContact],
-    /// Each disc's share, or [`HALO`].
-    pub owner: &'a [u32],
     pub dt: f64,
 }
 
@@ -185,6 +183,32 @@ pub(crate) struct HaloKick {
     pub torque: f64,
 }
 
+/// What a share's thread does to each disc it owns once every kick onto it
+/// is in. A plain type rather than a closure: a closure is compiled on its
+/// own, for the portable instruction set, and called disc by disc, where
+/// this is compiled into the share's own (AVX2) loop.
+pub(crate) trait FinishOwned: Sync {
+    /// Whether it holds data for `n` discs: what makes [`finish`](Self::finish) safe.
+    fn holds(&self, n: usize) -> bool;
+
+    /// # Safety
+    /// `self.holds(n)` for some n > p, and no other thread reads or writes
+    /// disc p's force, motion or drive meanwhile.
+    unsafe fn finish(&self, p: usize);
+}
+
+/// Nothing more to do to a disc: the forces alone were asked for.
+pub(crate) struct ForcesOnly;
+
+impl FinishOwned for ForcesOnly {
+    fn holds(&self, _: usize) -> bool {
+        true
+    }
+
+    #[inline(always)]
+    unsafe fn finish(&self, _: usize) {}
+}
+
 /// One thread's part of the force stages. Aligned as its [`Lanes`] are,
 /// for the same reason: each thread writes its share's lists' lengths as
 /// it goes, and the shares lie side by side.
@@ -204,7 +228,14 @@ pub(crate) struct Share {
     bond_history: Vec<Box<HistoryColumns>>,
     /// Whether some bond of the share follows a law with a strength scale.
     scaled: bool,
+    /// For each chunk of `bonds`, which lanes' first and which lanes'
+    /// second disc is a halo disc, a bit per lane: set with the owners, so
+    /// that a kick needs no look at its disc's owner.
+    bond_halo: Vec<[u64; 2]>,
     pub contacts: Vec<u32>,
+    /// For each of `contacts`, whether its first (bit 0) and its second
+    /// (bit 1) disc is a halo disc.
+    contact_halo: Vec<u8>,
     /// Discs only this share's interactions touch.
     pub owned: Vec<u32>,
     /// The chunk of bonds in flight, and the columns its histories after
@@ -226,43 +257,46 @@ impl Share {
     pub fn run_for_cpu<const SHARED: bool>(
         &mut self,
         avx2: bool,
-        me: u32,
         input: &StageInputs,
         out: &StageOutputs,
-        finish: &impl Fn(usize),
+        finish: &impl FinishOwned,
     ) {
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the caller checked that this CPU has AVX2.
-            return unsafe { self.run_avx2::<SHARED>(me, input, out, finish) };
+            return unsafe { self.run_avx2::<SHARED>(input, out, finish) };
         }
         let _ = avx2;
-        self.run_and_finish::<SHARED>(me, input, out, finish)
+        self.run_and_finish::<SHARED>(input, out, finish)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     unsafe fn run_avx2<const SHARED: bool>(
         &mut self,
-        me: u32,
         input: &StageInputs,
         out: &StageOutputs,
-        finish: &impl Fn(usize),
+        finish: &impl FinishOwned,
     ) {
-        self.run_and_finish::<SHARED>(me, input, out, finish)
+        self.run_and_finish::<SHARED>(input, out, finish)
     }
 
     #[inline(always)]
     fn run_and_finish<const SHARED: bool>(
         &mut self,
-        me: u32,
         input: &StageInputs,
         out: &StageOutputs,
-        finish: &impl Fn(usize),
+        finish: &impl FinishOwned,
     ) {
-        self.run::<SHARED>(me, input, out);
+        self.run::<SHARED>(input, out);
+        assert!(
+            finish.holds(self.checked_lengths[0]),
+            "the discs' finishing data changed length since the work was shared out"
+        );
         for &p in &self.owned {
-            finish(p as usize);
+            // SAFETY: `share_out` checked p below the particle count, which
+            // `finish` holds, and this share owns p.
+            unsafe { finish.finish(p as usize) };
         }
     }
 
@@ -270,7 +304,7 @@ impl Share {
     /// other shares run at the same time, so kicks onto discs this one does
     /// not own go to its halo list.
     #[inline(always)]
-    pub fn run<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+    pub fn run<const SHARED: bool>(&mut self, input: &StageInputs, out: &StageOutputs) {
         // The stages index without bounds checks. `share_out` checked every
         // index against these lengths; here the slices are held to them.
         let [particles, bonds, contacts] = self.checked_lengths;
@@ -278,7 +312,7 @@ impl Share {
         let per_bond = [input.bond_law.len()];
         let per_contact = [input.contact_pair.len(), input.contact_law.len(), out.shear_disp.len()];
         assert!(
-            per_particle.iter().chain(&[out.force.len(), out.torque.len(), input.owner.len()]).all(|&n| n == particles)
+            per_particle.iter().chain(&[out.force.len(), out.torque.len()]).all(|&n| n == particles)
                 && per_bond.iter().all(|&n| n == bonds)
                 && per_contact.iter().chain(&[out.overlap.len(), out.shear_force.len()]).all(|&n| n == contacts),
             "the force stages' inputs changed length since the work was shared out"
@@ -293,23 +327,26 @@ impl Share {
         }
         self.halo.clear();
         self.changes.clear();
-        self.bond_stage::<SHARED>(me, input, out);
-        self.contact_stage::<SHARED>(me, input, out);
+        self.bond_stage::<SHARED>(input, out);
+        self.contact_stage::<SHARED>(input, out);
     }
 
+    /// Adds a kick onto disc p, or keeps it for the halo if `to_halo`
+    /// (only ever set when `SHARED`).
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn kick<const SHARED: bool>(
         halo: &mut Vec<HaloKick>,
-        me: u32,
-        input: &StageInputs,
         out: &StageOutputs,
         order: u64,
         p: u32,
         force: Vect,
         torque: f64,
+        to_halo: bool,
     ) {
-        if !SHARED || input.owner[p as usize] == me {
-            // SAFETY: this share owns p (the only share there is, or by `owner`).
+        if !SHARED || !to_halo {
+            // SAFETY: this share owns p: the only share there is, or p is
+            // one of its interactions' discs and not in the halo.
             unsafe {
                 *out.force.at(p as usize) += force;
                 *out.torque.at(p as usize) += torque;
@@ -320,25 +357,21 @@ impl Share {
     }
 
     #[inline(always)]
-    fn bond_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+    fn bond_stage<const SHARED: bool>(&mut self, input: &StageInputs, out: &StageOutputs) {
         if self.scaled {
-            self.bond_chunks::<SHARED, true>(me, input, out);
+            self.bond_chunks::<SHARED, true>(input, out);
         } else {
-            self.bond_chunks::<SHARED, false>(me, input, out);
+            self.bond_chunks::<SHARED, false>(input, out);
         }
     }
 
     #[inline(always)]
-    fn bond_chunks<const SHARED: bool, const SCALED: bool>(
-        &mut self,
-        me: u32,
-        input: &StageInputs,
-        out: &StageOutputs,
-    ) {
+    fn bond_chunks<const SHARED: bool, const SCALED: bool>(&mut self, input: &StageInputs, out: &StageOutputs) {
         let StageInputs { position, velocity, spin, dilatation, bond_law, dt, .. } = *input;
         let (lanes, spare) = (&mut *self.lanes, &mut self.spare_history);
-        let chunks = self.bonds.chunks(CHUNK).zip(self.bond_pair.chunks(CHUNK));
-        for ((bonds, pairs), (constants, history)) in chunks.zip(self.bond_constants.iter().zip(&mut self.bond_history))
+        let chunks = self.bonds.chunks(CHUNK).zip(self.bond_pair.chunks(CHUNK)).zip(&self.bond_halo);
+        for (((bonds, pairs), &[halo_i, halo_j]), (constants, history)) in
+            chunks.zip(self.bond_constants.iter().zip(&mut self.bond_history))
         {
             lanes.start_chunk(bonds.len());
             for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
@@ -363,13 +396,21 @@ impl Share {
             }
             let steady = lanes.run_laws::<SCALED>(history, spare, constants, dt);
             let halo = &mut self.halo;
+            let (halo_i, halo_j) = if SHARED { (halo_i, halo_j) } else { (0, 0) };
             let mut kick_pair = |l: usize, k: u32, i: u32, j: u32| {
                 let (on_j, torque_i, torque_j) = lanes.kick(l);
                 let order = k as u64;
-                Self::kick::<SHARED>(halo, me, input, out, order, i, -on_j, torque_i);
-                Self::kick::<SHARED>(halo, me, input, out, order, j, on_j, torque_j);
+                Self::kick::<SHARED>(halo, out, order, i, -on_j, torque_i, halo_i >> l & 1 != 0);
+                Self::kick::<SHARED>(halo, out, order, j, on_j, torque_j, halo_j >> l & 1 != 0);
             };
-            if steady {
+            if steady && halo_i | halo_j == 0 {
+                // Every bond intact before and after, and every disc this share's own.
+                for (l, &[i, j]) in pairs.iter().enumerate() {
+                    let (on_j, torque_i, torque_j) = lanes.kick(l);
+                    Self::kick::<false>(halo, out, 0, i, -on_j, torque_i, false);
+                    Self::kick::<false>(halo, out, 0, j, on_j, torque_j, false);
+                }
+            } else if steady {
                 // Every bond intact before and after: nothing to skip or record.
                 for (l, (&k, &[i, j])) in bonds.iter().zip(pairs).enumerate() {
                     kick_pair(l, k, i, j);
@@ -398,9 +439,9 @@ impl Share {
 
     /// A pair out of touch adds nothing: its kick would be zero.
     #[inline(always)]
-    fn contact_stage<const SHARED: bool>(&mut self, me: u32, input: &StageInputs, out: &StageOutputs) {
+    fn contact_stage<const SHARED: bool>(&mut self, input: &StageInputs, out: &StageOutputs) {
         let StageInputs { position, velocity, spin, radius, contact_pair: pair, contact_law, dt, .. } = *input;
-        for &k in &self.contacts {
+        for (&k, &halo) in self.contacts.iter().zip(&self.contact_halo) {
             let order = CONTACT_ORDER + k as u64;
             let k = k as usize;
             let law = &contact_law[k];
@@ -425,8 +466,9 @@ impl Share {
                 continue;
             }
             let on_j = kin.n * r.normal_force + dim::perp(kin.n) * r.shear_force;
-            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, i, -on_j, -kin.lever_i * r.shear_force);
-            Self::kick::<SHARED>(&mut self.halo, me, input, out, order, j, on_j, -kin.lever_j * r.shear_force);
+            let kicks = &mut self.halo;
+            Self::kick::<SHARED>(kicks, out, order, i, -on_j, -kin.lever_i * r.shear_force, halo & 1 != 0);
+            Self::kick::<SHARED>(kicks, out, order, j, on_j, -kin.lever_j * r.shear_force, halo & 2 != 0);
         }
     }
 }
@@ -518,6 +560,22 @@ impl Shares {
             } else {
                 self.shares[*o as usize].owned.push(p as u32);
             }
+        }
+        let in_halo = |p: u32| self.owner[p as usize] == HALO;
+        for share in &mut self.shares {
+            let chunk_halo = |pairs: &[[u32; 2]]| {
+                (pairs.iter().enumerate()).fold([0, 0], |[a, b], (l, &[i, j])| {
+                    [a | u64::from(in_halo(i)) << l, b | u64::from(in_halo(j)) << l]
+                })
+            };
+            share.bond_halo.clear();
+            share.bond_halo.extend(share.bond_pair.chunks(CHUNK).map(chunk_halo));
+            share.contact_halo.clear();
+            let contact_halo = |&k: &u32| {
+                let [i, j] = contact_pair[k as usize];
+                u8::from(in_halo(i)) | u8::from(in_halo(j)) << 1
+            };
+            share.contact_halo.extend(share.contacts.iter().map(contact_halo));
         }
     }
 
@@ -738,6 +796,24 @@ mod tests {
                     }
                 }
             }
+            // Each lane's and contact's halo bits name exactly its halo discs.
+            for share in &shares.shares {
+                let in_halo = |p: u32| shares.owner[p as usize] == HALO;
+                for (c, pairs) in share.bond_pair.chunks(CHUNK).enumerate() {
+                    for (l, &[i, j]) in pairs.iter().enumerate() {
+                        let [halo_i, halo_j] = share.bond_halo[c];
+                        assert_eq!((halo_i >> l & 1 != 0, halo_j >> l & 1 != 0), (in_halo(i), in_halo(j)));
+                    }
+                }
+                assert_eq!(share.contact_halo.len(), share.contacts.len());
+                for (&k, &bits) in share.contacts.iter().zip(&share.contact_halo) {
+                    let [i, j] = contact_pair[k as usize];
+                    assert_eq!((bits & 1 != 0, bits & 2 != 0), (in_halo(i), in_halo(j)));
+                }
+            }
+            let halo_lanes: u32 =
+                (shares.shares.iter().flat_map(|s| &s.bond_halo)).map(|[a, b]| a.count_ones() + b.count_ones()).sum();
+            assert_eq!(halo_lanes == 0, threads == 1, "{threads} threads: {halo_lanes} lanes reach a halo disc");
             // The cuts run across the 40-disc side: a band of a few columns each.
             let cuts = threads - 1;
             assert!(shares.halo.len() <= cuts * 3 * 30, "{threads} threads: {} halo discs", shares.halo.len());

@@ -11,7 +11,7 @@ use crate::affine_frame::AffineFrame;
 use crate::dim::Vect;
 use crate::laws::{void_growth_bond, BondHistory, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
-use crate::shares::{Disjoint, Share, Shares, StageInputs, StageOutputs};
+use crate::shares::{Disjoint, FinishOwned, ForcesOnly, Share, Shares, StageInputs, StageOutputs};
 use crate::stage_clock::{Stage, StageClock, TimeByStage};
 use crate::team::{self, Team, TeamWaits};
 use crate::world::{unchecked, Bonds, ContactModel, Contacts, Inertia, Motion, Particles};
@@ -340,19 +340,12 @@ impl Solver {
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
         let moved = if let Some(team) = &self.team {
-            drift_on_team(team, &drift, position, velocity, spin, &check)?
+            drift_on_team(team, self.avx2, &drift, position, velocity, spin, &check)?
         } else {
-            let mut moved = Moved::default();
-            for (i, ((x, v), w)) in position.iter_mut().zip(velocity.iter_mut()).zip(spin.iter_mut()).enumerate() {
-                let (m, suspect) = drift.one(i, x, v, w);
-                moved = moved.max(m);
-                if suspect {
-                    if let Some(error) = check(i, v, *w) {
-                        return Err(error);
-                    }
-                }
+            match drift.run(0, position, velocity, spin, &check) {
+                (_, Some(error)) => return Err(error),
+                (moved, None) => moved,
             }
-            moved
         };
         // Either measure alone proves the list still holds every pair that can touch.
         let (skin, contact) = (self.settings.skin_m, 2.0 * self.max_radius);
@@ -528,7 +521,7 @@ impl Solver {
         } = &mut self.particles;
         let Bonds { law, .. } = &self.bonds;
         let Contacts { pair: contact_pair, law: contact_law, shear_disp, overlap, shear_force } = &mut self.contacts;
-        let Shares { shares, owner, halo, .. } = &mut self.shares;
+        let Shares { shares, halo, .. } = &mut self.shares;
         let n = position.len();
         let (velocity, spin) = (Disjoint::new(velocity), Disjoint::new(spin));
         let input = StageInputs {
@@ -540,7 +533,6 @@ impl Solver {
             bond_law: law,
             contact_pair,
             contact_law,
-            owner,
             dt,
         };
         let out = StageOutputs {
@@ -554,21 +546,15 @@ impl Solver {
             Some(team) => {
                 let inertia = Inertia { half_kick: &self.half_kick, prescribed, turns_freely };
                 let kick = damp_and_kick && inertia.holds(n);
-                assert!(drive_force.len() == n && drive_torque.len() == n && out.force.len() == n);
-                let (drive_force, drive_torque) = (Disjoint::new(drive_force), Disjoint::new(drive_torque));
-                let alpha = self.settings.local_damping;
-                // SAFETY: p < n, which every slice holds; p is owned by the
-                // share whose thread calls this, after its interactions, and
-                // no other share's interaction reads or writes disc p.
-                let finish = |p: usize| unsafe {
-                    damp_and_kick_disc(
-                        &inertia,
-                        alpha,
-                        p,
-                        (*out.force.at(p), *out.torque.at(p)),
-                        (velocity.at(p), spin.at(p)),
-                        (drive_force.at(p), drive_torque.at(p)),
-                    )
+                let finish = DampAndKickOwned {
+                    inertia,
+                    alpha: self.settings.local_damping,
+                    force: &out.force,
+                    torque: &out.torque,
+                    velocity: &velocity,
+                    spin: &spin,
+                    drive_force: Disjoint::new(drive_force),
+                    drive_torque: Disjoint::new(drive_torque),
                 };
                 let locked: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
                 // A closure is compiled once, for the portable instruction set:
@@ -577,9 +563,9 @@ impl Solver {
                 team.run(locked.len(), &|s| {
                     let share = &mut *locked[s].lock().unwrap();
                     if kick {
-                        share.run_for_cpu::<true>(avx2, s as u32, &input, &out, &finish);
+                        share.run_for_cpu::<true>(avx2, &input, &out, &finish);
                     } else {
-                        share.run_for_cpu::<true>(avx2, s as u32, &input, &out, &|_| {});
+                        share.run_for_cpu::<true>(avx2, &input, &out, &ForcesOnly);
                     }
                 });
                 drop(locked);
@@ -587,13 +573,14 @@ impl Solver {
                 unsafe {
                     Shares::add_halo(halo, shares, &out.force, &out.torque);
                     if kick {
-                        halo.iter().for_each(|&p| finish(p as usize));
+                        assert!(finish.holds(n) && halo.iter().all(|&p| (p as usize) < n));
+                        halo.iter().for_each(|&p| finish.finish(p as usize));
                     }
                 }
                 kick
             }
             None => {
-                shares[0].run::<false>(0, &input, &out);
+                shares[0].run::<false>(&input, &out);
                 false
             }
         };
@@ -835,6 +822,62 @@ impl<'a> Drift<'a> {
         };
         (moved, suspect)
     }
+
+    /// Kicks and drifts the run of discs from `first` on. Returns the
+    /// largest move and the run's first blow-up, if any.
+    #[inline(always)]
+    fn run(
+        &self,
+        first: usize,
+        x: &mut [Vect],
+        v: &mut [Vect],
+        w: &mut [f64],
+        check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
+    ) -> (Moved, Option<StepError>) {
+        let (mut moved, mut error) = (Moved::default(), None);
+        for (k, ((x, v), w)) in x.iter_mut().zip(v.iter_mut()).zip(w.iter_mut()).enumerate() {
+            let (m, suspect) = self.one(first + k, x, v, w);
+            moved = moved.max(m);
+            if suspect && error.is_none() {
+                error = check(first + k, v, *w);
+            }
+        }
+        (moved, error)
+    }
+
+    /// [`run`](Self::run), compiled for AVX2 if `avx2` (which the caller
+    /// has checked this CPU to have): the team's job that calls it is a
+    /// closure, compiled for the portable instruction set.
+    fn run_for_cpu(
+        &self,
+        avx2: bool,
+        first: usize,
+        x: &mut [Vect],
+        v: &mut [Vect],
+        w: &mut [f64],
+        check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
+    ) -> (Moved, Option<StepError>) {
+        #[cfg(target_arch = "x86_64")]
+        if avx2 {
+            // SAFETY: the caller checked that this CPU has AVX2.
+            return unsafe { self.run_avx2(first, x, v, w, check) };
+        }
+        let _ = avx2;
+        self.run(first, x, v, w, check)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn run_avx2(
+        &self,
+        first: usize,
+        x: &mut [Vect],
+        v: &mut [Vect],
+        w: &mut [f64],
+        check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
+    ) -> (Moved, Option<StepError>) {
+        self.run(first, x, v, w, check)
+    }
 }
 
 /// What local damping and the second half kick read, shared by every particle.
@@ -866,6 +909,43 @@ impl<'a> DampAndKick<'a> {
             unsafe { damp_and_kick_disc(&self.inertia, self.alpha, i, (f, torque), (v, w), (drive, drive_torque)) };
         } else {
             (*drive, *drive_torque) = damped_drive(self.alpha, (f, torque), (*v, *w));
+        }
+    }
+}
+
+/// Local damping and the second half kick of the discs a share owns, once
+/// their forces are complete; on a team, each share's thread does its own.
+struct DampAndKickOwned<'s, 'a> {
+    inertia: Inertia<'a>,
+    alpha: f64,
+    force: &'s Disjoint<'a, Vect>,
+    torque: &'s Disjoint<'a, f64>,
+    velocity: &'s Disjoint<'a, Vect>,
+    spin: &'s Disjoint<'a, f64>,
+    drive_force: Disjoint<'a, Vect>,
+    drive_torque: Disjoint<'a, f64>,
+}
+
+impl FinishOwned for DampAndKickOwned<'_, '_> {
+    fn holds(&self, n: usize) -> bool {
+        let lengths = [self.force.len(), self.torque.len(), self.velocity.len(), self.spin.len()];
+        self.inertia.holds(n)
+            && lengths.iter().chain(&[self.drive_force.len(), self.drive_torque.len()]).all(|&l| l == n)
+    }
+
+    #[inline(always)]
+    unsafe fn finish(&self, p: usize) {
+        // SAFETY: p is in bounds of every slice, which `holds` checked, and
+        // disc p is the calling thread's alone, both by the caller's contract.
+        unsafe {
+            damp_and_kick_disc(
+                &self.inertia,
+                self.alpha,
+                p,
+                (*self.force.at(p), *self.torque.at(p)),
+                (self.velocity.at(p), self.spin.at(p)),
+                (self.drive_force.at(p), self.drive_torque.at(p)),
+            )
         }
     }
 }
@@ -902,6 +982,7 @@ unsafe fn damp_and_kick_disc(
 #[inline(never)]
 fn drift_on_team(
     team: &Team,
+    avx2: bool,
     drift: &Drift,
     position: &mut [Vect],
     velocity: &mut [Vect],
@@ -919,15 +1000,7 @@ fn drift_on_team(
     team.run(runs.len(), &|member| {
         let Some(run) = runs.get(member) else { return };
         let (first, x, v, w) = &mut *run.lock().unwrap();
-        let (mut moved, mut error) = (Moved::default(), None);
-        for k in 0..x.len() {
-            let (m, suspect) = drift.one(*first + k, &mut x[k], &mut v[k], &mut w[k]);
-            moved = moved.max(m);
-            if suspect && error.is_none() {
-                error = check(*first + k, &v[k], w[k]);
-            }
-        }
-        *found[member].lock().unwrap() = (moved, error);
+        *found[member].lock().unwrap() = drift.run_for_cpu(avx2, *first, x, v, w, check);
     });
     let mut moved = Moved::default();
     // Runs in index order: the particle reported is the lowest, as on one thread.
