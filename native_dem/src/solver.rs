@@ -5,6 +5,7 @@
 use std::sync::Mutex;
 use std::time::Instant;
 
+use crossbeam_utils::CachePadded;
 use rayon::prelude::*;
 
 use crate::affine_frame::AffineFrame;
@@ -556,7 +557,9 @@ impl Solver {
                     drive_force: Disjoint::new(drive_force),
                     drive_torque: Disjoint::new(drive_torque),
                 };
-                let locked: Vec<Mutex<&mut Share>> = shares.iter_mut().map(Mutex::new).collect();
+                // On cache lines of their own, as the drift's runs are.
+                let locked: Vec<CachePadded<Mutex<&mut Share>>> =
+                    shares.iter_mut().map(|share| CachePadded::new(Mutex::new(share))).collect();
                 // A closure is compiled once, for the portable instruction set:
                 // the shares choose again.
                 let avx2 = self.avx2;
@@ -990,13 +993,15 @@ fn drift_on_team(
     check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
 ) -> Result<Moved, StepError> {
     let per = position.len().div_ceil(team.size());
-    let runs: Vec<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>> =
+    // Each member's run and result on cache lines of its own: members that
+    // lock neighbouring slots pass the line between their cores at every lock.
+    let runs: Vec<CachePadded<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>>> =
         (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
             .enumerate()
-            .map(|(r, ((x, v), w))| Mutex::new((r * per, x, v, w)))
+            .map(|(r, ((x, v), w))| CachePadded::new(Mutex::new((r * per, x, v, w))))
             .collect();
-    let found: Vec<Mutex<(Moved, Option<StepError>)>> =
-        runs.iter().map(|_| Mutex::new((Moved::default(), None))).collect();
+    let found: Vec<CachePadded<Mutex<(Moved, Option<StepError>)>>> =
+        runs.iter().map(|_| CachePadded::new(Mutex::new((Moved::default(), None)))).collect();
     team.run(runs.len(), &|member| {
         let Some(run) = runs.get(member) else { return };
         let (first, x, v, w) = &mut *run.lock().unwrap();
@@ -1005,7 +1010,7 @@ fn drift_on_team(
     let mut moved = Moved::default();
     // Runs in index order: the particle reported is the lowest, as on one thread.
     for result in found {
-        let (r, error) = result.into_inner().unwrap();
+        let (r, error) = result.into_inner().into_inner().unwrap();
         if let Some(error) = error {
             return Err(error);
         }
