@@ -343,7 +343,7 @@ impl Solver {
         let moved = if let Some(team) = &self.team {
             drift_on_team(team, self.avx2, &drift, position, velocity, spin, &check)?
         } else {
-            match drift.run(0, position, velocity, spin, &check) {
+            match drift.run((0, position, velocity, spin), &check) {
                 (_, Some(error)) => return Err(error),
                 (moved, None) => moved,
             }
@@ -765,6 +765,12 @@ impl Moved {
     }
 }
 
+/// A run of discs from its first index on: their positions, velocities and spins.
+type DiscRun<'r> = (usize, &'r mut [Vect], &'r mut [Vect], &'r mut [f64]);
+
+/// Whether disc i's step (its velocity and spin now) is a blow-up, and which.
+type BlowUpCheck<'c> = dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync + 'c;
+
 /// What the first half kick and the drift read, shared by every particle.
 struct Drift<'a> {
     inertia: Inertia<'a>,
@@ -826,17 +832,10 @@ impl<'a> Drift<'a> {
         (moved, suspect)
     }
 
-    /// Kicks and drifts the run of discs from `first` on. Returns the
-    /// largest move and the run's first blow-up, if any.
+    /// Kicks and drifts a run of discs. Returns the largest move and the
+    /// run's first blow-up, if any.
     #[inline(always)]
-    fn run(
-        &self,
-        first: usize,
-        x: &mut [Vect],
-        v: &mut [Vect],
-        w: &mut [f64],
-        check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
-    ) -> (Moved, Option<StepError>) {
+    fn run(&self, (first, x, v, w): DiscRun, check: &BlowUpCheck) -> (Moved, Option<StepError>) {
         let (mut moved, mut error) = (Moved::default(), None);
         for (k, ((x, v), w)) in x.iter_mut().zip(v.iter_mut()).zip(w.iter_mut()).enumerate() {
             let (m, suspect) = self.one(first + k, x, v, w);
@@ -851,35 +850,20 @@ impl<'a> Drift<'a> {
     /// [`run`](Self::run), compiled for AVX2 if `avx2` (which the caller
     /// has checked this CPU to have): the team's job that calls it is a
     /// closure, compiled for the portable instruction set.
-    fn run_for_cpu(
-        &self,
-        avx2: bool,
-        first: usize,
-        x: &mut [Vect],
-        v: &mut [Vect],
-        w: &mut [f64],
-        check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
-    ) -> (Moved, Option<StepError>) {
+    fn run_for_cpu(&self, avx2: bool, discs: DiscRun, check: &BlowUpCheck) -> (Moved, Option<StepError>) {
         #[cfg(target_arch = "x86_64")]
         if avx2 {
             // SAFETY: the caller checked that this CPU has AVX2.
-            return unsafe { self.run_avx2(first, x, v, w, check) };
+            return unsafe { self.run_avx2(discs, check) };
         }
         let _ = avx2;
-        self.run(first, x, v, w, check)
+        self.run(discs, check)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2(
-        &self,
-        first: usize,
-        x: &mut [Vect],
-        v: &mut [Vect],
-        w: &mut [f64],
-        check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
-    ) -> (Moved, Option<StepError>) {
-        self.run(first, x, v, w, check)
+    unsafe fn run_avx2(&self, discs: DiscRun, check: &BlowUpCheck) -> (Moved, Option<StepError>) {
+        self.run(discs, check)
     }
 }
 
@@ -990,12 +974,12 @@ fn drift_on_team(
     position: &mut [Vect],
     velocity: &mut [Vect],
     spin: &mut [f64],
-    check: &(dyn Fn(usize, &Vect, f64) -> Option<StepError> + Sync),
+    check: &BlowUpCheck,
 ) -> Result<Moved, StepError> {
     let per = position.len().div_ceil(team.size());
     // Each member's run and result on cache lines of its own: members that
     // lock neighbouring slots pass the line between their cores at every lock.
-    let runs: Vec<CachePadded<Mutex<(usize, &mut [Vect], &mut [Vect], &mut [f64])>>> =
+    let runs: Vec<CachePadded<Mutex<DiscRun>>> =
         (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
             .enumerate()
             .map(|(r, ((x, v), w))| CachePadded::new(Mutex::new((r * per, x, v, w))))
@@ -1005,7 +989,7 @@ fn drift_on_team(
     team.run(runs.len(), &|member| {
         let Some(run) = runs.get(member) else { return };
         let (first, x, v, w) = &mut *run.lock().unwrap();
-        *found[member].lock().unwrap() = drift.run_for_cpu(avx2, *first, x, v, w, check);
+        *found[member].lock().unwrap() = drift.run_for_cpu(avx2, (*first, x, v, w), check);
     });
     let mut moved = Moved::default();
     // Runs in index order: the particle reported is the lowest, as on one thread.
