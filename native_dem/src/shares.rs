@@ -334,7 +334,6 @@ impl Share {
     /// Adds a kick onto disc p, or keeps it for the halo if `to_halo`
     /// (only ever set when `SHARED`).
     #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
     fn kick<const SHARED: bool>(
         halo: &mut Vec<HaloKick>,
         out: &StageOutputs,
