@@ -8,6 +8,7 @@
 //! * `bond_lanes`: the bond stage's kinematics, law and kicks, several bonds per instruction;
 //! * [`bond_batch`]: those lanes for an engine that keeps the discs' state itself;
 //! * `team`: the threads those stages run on;
+//! * `balance`: each thread's part of a stage, by the threads' times;
 //! * [`stage_clock`]: where the steps' wall time went, stage by stage;
 //! * [`timestep`]: the critical timestep estimate;
 //! * [`packing`]: specimen packings (expansive random packing, hexagonal lattice).
@@ -15,6 +16,7 @@
 //! Units are SI throughout (m, kg, s, N, Pa).
 
 mod affine_frame;
+mod balance;
 pub mod bond_batch;
 mod bond_lanes;
 mod cpu;

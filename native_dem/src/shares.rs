@@ -2,7 +2,8 @@
 //! every force in the order one thread adds it, so results keep their bits.
 //!
 //! The discs are cut into one slab per thread along the specimen's longer
-//! side, by rank of their coordinate there. Each interaction goes to the
+//! side, by rank of their coordinate there, each slab as large a part of
+//! the discs as its thread's fraction of the work (`balance.rs`). Each interaction goes to the
 //! share of the slab its first disc sits in. A disc every interaction of
 //! which lies in one share is *owned* by that share: only its thread ever
 //! writes that disc's force, straight away and in interaction order. The few
@@ -482,9 +483,13 @@ pub(crate) struct Shares {
     /// Each disc's share, or [`HALO`].
     pub owner: Vec<u32>,
     pub halo: Vec<u32>,
-    /// Each disc's slab, fixed when the thread count was: a slab of material
-    /// stays together while the specimen deforms.
+    /// Each disc's slab. The discs' order along the cut axis is fixed when
+    /// the thread count is, and each slab is a run of that order as long as
+    /// its thread's fraction: a slab of material stays together while the
+    /// specimen deforms, and a new split only moves the cuts along it.
     slab: Vec<u32>,
+    by_rank: Vec<u32>,
+    fractions: Vec<f64>,
     /// Each disc's owner as the bonds alone make it, and how many bonds were shared out.
     owner_by_bonds: Vec<u32>,
     bonds_shared: usize,
@@ -507,17 +512,18 @@ fn claim(owner: &mut [u32], p: u32, s: u32) {
 }
 
 impl Shares {
-    /// Shares the bonds and every contact out among `threads` shares, the
-    /// discs cut into slabs as they sit at `position`.
+    /// Shares the bonds and every contact out among one share per thread,
+    /// each thread taking its part of `fractions` (adding up to one) of the
+    /// discs, cut into slabs as they sit at `position`.
     ///
-    /// The bonds are shared out once (and again only for another thread
-    /// count or another set of bonds): a bond that breaks keeps its lane,
-    /// and the bond stage skips it. A rebuilt contact list or a break then
-    /// re-shares the contacts alone, without copying the bonds' constants.
+    /// The bonds are shared out once (and again only for other fractions or
+    /// another set of bonds): a bond that breaks keeps its lane, and the
+    /// bond stage skips it. A rebuilt contact list or a break then re-shares
+    /// the contacts alone, without copying the bonds' constants.
     #[allow(clippy::too_many_arguments)]
     pub fn share_out(
         &mut self,
-        threads: usize,
+        fractions: &[f64],
         position: &[Vect],
         bond_pair: &[[u32; 2]],
         bond_law: &[SoftBond],
@@ -530,13 +536,18 @@ impl Shares {
         assert!(contact_pair.iter().all(in_bounds), "a contact names a particle past the last of {n}");
         let bonds = bond_pair.len();
         assert!(bond_law.len() == bonds && bond_dashpot.len() == bonds && bond_history.len() == bonds);
-        if self.shares.len() != threads || self.slab.len() != n || self.bonds_shared != bonds {
+        let threads = fractions.len();
+        if self.fractions != fractions || self.slab.len() != n || self.bonds_shared != bonds {
             assert!(bond_pair.iter().all(in_bounds), "a bond names a particle past the last of {n}");
             // Bonds shared out before carry their histories over: once a
             // step has run, the shares hold the only current ones.
             let carried = (bonds > 0 && self.bonds_shared == bonds).then(|| self.histories());
+            if self.shares.len() != threads || self.slab.len() != n {
+                self.by_rank = if threads > 1 { along_longer_side(position) } else { (0..n as u32).collect() };
+            }
             self.shares = (0..threads).map(|_| Share::default()).collect();
-            self.slab = slabs(position, threads);
+            self.slab = slabs(&self.by_rank, fractions);
+            self.fractions = fractions.to_vec();
             self.share_bonds(bond_pair, bond_law, bond_dashpot, carried.as_deref().unwrap_or(bond_history));
         }
         self.owner.clone_from(&self.owner_by_bonds);
@@ -640,6 +651,11 @@ impl Shares {
         }
     }
 
+    /// Each thread's part of the discs as last shared out; empty before.
+    pub fn fractions(&self) -> &[f64] {
+        &self.fractions
+    }
+
     /// Bond k's history, once the work has been shared out.
     pub fn history_of(&self, k: usize) -> BondHistory {
         let [s, m] = self.bond_slot[k];
@@ -708,22 +724,25 @@ impl Shares {
     }
 }
 
-/// Each disc's slab: `threads` slabs of equal counts along the longer side
-/// of the discs' bounding box.
-fn slabs(position: &[Vect], threads: usize) -> Vec<u32> {
-    let mut slab = vec![0u32; position.len()];
-    if threads <= 1 || position.is_empty() {
-        return slab;
-    }
+/// The discs in order of their coordinate along the longer side of their
+/// bounding box.
+fn along_longer_side(position: &[Vect]) -> Vec<u32> {
     let (lo, hi) = position
         .iter()
         .fold((Vect::repeat(f64::INFINITY), Vect::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
     let axis = if hi.x - lo.x >= hi.y - lo.y { 0 } else { 1 };
     let mut by_rank: Vec<u32> = (0..position.len() as u32).collect();
     by_rank.sort_by(|&a, &b| position[a as usize][axis].total_cmp(&position[b as usize][axis]).then(a.cmp(&b)));
-    let per_slab = position.len().div_ceil(threads);
-    for (rank, &p) in by_rank.iter().enumerate() {
-        slab[p as usize] = (rank / per_slab) as u32;
+    by_rank
+}
+
+/// Each disc's slab: one run of `by_rank` for each of `fractions`, as long as its part.
+fn slabs(by_rank: &[u32], fractions: &[f64]) -> Vec<u32> {
+    let mut slab = vec![0u32; by_rank.len()];
+    for (s, run) in crate::balance::cuts(fractions, by_rank.len()).windows(2).enumerate() {
+        for &p in &by_rank[run[0]..run[1]] {
+            slab[p as usize] = s as u32;
+        }
     }
     slab
 }
@@ -767,10 +786,13 @@ mod tests {
             (0..bond_pair.len()).map(|k| if k % 5 == 0 { broken } else { BondHistory::default() }).collect();
         let every_bond: Vec<u32> = (0..bond_pair.len() as u32).collect();
         let laws = vec![SoftBond::new(&crate::laws::SoftBondParams::table4(), 1.0, 1.0, 2.0); bond_pair.len()];
-        for threads in [1, 2, 3] {
+        // Equal parts on one to three threads, and unequal ones on two and three.
+        let splits: [&[f64]; 5] = [&[1.0], &[0.5, 0.5], &[1.0 / 3.0; 3], &[0.3, 0.7], &[0.45, 0.2, 0.35]];
+        for fractions in splits {
+            let threads = fractions.len();
             let mut shares = Shares::default();
             shares.share_out(
-                threads,
+                fractions,
                 &position,
                 &bond_pair,
                 &laws,
@@ -780,7 +802,12 @@ mod tests {
             );
             let mut bonds: Vec<u32> = shares.shares.iter().flat_map(|s| s.bonds.iter().copied()).collect();
             bonds.sort_unstable();
-            assert_eq!(bonds, every_bond, "{threads} threads: each bond, broken or not, in exactly one share");
+            assert_eq!(bonds, every_bond, "{fractions:?}: each bond, broken or not, in exactly one share");
+            // Each slab holds its part of the discs, to the nearest disc.
+            for (s, f) in fractions.iter().enumerate() {
+                let discs = shares.slab.iter().filter(|&&slab| slab == s as u32).count() as f64;
+                assert!((discs - f * position.len() as f64).abs() <= 1.0, "{fractions:?}: slab {s} has {discs} discs");
+            }
             let contacts: usize = shares.shares.iter().map(|s| s.contacts.len()).sum();
             assert_eq!(contacts, contact_pair.len());
             let mut discs: Vec<u32> =
@@ -815,10 +842,10 @@ mod tests {
             }
             let halo_lanes: u32 =
                 (shares.shares.iter().flat_map(|s| &s.bond_halo)).map(|[a, b]| a.count_ones() + b.count_ones()).sum();
-            assert_eq!(halo_lanes == 0, threads == 1, "{threads} threads: {halo_lanes} lanes reach a halo disc");
+            assert_eq!(halo_lanes == 0, threads == 1, "{fractions:?}: {halo_lanes} lanes reach a halo disc");
             // The cuts run across the 40-disc side: a band of a few columns each.
             let cuts = threads - 1;
-            assert!(shares.halo.len() <= cuts * 3 * 30, "{threads} threads: {} halo discs", shares.halo.len());
+            assert!(shares.halo.len() <= cuts * 3 * 30, "{fractions:?}: {} halo discs", shares.halo.len());
             assert_eq!(shares.halo.is_empty(), threads == 1);
         }
     }
@@ -881,7 +908,15 @@ mod tests {
         let dashpot = vec![0.0; bond_pair.len()];
         for threads in [1, 2, 3] {
             let mut shares = Shares::default();
-            shares.share_out(threads, &position, &bond_pair, &laws, &dashpot, &history, &contact_pair);
+            shares.share_out(
+                &vec![1.0 / threads as f64; threads],
+                &position,
+                &bond_pair,
+                &laws,
+                &dashpot,
+                &history,
+                &contact_pair,
+            );
             for avx2 in [false, crate::cpu::has_avx2()] {
                 let got = shares.stored_energies(avx2, &position).expect("soft bonds only");
                 let got: Vec<u64> = got.iter().map(|e| e.to_bits()).collect();
@@ -892,7 +927,7 @@ mod tests {
         let mut scaled = laws.clone();
         scaled[17].law = BondLaw::VoidGrowth;
         let mut shares = Shares::default();
-        shares.share_out(2, &position, &bond_pair, &scaled, &dashpot, &history, &contact_pair);
+        shares.share_out(&[0.5, 0.5], &position, &bond_pair, &scaled, &dashpot, &history, &contact_pair);
         assert!(shares.stored_energies(false, &position).is_none());
     }
 }

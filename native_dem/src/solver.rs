@@ -9,6 +9,7 @@ use crossbeam_utils::CachePadded;
 use rayon::prelude::*;
 
 use crate::affine_frame::AffineFrame;
+use crate::balance::Balance;
 use crate::dim::Vect;
 use crate::laws::{void_growth_bond, BondHistory, BondResponse, BondState};
 use crate::neighbors::{CellGrid, Incidence};
@@ -128,6 +129,12 @@ pub struct Solver {
     shares_stale: bool,
     /// The threads of the parallel stages; none on one thread.
     team: Option<Team>,
+    /// Each thread's part of the drift's discs and of the force stages'
+    /// slabs, moved towards equal finishing times as the steps run, or as
+    /// pinned (`pin_thread_split`).
+    drift_balance: Balance,
+    force_balance: Balance,
+    pinned_split: Option<Vec<f64>>,
     /// The waits of teams this solver has replaced, and its steps' time by stage.
     past_team_waits: TeamWaits,
     clock: StageClock,
@@ -183,6 +190,9 @@ impl Solver {
             shares_stale: true,
             avx2: crate::cpu::has_avx2(),
             team: None,
+            drift_balance: Balance::new(1),
+            force_balance: Balance::new(1),
+            pinned_split: None,
             past_team_waits: TeamWaits::default(),
             clock: StageClock::default(),
             particles,
@@ -341,7 +351,9 @@ impl Solver {
         let step_number = self.step;
         let check = |i: usize, v: &Vect, w: f64| blow_up(step_number, i, *v * dt, w * dt, limit);
         let moved = if let Some(team) = &self.team {
-            drift_on_team(team, self.avx2, &drift, position, velocity, spin, &check)?
+            let moved = drift_on_team(team, self.avx2, &self.drift_balance, &drift, position, velocity, spin, &check);
+            self.drift_balance.look();
+            moved?
         } else {
             match drift.run((0, position, velocity, spin), &check) {
                 (_, Some(error)) => return Err(error),
@@ -385,6 +397,40 @@ impl Solver {
             }
             self.team = (size > 1).then(|| Team::new(size));
         }
+        if self.force_balance.members() != size {
+            self.split_afresh(size);
+        }
+    }
+
+    /// The drift's and the force stages' split for a team of `size`: as
+    /// pinned, if pinned for that many, or else equal to start with.
+    fn split_afresh(&mut self, size: usize) {
+        let balance = || match &self.pinned_split {
+            Some(split) if split.len() == size => Balance::pinned(split),
+            _ => Balance::new(size),
+        };
+        (self.drift_balance, self.force_balance) = (balance(), balance());
+    }
+
+    /// Each thread's part of the work, in team order (the calling thread
+    /// first), kept from now on whenever the solver runs on as many threads
+    /// as `split` has parts (any positive numbers: they are scaled to add
+    /// up to one); `None` to let the parts follow the threads' times again.
+    /// The results are the same either way, bit for bit: what profiling and
+    /// the tests of that pin it for.
+    pub fn pin_thread_split(&mut self, split: Option<&[f64]>) {
+        if let Some(split) = split {
+            // Checked here, where the caller can see it, rather than at the next step.
+            drop(Balance::pinned(split));
+        }
+        self.pinned_split = split.map(<[f64]>::to_vec);
+        self.split_afresh(self.team.as_ref().map_or(1, Team::size));
+    }
+
+    /// Each thread's part of the force stages' discs, the calling thread's
+    /// first: equal at the start, then as the threads' times have moved it.
+    pub fn thread_split(&self) -> &[f64] {
+        self.force_balance.fractions()
     }
 
     /// A prescribed particle is held on its path against the interaction force,
@@ -501,10 +547,9 @@ impl Solver {
     #[inline(always)]
     fn compute_forces(&mut self, dt: f64, damp_and_kick: bool) -> bool {
         self.dilatation_from_bonds();
-        let threads = self.team.as_ref().map_or(1, Team::size);
-        if self.shares_stale || self.shares.shares.len() != threads {
-            let (position, b) = (&self.particles.position, &self.bonds);
-            self.shares.share_out(threads, position, &b.pair, &b.law, &b.dashpot, &b.history, &self.contacts.pair);
+        if self.shares_stale || self.shares.fractions() != self.force_balance.fractions() {
+            let (position, b, split) = (&self.particles.position, &self.bonds, self.force_balance.fractions());
+            self.shares.share_out(split, position, &b.pair, &b.law, &b.dashpot, &b.history, &self.contacts.pair);
             self.shares_stale = false;
         }
         let Particles {
@@ -562,7 +607,8 @@ impl Solver {
                     shares.iter_mut().map(|share| CachePadded::new(Mutex::new(share))).collect();
                 // A closure is compiled once, for the portable instruction set:
                 // the shares choose again.
-                let avx2 = self.avx2;
+                let (avx2, balance) = (self.avx2, &self.force_balance);
+                let dispatched = Instant::now();
                 team.run(locked.len(), &|s| {
                     let share = &mut *locked[s].lock().unwrap();
                     if kick {
@@ -570,8 +616,10 @@ impl Solver {
                     } else {
                         share.run_for_cpu::<true>(avx2, &input, &out, &ForcesOnly);
                     }
+                    balance.finished(s, dispatched);
                 });
                 drop(locked);
+                self.force_balance.look();
                 // SAFETY: every thread is done; the halo's discs are the rest.
                 unsafe {
                     Shares::add_halo(halo, shares, &out.force, &out.torque);
@@ -967,29 +1015,37 @@ unsafe fn damp_and_kick_disc(
 /// move. Kept out of the step's own code, which one thread runs alone: in
 /// it, this code slowed the one-thread step by 3 %.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
 fn drift_on_team(
     team: &Team,
     avx2: bool,
+    balance: &Balance,
     drift: &Drift,
-    position: &mut [Vect],
-    velocity: &mut [Vect],
-    spin: &mut [f64],
+    mut position: &mut [Vect],
+    mut velocity: &mut [Vect],
+    mut spin: &mut [f64],
     check: &BlowUpCheck,
 ) -> Result<Moved, StepError> {
-    let per = position.len().div_ceil(team.size());
+    assert_eq!(balance.members(), team.size(), "a split for another team");
     // Each member's run and result on cache lines of its own: members that
     // lock neighbouring slots pass the line between their cores at every lock.
-    let runs: Vec<CachePadded<Mutex<DiscRun>>> =
-        (position.chunks_mut(per).zip(velocity.chunks_mut(per)).zip(spin.chunks_mut(per)))
-            .enumerate()
-            .map(|(r, ((x, v), w))| CachePadded::new(Mutex::new((r * per, x, v, w))))
-            .collect();
+    let mut runs: Vec<CachePadded<Mutex<DiscRun>>> = Vec::with_capacity(team.size());
+    for cut in balance.cuts(position.len()).windows(2) {
+        let length = cut[1] - cut[0];
+        let (x, rest_x) = std::mem::take(&mut position).split_at_mut(length);
+        let (v, rest_v) = std::mem::take(&mut velocity).split_at_mut(length);
+        let (w, rest_w) = std::mem::take(&mut spin).split_at_mut(length);
+        (position, velocity, spin) = (rest_x, rest_v, rest_w);
+        runs.push(CachePadded::new(Mutex::new((cut[0], x, v, w))));
+    }
     let found: Vec<CachePadded<Mutex<(Moved, Option<StepError>)>>> =
         runs.iter().map(|_| CachePadded::new(Mutex::new((Moved::default(), None)))).collect();
+    let dispatched = Instant::now();
     team.run(runs.len(), &|member| {
         let Some(run) = runs.get(member) else { return };
         let (first, x, v, w) = &mut *run.lock().unwrap();
         *found[member].lock().unwrap() = drift.run_for_cpu(avx2, (*first, x, v, w), check);
+        balance.finished(member, dispatched);
     });
     let mut moved = Moved::default();
     // Runs in index order: the particle reported is the lowest, as on one thread.

@@ -104,6 +104,43 @@ fn a_pulled_block_follows_the_same_trajectory_on_one_two_and_three_threads() {
     assert_eq!(differ, 0, "{differ} positions or spins differ between one and three threads");
 }
 
+/// However the discs split between two threads (here pinned unequal, and
+/// changed twice midway so that the bonds are shared out again with their
+/// histories), the trajectory is the one-thread trajectory, bit for bit.
+#[test]
+fn an_unequal_split_between_two_threads_changes_no_bit() {
+    let steps = 3000;
+    let (x1, w1, e1, ..) = run_on(1, steps);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let (x2, w2, e2, splits) = pool.install(|| {
+        let mut solver = pulled_block();
+        let (mut events, mut splits) = (Vec::new(), Vec::new());
+        for step in 0..steps {
+            match step {
+                0 => solver.pin_thread_split(Some(&[0.3, 0.7])),
+                1100 => solver.pin_thread_split(Some(&[3.0, 2.0])),
+                2200 => solver.pin_thread_split(None),
+                _ => {}
+            }
+            solver.step().expect("stable step");
+            events.extend(solver.take_events());
+            if step % 1100 == 10 {
+                splits.push(solver.thread_split().to_vec());
+            }
+        }
+        (solver.particles.position.clone(), solver.particles.spin.clone(), events, splits)
+    });
+    assert!(
+        (splits[0][0] - 0.3).abs() < 1e-12 && (splits[1][0] - 0.6).abs() < 1e-12,
+        "the pinned splits were not taken: {splits:?}"
+    );
+    assert!(e1.iter().any(|e| e.state.is_broken()), "the pull should break bonds");
+    assert_eq!(e1, e2, "bond events differ between one thread and two split unequally");
+    let differ =
+        x1.iter().zip(&x2).filter(|(a, b)| a != b).count() + w1.iter().zip(&w2).filter(|(a, b)| a != b).count();
+    assert_eq!(differ, 0, "{differ} positions or spins differ between one thread and two split unequally");
+}
+
 /// The step this CPU runs (with AVX2 where it has it: the bond stage four
 /// bonds per instruction) against the step any x86-64 CPU runs, on one
 /// thread and on two (whose shares choose their instructions apart).
