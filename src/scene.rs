@@ -77,6 +77,43 @@ impl Scene {
         }
     }
 
+    /// Renumbers the particles in order of their coordinate along the longer
+    /// side of the scene (ties by their old number), and the bonds in order
+    /// of their lower-numbered particle; groups and bonds follow, and each
+    /// bond keeps its direction.
+    ///
+    /// Why: a solver on several threads cuts a scene into slabs along its
+    /// longer side and gives each thread a run of particle numbers. In this
+    /// order the two are the same discs, so a thread's stages touch memory
+    /// its own core last wrote. Built part by part, a joint's numbering
+    /// left half its discs in one thread's run and the other's slab.
+    pub fn renumber_along_longer_side(&mut self) {
+        let extent = |axis: usize| {
+            let (lo, hi) = (self.particles.iter().map(|p| p.position_m[axis]))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+            hi - lo
+        };
+        let axis = if extent(0) >= extent(1) { 0 } else { 1 };
+        let mut order: Vec<u32> = (0..self.particles.len() as u32).collect();
+        let along = |i: u32| self.particles[i as usize].position_m[axis];
+        order.sort_by(|&a, &b| along(a).total_cmp(&along(b)).then(a.cmp(&b)));
+        let mut new_index = vec![0u32; order.len()];
+        for (new, &old) in order.iter().enumerate() {
+            new_index[old as usize] = new as u32;
+        }
+        self.particles = order.iter().map(|&old| self.particles[old as usize].clone()).collect();
+        for b in &mut self.bonds {
+            (b.i, b.j) = (new_index[b.i as usize], new_index[b.j as usize]);
+        }
+        self.bonds.sort_by_key(|b| (b.i.min(b.j), b.i.max(b.j)));
+        for members in self.groups.values_mut() {
+            for m in members.iter_mut() {
+                *m = new_index[*m as usize];
+            }
+            members.sort_unstable();
+        }
+    }
+
     /// Per particle: 1 + the index (in name order) of the first group holding it, 0 for none.
     pub fn group_codes(&self) -> Vec<i32> {
         let mut code = vec![0; self.particles.len()];
@@ -110,5 +147,40 @@ mod tests {
         assert_eq!(scene.particles.iter().map(|p| p.position_m[0]).collect::<Vec<_>>(), vec![0.0, 2.0, 3.0]);
         assert_eq!(scene.bonds.iter().map(|b| [b.i, b.j]).collect::<Vec<_>>(), vec![[1, 2]]);
         assert_eq!(scene.group("end"), &[0, 2]);
+    }
+
+    /// A tall scene numbered out of order comes out in order of height, and
+    /// every bond and group names the same discs as before.
+    #[test]
+    fn renumbering_along_the_longer_side_keeps_every_bond_and_group() {
+        let particle = |x: f64, y: f64| SceneParticle { position_m: [x, y], radius_m: 0.5, density_kg_m3: 1.0 };
+        let heights = [3.0, 0.0, 5.0, 1.0, 4.0, 2.0];
+        let original = Scene {
+            particles: heights.iter().enumerate().map(|(k, &y)| particle((k % 2) as f64, y)).collect(),
+            bonds: vec![
+                SceneBond { i: 0, j: 4, material: 1 },
+                SceneBond { i: 5, j: 3, material: 0 },
+                SceneBond { i: 2, j: 1, material: 0 },
+            ],
+            groups: [("top".to_string(), vec![2, 4]), ("odd".to_string(), vec![1, 3, 5])].into_iter().collect(),
+            ..Scene::default()
+        };
+        let mut scene = original.clone();
+        scene.renumber_along_longer_side();
+        let height = |s: &Scene, i: u32| s.particles[i as usize].position_m[1];
+        assert!(scene.particles.windows(2).all(|w| w[0].position_m[1] <= w[1].position_m[1]));
+        let ends = |s: &Scene| -> Vec<(f64, f64, u16)> {
+            let mut ends: Vec<_> = s.bonds.iter().map(|b| (height(s, b.i), height(s, b.j), b.material)).collect();
+            ends.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            ends
+        };
+        assert_eq!(ends(&scene), ends(&original), "each bond joins the same discs, in the same direction");
+        assert!(scene.bonds.windows(2).all(|w| w[0].i.min(w[0].j) <= w[1].i.min(w[1].j)));
+        for (name, members) in &original.groups {
+            let mut before: Vec<f64> = members.iter().map(|&i| height(&original, i)).collect();
+            let after: Vec<f64> = scene.group(name).iter().map(|&i| height(&scene, i)).collect();
+            before.sort_by(f64::total_cmp);
+            assert_eq!(after, before, "group {name}");
+        }
     }
 }

@@ -215,6 +215,7 @@ pub fn bonded_joint(parameters: &Parameters, g: &JointGeometry, seed: u64) -> Re
     scene.groups.insert(ADHESIVE.into(), adhesive);
     scene.groups.insert(ADHEREND_BOTTOM.into(), bottom_ids);
     scene.groups.insert(ADHEREND_TOP.into(), top_ids);
+    scene.renumber_along_longer_side();
     Ok(scene)
 }
 
