@@ -73,13 +73,14 @@ fn main() {
         println!(
             "  large UT ({} particles), pair {pair} of {EFFICIENCY_PAIRS}: 1 thread {:.3e}, {cores} threads {:.3e} \
              particle-steps/s: {cores}-thread efficiency {:.0}%; {cores} one-thread windows at once {:.3e} in all \
-             ({:.0}% of {cores} alone)",
+             ({:.0}% of {cores} alone); {}",
             large_scene.particles.len(),
             rate(windows.one_s),
             rate(windows.all_s),
             100.0 * efficiency,
             cores as f64 * rate(windows.at_once_s),
-            100.0 * host
+            100.0 * host,
+            split_shown(&windows.split)
         );
         steps_one.extend(windows.step_one_s);
         steps_all.extend(windows.step_all_s);
@@ -186,18 +187,21 @@ fn slj_threads(cores: usize) {
     solver.density_scale = config::AutoOr::Value(outcome.stepping.mass_scale);
     let mut scene = slj::build_scene(&parameters, 1).expect("SLJ scene");
     let loading = slj::loading(&parameters, &mut scene, &solver);
-    let (mut efficiencies, mut allowed) = (Vec::new(), Vec::new());
+    let (mut efficiencies, mut allowed, mut splits) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..EFFICIENCY_PAIRS {
         let windows = three_windows(&scene, &loading.protocol, cores, SLJ_WINDOW_STEPS);
         efficiencies.push(windows.one_s / (cores as f64 * windows.all_s));
         allowed.push(windows.one_s / windows.at_once_s);
+        splits.push(windows.split[0]);
     }
     let shown = |v: &[f64]| v.iter().map(|e| format!("{:.0}", 100.0 * e)).collect::<Vec<_>>().join(", ");
     println!(
         "  SLJ AL–AL, {EFFICIENCY_PAIRS} pairs of windows: {cores}-thread efficiency {} %; \
-         {cores} one-thread windows at once {} % of one alone",
+         {cores} one-thread windows at once {} % of one alone; the calling thread's part of the discs \
+         at each window's end {} %",
         shown(&efficiencies),
-        shown(&allowed)
+        shown(&allowed),
+        shown(&splits)
     );
     let (median, host) = (median_of(&mut efficiencies), median_of(&mut allowed));
     println!(
@@ -227,6 +231,15 @@ struct Windows {
     at_once_s: f64,
     step_one_s: Vec<f64>,
     step_all_s: Vec<f64>,
+    /// Each thread's part of the discs at the end of the `cores`-thread
+    /// window, as the solver moved it after the threads' times.
+    split: Vec<f64>,
+}
+
+/// The threads' parts of the discs, for a person.
+fn split_shown(split: &[f64]) -> String {
+    let parts: Vec<String> = split.iter().map(|f| format!("{:.0}", 100.0 * f)).collect();
+    format!("threads' parts of the discs {} %", parts.join("/"))
 }
 
 fn three_windows(
@@ -244,7 +257,9 @@ fn three_windows(
     let one_pool = pool(1);
     let one_s = timed_window(&one_pool, &mut warmed(&one_pool), &mut step_one_s);
     let all_pool = pool(cores);
-    let all_s = timed_window(&all_pool, &mut warmed(&all_pool), &mut step_all_s);
+    let mut all = warmed(&all_pool);
+    let all_s = timed_window(&all_pool, &mut all, &mut step_all_s);
+    let split = all.thread_split().to_vec();
     let once_pools: Vec<rayon::ThreadPool> = (0..cores).map(|_| pool(1)).collect();
     let mut once: Vec<_> = once_pools.iter().map(warmed).collect();
     let t = Instant::now();
@@ -254,7 +269,7 @@ fn three_windows(
         }
     });
     let at_once_s = t.elapsed().as_secs_f64();
-    Windows { one_s, all_s, at_once_s, step_one_s, step_all_s }
+    Windows { one_s, all_s, at_once_s, step_one_s, step_all_s, split }
 }
 
 /// Native particle-steps per second over a window of steps on `threads`
