@@ -18,7 +18,9 @@ use crossbeam_utils::CachePadded;
 
 /// Stages between two looks at the members' times: enough that a look sees
 /// a typical stage, not one the host interrupted, and few enough to follow
-/// a host that changes from one second to the next.
+/// a host that changes from one second to the next. A new split costs about
+/// three steps (the bonds shared out again: 0.2 ms on the default SLJ's
+/// 60 µs steps), under 1 % at one move per look.
 const LOOK_EVERY: usize = 400;
 
 /// The least change of a member's fraction worth a new split: below it,
