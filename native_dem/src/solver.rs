@@ -416,8 +416,9 @@ impl Solver {
     /// first), kept from now on whenever the solver runs on as many threads
     /// as `split` has parts (any positive numbers: they are scaled to add
     /// up to one); `None` to let the parts follow the threads' times again.
-    /// The results are the same either way, bit for bit: what profiling and
-    /// the tests of that pin it for.
+    /// The results are the same either way, bit for bit; a pinned split
+    /// makes the timing of two runs comparable, and lets the tests change
+    /// the split at a step of their choosing.
     pub fn pin_thread_split(&mut self, split: Option<&[f64]>) {
         if let Some(split) = split {
             // Checked here, where the caller can see it, rather than at the next step.
