@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use native_dem::dim::Vect;
 use native_dem::laws::SoftBondParams;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -88,15 +89,8 @@ impl Scene {
     /// its own core last wrote. Built part by part, a joint's numbering
     /// left half its discs in one thread's run and the other's slab.
     pub fn renumber_along_longer_side(&mut self) {
-        let extent = |axis: usize| {
-            let (lo, hi) = (self.particles.iter().map(|p| p.position_m[axis]))
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
-            hi - lo
-        };
-        let axis = if extent(0) >= extent(1) { 0 } else { 1 };
-        let mut order: Vec<u32> = (0..self.particles.len() as u32).collect();
-        let along = |i: u32| self.particles[i as usize].position_m[axis];
-        order.sort_by(|&a, &b| along(a).total_cmp(&along(b)).then(a.cmp(&b)));
+        let position: Vec<Vect> = self.particles.iter().map(|p| Vect::from(p.position_m)).collect();
+        let order = native_dem::packing::order_along_longer_side(&position);
         let mut new_index = vec![0u32; order.len()];
         for (new, &old) in order.iter().enumerate() {
             new_index[old as usize] = new as u32;

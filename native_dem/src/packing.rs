@@ -32,12 +32,25 @@ impl Packing {
     }
 }
 
+/// The discs' numbers in order of their coordinate along the longer side
+/// of their bounding box, ties by number: how the solver's threads cut a
+/// specimen into slabs (`shares.rs`), and how a scene is numbered to match.
+pub fn order_along_longer_side(position: &[Vect]) -> Vec<u32> {
+    let (lo, hi) = position
+        .iter()
+        .fold((Vect::repeat(f64::INFINITY), Vect::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let axis = if hi.x - lo.x >= hi.y - lo.y { 0 } else { 1 };
+    let mut order: Vec<u32> = (0..position.len() as u32).collect();
+    order.sort_by(|&a, &b| position[a as usize][axis].total_cmp(&position[b as usize][axis]).then(a.cmp(&b)));
+    order
+}
+
 impl Packing {
     /// The same discs, numbered band by band along the longer side of the
     /// `width × height` box, and across each band (one largest diameter wide).
-    /// Neighbours then sit close in memory, and the solver's slabs of equal
-    /// count (`shares.rs`) are nearly runs of consecutive discs, so threads
-    /// seldom write the same cache line.
+    /// Neighbours then sit close in memory, and the solver's slabs
+    /// (`shares.rs`) are nearly runs of consecutive discs, so threads seldom
+    /// write the same cache line.
     pub fn numbered_in_bands(self, width_m: f64, height_m: f64) -> Packing {
         let band = 2.0 * self.radius.iter().cloned().fold(0.0, f64::max);
         let (along, across) = if width_m >= height_m { (0, 1) } else { (1, 0) };

@@ -17,6 +17,7 @@ use std::marker::PhantomData;
 use crate::bond_lanes::{ConstantColumns, HistoryColumns, Lanes, CHUNK};
 use crate::dim::{self, Vect};
 use crate::laws::{BondHistory, BondLaw, BondState, LinearContact, SoftBond};
+use crate::packing::order_along_longer_side;
 use crate::world::unchecked;
 
 /// `owner` of a halo disc: no share writes it directly.
@@ -543,7 +544,7 @@ impl Shares {
             // step has run, the shares hold the only current ones.
             let carried = (bonds > 0 && self.bonds_shared == bonds).then(|| self.histories());
             if self.shares.len() != threads || self.slab.len() != n {
-                self.by_rank = if threads > 1 { along_longer_side(position) } else { (0..n as u32).collect() };
+                self.by_rank = if threads > 1 { order_along_longer_side(position) } else { (0..n as u32).collect() };
             }
             self.shares = (0..threads).map(|_| Share::default()).collect();
             self.slab = slabs(&self.by_rank, fractions);
@@ -722,18 +723,6 @@ impl Shares {
         }
         all
     }
-}
-
-/// The discs in order of their coordinate along the longer side of their
-/// bounding box.
-fn along_longer_side(position: &[Vect]) -> Vec<u32> {
-    let (lo, hi) = position
-        .iter()
-        .fold((Vect::repeat(f64::INFINITY), Vect::repeat(f64::NEG_INFINITY)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
-    let axis = if hi.x - lo.x >= hi.y - lo.y { 0 } else { 1 };
-    let mut by_rank: Vec<u32> = (0..position.len() as u32).collect();
-    by_rank.sort_by(|&a, &b| position[a as usize][axis].total_cmp(&position[b as usize][axis]).then(a.cmp(&b)));
-    by_rank
 }
 
 /// Each disc's slab: one run of `by_rank` for each of `fractions`, as long as its part.
